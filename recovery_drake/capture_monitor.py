@@ -1,0 +1,147 @@
+"""Capture detection, assumption (8): the tip comes within a radius of the CoM."""
+
+import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import (
+    BasicVector_,
+    EventStatus,
+    LeafSystem_,
+    UnrestrictedUpdateEvent_,
+    WitnessFunctionDirection,
+)
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+from recovery_drake import frames
+from recovery_drake.arm_kinematics import ArmKinematics
+from recovery_drake.scalar_math import select
+
+CAPTURED_INDEX = 0
+CAPTURE_TIME_INDEX = 1
+
+
+@TemplateSystem.define("CaptureMonitor_")
+def CaptureMonitor_(T):
+    class Impl(LeafSystem_[T]):
+        """Finds the first instant the arm tip is within the capture radius.
+
+        .. pydrake_system::
+
+            name: CaptureMonitor
+            input_ports:
+            - quadrotor_state
+            - arm_state
+            output_ports:
+            - tip_position
+            - tip_to_quadrotor_distance
+
+        ``tip_position`` is p_NT, the tip in the carrier's NED frame N.  A
+        witness function on ``|p_NT - p_NQ| - capture_radius`` stops the
+        integrator at the crossing and records ``[captured, capture_time]``
+        in the discrete state (NaN time before capture).  Assumption (8):
+        capture depends on this distance only, whatever the other states.
+        """
+
+        def _construct(
+            self,
+            X_NA: RigidTransform = None,
+            capture_radius_m: float = 0.05,
+            link_lengths_m=None,
+            converter=None,
+        ):
+            LeafSystem_[T].__init__(self, converter)
+            self._X_NA = RigidTransform() if X_NA is None else RigidTransform(X_NA)
+            self._capture_radius = float(capture_radius_m)
+            self._link_lengths = link_lengths_m
+            self._kinematics = ArmKinematics(link_lengths_m) if link_lengths_m else ArmKinematics()
+            self._quadrotor_state_port = self.DeclareVectorInputPort("quadrotor_state", 12)
+            self._arm_state_port = self.DeclareVectorInputPort("arm_state", 6)
+            self._capture_index = self.DeclareDiscreteState(BasicVector_[T]([0.0, np.nan]))
+            self._tip_port = self.DeclareVectorOutputPort(
+                "tip_position",
+                3,
+                self._calc_tip_position,
+                {self.all_input_ports_ticket()},
+            )
+            self._distance_port = self.DeclareVectorOutputPort(
+                "tip_to_quadrotor_distance",
+                1,
+                self._calc_distance_output,
+                {self.all_input_ports_ticket()},
+            )
+            self._witness = self.MakeWitnessFunction(
+                "arm tip within the capture radius",
+                WitnessFunctionDirection.kPositiveThenNonPositive,
+                self._distance_outside_capture,
+                UnrestrictedUpdateEvent_[T](self._record_capture),
+            )
+            self.DeclareInitializationUnrestrictedUpdateEvent(self._capture_if_inside)
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(
+                self,
+                X_NA=other._X_NA,
+                capture_radius_m=other._capture_radius,
+                link_lengths_m=other._link_lengths,
+                converter=converter,
+            )
+
+        @property
+        def capture_radius(self) -> float:
+            return self._capture_radius
+
+        def get_quadrotor_state_input_port(self):
+            return self._quadrotor_state_port
+
+        def get_arm_state_input_port(self):
+            return self._arm_state_port
+
+        def get_tip_position_output_port(self):
+            return self._tip_port
+
+        def get_tip_to_quadrotor_distance_output_port(self):
+            return self._distance_port
+
+        def capture(self, context):
+            """Returns (captured, capture_time_s) from a context of this system."""
+            values = context.get_discrete_state(self._capture_index).value()
+            return bool(values[CAPTURED_INDEX] > 0.5), values[CAPTURE_TIME_INDEX]
+
+        def DoGetWitnessFunctions(self, context):
+            return [self._witness]
+
+        def _p_NT(self, context):
+            q = self._arm_state_port.Eval(context)[:3]
+            return frames.p_NQ_from_p_AQ(self._X_NA, self._kinematics.forward(q))
+
+        def _distance(self, context):
+            offset = self._p_NT(context) - self._quadrotor_state_port.Eval(context)[6:9]
+            return np.sqrt(offset.dot(offset))
+
+        def _calc_tip_position(self, context, output):
+            output.SetFromVector(self._p_NT(context))
+
+        def _calc_distance_output(self, context, output):
+            output.SetFromVector([self._distance(context)])
+
+        def _distance_outside_capture(self, context):
+            distance = self._distance(context)
+            captured = context.get_discrete_state(self._capture_index).value()[CAPTURED_INDEX]
+            # After the capture the witness stays positive and never fires again.
+            return select(captured > 0.5, 1.0 + 0.0 * distance, distance - self._capture_radius)
+
+        def _record_capture(self, context, event, state):
+            captured, _ = self.capture(context)
+            if not captured:
+                state.get_mutable_discrete_state(self._capture_index).set_value(
+                    [1.0, context.get_time()]
+                )
+
+        def _capture_if_inside(self, context, state):
+            if self._distance_outside_capture(context) <= 0.0:
+                self._record_capture(context, None, state)
+            return EventStatus.Succeeded()
+
+    return Impl
+
+
+CaptureMonitor = CaptureMonitor_[None]

@@ -1,0 +1,112 @@
+"""Every frame of the recovery system and every conversion between them.
+
+This module is the single owner of frames.  Names follow Drake's monogram
+notation (drake/multibody/multibody_doxygen.h): ``X_AB`` is the pose of frame B
+measured and expressed in frame A, ``R_AB`` its rotation, ``p_AQ`` the position
+of point Q measured from A's origin and expressed in A.
+
+Frames:
+
+- **W**, Drake's world frame: East-North-Up (x east, y north, z up), gravity
+  ``(0, 0, -g)``.  This is what MultibodyPlant, SceneGraph and Meshcat use.
+  Its origin is the carrier's reference point.
+- **N**, the carrier's North-East-Down frame (x north, y east, z down),
+  sharing W's origin.  The quadrotor's 12-state (Appendix 1) lives here, and so
+  do the rally point, trajectory.csv and the figures.
+  ``R_WN = [[0, 1, 0], [1, 0, 0], [0, 0, -1]]``; ``p_WN = 0``.
+- **A**, the arm's base frame: the root of ``recovery_arm.urdf``.  Joint 1
+  turns about ``+z_A`` and link 1 extends along ``+z_A``.  Its pose in the
+  carrier is a scenario parameter ``X_NA`` (``arm_mount``).
+- **S**, the shoulder point: joint 2's axis crosses link 1's axis at
+  ``p_AS = (0, 0, l1)``.  The arm reaches the sphere of radius ``l2 + l3``
+  about S.
+- **T**, the tip point: 0.5 m along ``+x`` of link 3.
+
+The paper (section 2.2) says the arm uses ENU and the multicopter NED with a
+shared origin, but its numbers only make sense with the arm *hanging* beneath
+the carrier: the paper scenario mounts the arm with ``X_NA = identity``, so
+link 1 points down (+z_N), the shoulder sits 0.5 m below the carrier, the rally
+point (0.5, 0.5, 0.5)_N is level with the shoulder and 0.707 m from it, and the
+start (2.657, 2, 3)_N is 3 m below the carrier.  The paper's ENU arm, upright
+on a deck, is ``X_NA = Rx(180 deg)``: then ``+z_A`` is up.
+
+The carrier flies at constant velocity (assumption 1), so N is an inertial
+frame up to a Galilean shift: Newton's and Lagrange's equations, gravity
+included, are unchanged in it, and simulating in N is exact.  Only the wind
+would have to be expressed relative to the carrier, which is how the
+quadrotor's external force input takes it.
+"""
+
+import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+
+# R_WN: columns are N's axes expressed in W. x_N (north) = y_W, y_N (east) = x_W,
+# z_N (down) = -z_W.  A proper rotation (det = +1).
+R_WN = RotationMatrix(np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]]))
+X_WN = RigidTransform(R_WN, np.zeros(3))
+
+# Standard gravity, the same number for the quadrotor (Appendix 1, row 12) and
+# for the arm's MultibodyPlant (Drake's default gravity field).
+GRAVITY_M_PER_S2 = 9.81
+
+
+def gravity_in_world() -> np.ndarray:
+    """Returns the gravity vector expressed in W (ENU), m/s^2."""
+    return np.array([0.0, 0.0, -GRAVITY_M_PER_S2])
+
+
+def gravity_in_ned() -> np.ndarray:
+    """Returns the gravity vector expressed in N (NED), m/s^2."""
+    return np.array([0.0, 0.0, GRAVITY_M_PER_S2])
+
+
+def X_WA_from_mount(X_NA: RigidTransform) -> RigidTransform:
+    """Returns the arm base pose in W given its mount pose in the carrier's N."""
+    return X_WN.multiply(X_NA)
+
+
+def p_AS(l1: float) -> np.ndarray:
+    """Returns the shoulder point S (joint 2 on joint 1's axis) in A."""
+    return np.array([0.0, 0.0, l1])
+
+
+def p_AQ_from_p_NQ(X_NA, p_NQ):
+    """Re-expresses a point given in N as a point in A (any scalar type).
+
+    Args:
+        X_NA: the arm mount pose, a float RigidTransform.
+        p_NQ: position of point Q in N, a length-3 array of float, AutoDiffXd
+            or Expression.
+
+    Returns:
+        p_AQ as a length-3 numpy array of the same scalar type.
+    """
+    X_AN = X_NA.inverse()
+    return X_AN.rotation().matrix() @ np.asarray(p_NQ) + X_AN.translation()
+
+
+def v_A_from_v_N(X_NA, v_N):
+    """Re-expresses a free vector (a velocity) given in N in A."""
+    return X_NA.rotation().matrix().T @ np.asarray(v_N)
+
+
+def p_NQ_from_p_AQ(X_NA, p_AQ):
+    """Re-expresses a point given in A as a point in N (any scalar type)."""
+    return X_NA.rotation().matrix() @ np.asarray(p_AQ) + X_NA.translation()
+
+
+def p_WQ_from_p_NQ(p_NQ):
+    """Re-expresses a point given in N as a point in W."""
+    return R_WN.matrix() @ np.asarray(p_NQ)
+
+
+def R_NB_from_euler(phi, theta, psi):
+    """The quadrotor attitude R_NB for ZYX (yaw-pitch-roll) Euler angles.
+
+    ``R_NB = Rz(psi) Ry(theta) Rx(phi)``, the convention behind Appendix 1's
+    kinematic rows (its rows 1-3 are the ZYX Euler-rate map).  B is the
+    quadrotor body frame: x forward, y right, z down; thrust acts along -z_B.
+    """
+    return RotationMatrix.MakeZRotation(psi).multiply(
+        RotationMatrix.MakeYRotation(theta).multiply(RotationMatrix.MakeXRotation(phi))
+    )

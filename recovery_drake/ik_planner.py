@@ -1,0 +1,172 @@
+"""The arm's planner: analytic IK of the quadrotor's centre of mass (Appendix 3)."""
+
+import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import (
+    BasicVector_,
+    EventStatus,
+    LeafSystem_,
+    UnrestrictedUpdateEvent_,
+    WitnessFunctionDirection,
+)
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+from recovery_drake import frames
+from recovery_drake.arm_kinematics import ELBOW_SIGN, ArmKinematics
+from recovery_drake.scalar_math import select
+
+# Layout of the planner's discrete state.
+ENGAGED_INDEX = 0
+SCOPE_ENTRY_TIME_INDEX = 1
+VELOCITY_REFERENCES = ("zero", "jacobian")
+
+
+@TemplateSystem.define("IkPlanner_")
+def IkPlanner_(T):
+    class Impl(LeafSystem_[T]):
+        """Desired joint state that puts the arm tip on the quadrotor's CoM.
+
+        .. pydrake_system::
+
+            name: IkPlanner
+            input_ports:
+            - quadrotor_state
+            - arm_state
+            output_ports:
+            - desired_state
+
+        Until the quadrotor's centre of mass enters the arm's reach (the ball
+        of radius ``l2 + l3`` about the shoulder S) the planner holds the
+        arm's initial configuration.  The entry is found by a witness function
+        during the simulation; it sets the discrete state
+        ``[engaged, scope_entry_time]`` (NaN before entry), and once engaged
+        the planner stays engaged, so a Context holds the whole history.
+        Engaged, the desired positions are the corrected Appendix 3 IK
+        (arm_kinematics) of the CoM mapped to the nearest reachable point; the
+        desired rates are zero, or the CoM's velocity mapped through the
+        arm's Jacobian (``joint_velocity_reference="jacobian"``).
+        ``arm_state`` is the plant's ``[q, v]``; only q1 is read, to keep the
+        yaw when the CoM is straight above the base axis.
+        """
+
+        def _construct(
+            self,
+            X_NA: RigidTransform = None,
+            hold_positions=(0.0, 0.0, 0.0),
+            elbow_branch: str = "positive",
+            joint_velocity_reference: str = "zero",
+            link_lengths_m=None,
+            converter=None,
+        ):
+            LeafSystem_[T].__init__(self, converter)
+            if elbow_branch not in ELBOW_SIGN:
+                raise ValueError(f"elbow_branch must be one of {sorted(ELBOW_SIGN)}")
+            if joint_velocity_reference not in VELOCITY_REFERENCES:
+                raise ValueError(f"joint_velocity_reference must be one of {VELOCITY_REFERENCES}")
+            self._X_NA = RigidTransform() if X_NA is None else RigidTransform(X_NA)
+            self._hold_positions = np.array(hold_positions, dtype=float)
+            self._elbow_branch = elbow_branch
+            self._elbow_sign = ELBOW_SIGN[elbow_branch]
+            self._velocity_reference = joint_velocity_reference
+            self._link_lengths = link_lengths_m
+            self._kinematics = ArmKinematics(link_lengths_m) if link_lengths_m else ArmKinematics()
+            self._quadrotor_state_port = self.DeclareVectorInputPort("quadrotor_state", 12)
+            self._arm_state_port = self.DeclareVectorInputPort("arm_state", 6)
+            self._engagement_index = self.DeclareDiscreteState(BasicVector_[T]([0.0, np.nan]))
+            self._desired_state_port = self.DeclareVectorOutputPort(
+                "desired_state",
+                6,
+                self._calc_desired_state,
+                {self.xd_ticket(), self.all_input_ports_ticket()},
+            )
+            self._scope_witness = self.MakeWitnessFunction(
+                "quadrotor enters the arm's reach",
+                WitnessFunctionDirection.kPositiveThenNonPositive,
+                self._distance_outside_reach,
+                UnrestrictedUpdateEvent_[T](self._engage),
+            )
+            self.DeclareInitializationUnrestrictedUpdateEvent(self._engage_if_inside)
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(
+                self,
+                X_NA=other._X_NA,
+                hold_positions=other._hold_positions,
+                elbow_branch=other._elbow_branch,
+                joint_velocity_reference=other._velocity_reference,
+                link_lengths_m=other._link_lengths,
+                converter=converter,
+            )
+
+        @property
+        def kinematics(self) -> ArmKinematics:
+            return self._kinematics
+
+        def get_quadrotor_state_input_port(self):
+            return self._quadrotor_state_port
+
+        def get_arm_state_input_port(self):
+            return self._arm_state_port
+
+        def get_desired_state_output_port(self):
+            return self._desired_state_port
+
+        def engagement(self, context):
+            """Returns (engaged, scope_entry_time_s) from a context of this system."""
+            values = context.get_discrete_state(self._engagement_index).value()
+            return bool(values[ENGAGED_INDEX] > 0.5), values[SCOPE_ENTRY_TIME_INDEX]
+
+        def DoGetWitnessFunctions(self, context):
+            return [self._scope_witness]
+
+        def _p_A_quadrotor(self, context):
+            x = self._quadrotor_state_port.Eval(context)
+            return frames.p_AQ_from_p_NQ(self._X_NA, x[6:9])
+
+        def _distance_outside_reach(self, context):
+            offset = self._p_A_quadrotor(context) - self._kinematics.p_AS()
+            distance = np.sqrt(offset.dot(offset))
+            engaged = context.get_discrete_state(self._engagement_index).value()[ENGAGED_INDEX]
+            # Once engaged the witness stays positive, so it never fires again.
+            return select(engaged > 0.5, 1.0 + 0.0 * distance, distance - self._kinematics.reach)
+
+        def _engage(self, context, event, state):
+            engaged, _ = self.engagement(context)
+            if not engaged:
+                state.get_mutable_discrete_state(self._engagement_index).set_value(
+                    [1.0, context.get_time()]
+                )
+
+        def _engage_if_inside(self, context, state):
+            if self._distance_outside_reach(context) <= 0.0:
+                self._engage(context, None, state)
+            return EventStatus.Succeeded()
+
+        def _calc_desired_state(self, context, output):
+            engaged_value = context.get_discrete_state(self._engagement_index).value()[
+                ENGAGED_INDEX
+            ]
+            kinematics = self._kinematics
+            target = kinematics.nearest_reachable(self._p_A_quadrotor(context))
+            q1_now = self._arm_state_port.Eval(context)[0]
+            q_d = kinematics.inverse(target, self._elbow_sign, q1_now)
+            if self._velocity_reference == "jacobian":
+                x = self._quadrotor_state_port.Eval(context)
+                v_d = kinematics.joint_velocities(q_d, frames.v_A_from_v_N(self._X_NA, x[9:12]))
+            else:
+                v_d = np.zeros(3) + 0.0 * q_d
+            engaged = engaged_value > 0.5
+            desired = [
+                select(engaged, value, hold)
+                for value, hold in zip(
+                    np.concatenate([q_d, v_d]),
+                    np.concatenate([self._hold_positions, np.zeros(3)]),
+                    strict=True,
+                )
+            ]
+            output.SetFromVector(np.array(desired))
+
+    return Impl
+
+
+IkPlanner = IkPlanner_[None]

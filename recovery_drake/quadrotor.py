@@ -1,0 +1,149 @@
+"""The quadrotor plant: a LeafSystem with the paper's 12-state (eq 10)."""
+
+import numpy as np
+from pydrake.systems.framework import BasicVector_, LeafSystem_
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+from recovery_drake.frames import GRAVITY_M_PER_S2
+from recovery_drake.quadrotor_dynamics import (
+    HORIZONTAL_SIGN,
+    quadrotor_state_derivative,
+)
+from recovery_drake.scenario import QuadrotorParameters
+
+STATE_NAMES = (
+    "phi",
+    "theta",
+    "psi",
+    "p",
+    "q",
+    "r",
+    "x",
+    "y",
+    "z",
+    "vx",
+    "vy",
+    "vz",
+)
+STATE_SIZE = 12
+INPUT_SIZE = 4
+
+# Order of the declared numeric parameter vector.
+PARAMETER_NAMES = ("mass", "Ixx", "Iyy", "Izz", "Jr", "gravity")
+
+
+@TemplateSystem.define("Quadrotor_")
+def Quadrotor_(T):
+    class Impl(LeafSystem_[T]):
+        """Rigid quadrotor of Jiang et al. 2019, Appendix 1, in the NED frame N.
+
+        .. pydrake_system::
+
+            name: Quadrotor
+            input_ports:
+            - thrust_and_torques
+            - external_force
+            output_ports:
+            - state
+
+        ``thrust_and_torques`` is ``u = [F tau_x tau_y tau_z]`` (N, N m);
+        ``external_force`` a force on the centre of mass in N (newtons, e.g.
+        wind), zero when left unconnected; ``state`` the 12-state
+        ``[phi theta psi p q r x y z xdot ydot zdot]``.
+
+        The physical constants are a numeric parameter (``PARAMETER_NAMES``),
+        so a Context can change them without rebuilding the system.  See
+        quadrotor_dynamics for the horizontal sign and the rotor speed.
+        """
+
+        def _construct(
+            self,
+            parameters: QuadrotorParameters = None,
+            horizontal_model: str = "as_printed",
+            default_state=None,
+            converter=None,
+        ):
+            LeafSystem_[T].__init__(self, converter)
+            if parameters is None:
+                parameters = QuadrotorParameters()
+            if horizontal_model not in HORIZONTAL_SIGN:
+                raise ValueError(
+                    f"horizontal_model must be one of {sorted(HORIZONTAL_SIGN)}, "
+                    f"got {horizontal_model!r}"
+                )
+            self._parameters = parameters
+            self._horizontal_model = horizontal_model
+            self._horizontal_sign = HORIZONTAL_SIGN[horizontal_model]
+            if default_state is None:
+                default_state = np.zeros(STATE_SIZE)
+            self._default_state = np.array(default_state, dtype=float)
+            self._parameter_index = self.DeclareNumericParameter(
+                BasicVector_[T](
+                    [
+                        parameters.mass_kg,
+                        parameters.Ixx_kg_m2,
+                        parameters.Iyy_kg_m2,
+                        parameters.Izz_kg_m2,
+                        parameters.Jr_kg_m2,
+                        GRAVITY_M_PER_S2,
+                    ]
+                )
+            )
+            self._control_port = self.DeclareVectorInputPort("thrust_and_torques", INPUT_SIZE)
+            self._external_force_port = self.DeclareVectorInputPort("external_force", 3)
+            state_index = self.DeclareContinuousState(BasicVector_[T](self._default_state))
+            self._state_port = self.DeclareStateOutputPort("state", state_index)
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(
+                self,
+                parameters=other._parameters,
+                horizontal_model=other._horizontal_model,
+                default_state=other._default_state,
+                converter=converter,
+            )
+
+        @property
+        def horizontal_model(self) -> str:
+            return self._horizontal_model
+
+        def get_thrust_and_torques_input_port(self):
+            return self._control_port
+
+        def get_external_force_input_port(self):
+            return self._external_force_port
+
+        def get_state_output_port(self):
+            return self._state_port
+
+        def get_mutable_parameter_vector(self, context):
+            return context.get_mutable_numeric_parameter(int(self._parameter_index))
+
+        def DoCalcTimeDerivatives(self, context, derivatives):
+            x = context.get_continuous_state_vector().CopyToVector()
+            u = self._control_port.Eval(context)
+            if self._external_force_port.HasValue(context):
+                f_N = self._external_force_port.Eval(context)
+            else:
+                f_N = np.zeros(3)
+            mass, Ixx, Iyy, Izz, Jr, gravity = context.get_numeric_parameter(
+                int(self._parameter_index)
+            ).CopyToVector()
+            xdot = quadrotor_state_derivative(
+                x,
+                u,
+                f_N,
+                mass=mass,
+                Ixx=Ixx,
+                Iyy=Iyy,
+                Izz=Izz,
+                Jr=Jr,
+                gravity=gravity,
+                horizontal_sign=self._horizontal_sign,
+            )
+            derivatives.get_mutable_vector().SetFromVector(xdot)
+
+    return Impl
+
+
+Quadrotor = Quadrotor_[None]

@@ -1,0 +1,103 @@
+"""The quadrotor's equations of motion, Appendix 1 (eq 10), as a pure function.
+
+One function, generic in the scalar type (float, AutoDiffXd, Expression), is
+the only place Appendix 1 is written.  The Quadrotor LeafSystem evaluates it,
+and so does the scipy reference integrator of the benchmark, so both integrate
+the very same equations.
+
+State ``x = [phi theta psi p q r x y z xdot ydot zdot]`` in the carrier's NED
+frame N (ZYX Euler angles, body rates, position, velocity); input
+``u = [F tau_x tau_y tau_z]``.
+
+Horizontal sign (``horizontal_sign``):
+    Appendix 1 prints rows 10-11 as ``+(c phi s theta c psi + s phi s psi) F/m``
+    and ``+(c phi s theta s psi - s phi c psi) F/m``.  For a rigid body whose
+    thrust F acts along -z_B in NED with ``R_NB = Rz(psi) Ry(theta) Rx(phi)``,
+    the acceleration is ``R_NB (0, 0, -F)/m + g z_N``, whose x and y rows are the
+    *negatives* of the printed ones (row 12, ``g - c phi c theta F/m``, has the
+    physical sign).  ``horizontal_sign = +1`` integrates the equations as
+    printed (the paper reproduction; eqs 14-15 are designed for these signs);
+    ``-1`` is the physically consistent rigid body, which needs the matching
+    sign in the horizontal controller (CascadeController).
+
+Rotor speed:
+    Rows 4-6 carry gyroscopic terms ``Omega Jr`` and ``Omega_dot Jr`` of the net
+    rotor speed Omega.  The paper gives no rotor model (no thrust or drag
+    coefficient, no motor dynamics), so Omega is not defined by its data.  We
+    keep ``Omega = Omega_dot = 0``: with Jr = 90e-6 kg m^2 and the body rates of
+    the paper run (below 3 rad/s) the neglected torque ``Jr Omega q`` would be
+    under 0.03 N m even at a plausible 100 rad/s net rotor speed, against
+    control torques of several N m.  Jr is kept as a parameter so a rotor model
+    can be added later.
+"""
+
+import numpy as np
+
+HORIZONTAL_SIGN = {"as_printed": 1.0, "rigid_body": -1.0}
+
+
+def quadrotor_state_derivative(
+    x,
+    u,
+    f_N_external,
+    *,
+    mass,
+    Ixx,
+    Iyy,
+    Izz,
+    Jr,
+    gravity,
+    horizontal_sign: float,
+    Omega=0.0,
+    Omega_dot=0.0,
+):
+    """Returns xdot of Appendix 1 (eq 10), any scalar type.
+
+    Args:
+        x: the 12-state.
+        u: ``[F tau_x tau_y tau_z]``, N and N m.
+        f_N_external: an external force on the centre of mass (wind,
+            assumption 7), expressed in N, in newtons.  Not in the paper; it
+            enters rows 10-12 as ``f / m``.
+        mass, Ixx, Iyy, Izz, Jr, gravity: physical parameters (SI units).
+        horizontal_sign: +1 as printed, -1 rigid body (see the module doc).
+        Omega, Omega_dot: net rotor speed and its rate (kept 0, module doc).
+
+    Returns:
+        A length-12 numpy array of the scalar type of ``x``.
+    """
+    phi, theta, psi = x[0], x[1], x[2]
+    p, q, r = x[3], x[4], x[5]
+    F, tau_x, tau_y, tau_z = u[0], u[1], u[2], u[3]
+    s_phi, c_phi = np.sin(phi), np.cos(phi)
+    s_theta, c_theta = np.sin(theta), np.cos(theta)
+    s_psi, c_psi = np.sin(psi), np.cos(psi)
+    t_theta = s_theta / c_theta
+    # Appendix 1, rows 1-3: ZYX Euler-angle rates from body rates.
+    phi_dot = p + q * s_phi * t_theta + r * c_phi * t_theta
+    theta_dot = q * c_phi - r * s_phi
+    psi_dot = (q * s_phi + r * c_phi) / c_theta
+    # Appendix 1, rows 4-6: Euler's equations of a symmetric body (eq 9).
+    p_dot = ((Iyy - Izz) * q * r - q * Omega * Jr + tau_x) / Ixx
+    q_dot = ((Izz - Ixx) * p * r + p * Omega * Jr + tau_y) / Iyy
+    r_dot = ((Ixx - Iyy) * p * q - Omega_dot * Jr + tau_z) / Izz
+    # Appendix 1, rows 10-12 (rows 7-9 are the velocities).
+    a_x = horizontal_sign * (c_phi * s_theta * c_psi + s_phi * s_psi) * F / mass
+    a_y = horizontal_sign * (c_phi * s_theta * s_psi - s_phi * c_psi) * F / mass
+    a_z = gravity - c_phi * c_theta * F / mass
+    return np.array(
+        [
+            phi_dot,
+            theta_dot,
+            psi_dot,
+            p_dot,
+            q_dot,
+            r_dot,
+            x[9],
+            x[10],
+            x[11],
+            a_x + f_N_external[0] / mass,
+            a_y + f_N_external[1] / mass,
+            a_z + f_N_external[2] / mass,
+        ]
+    )

@@ -1,0 +1,263 @@
+"""Scenarios: typed dataclasses loaded from YAML with pydrake.common.yaml.
+
+The paper's section 4 ships as ``recovery_drake/scenarios/paper.yaml``; every
+default below is also the paper's value, so ``Scenario()`` is the paper
+scenario.  ``load_scenario`` rejects unknown keys (Drake's yaml_load_typed does
+that) and then ``validate_scenario`` checks every number, so a bad file is
+reported as one ``ScenarioError`` naming the file and the field.
+"""
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import List
+
+import numpy as np
+from pydrake.common.schema import Transform
+from pydrake.common.yaml import yaml_load_typed
+from pydrake.systems.analysis import SimulatorConfig
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be loaded or is not physically meaningful."""
+
+
+@dataclass
+class QuadrotorParameters:
+    """Section 4.1's quadrotor (m, l, I, Jr)."""
+
+    mass_kg: float = 1.64
+    arm_length_m: float = 0.4
+    Ixx_kg_m2: float = 0.044
+    Iyy_kg_m2: float = 0.044
+    Izz_kg_m2: float = 0.088
+    Jr_kg_m2: float = 90e-6
+
+
+@dataclass
+class QuadrotorInitialState:
+    """Section 4.1's initial state, in the carrier's NED frame N."""
+
+    euler_angles_rad: List[float] = field(default_factory=lambda: [0.5, 0.5, 0.0])
+    body_rates_rad_per_s: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    position_m: List[float] = field(default_factory=lambda: [2.657, 2.0, 3.0])
+    velocity_m_per_s: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+    def to_vector(self) -> np.ndarray:
+        """Returns the 12-state [phi theta psi p q r x y z xdot ydot zdot]."""
+        return np.concatenate(
+            [
+                self.euler_angles_rad,
+                self.body_rates_rad_per_s,
+                self.position_m,
+                self.velocity_m_per_s,
+            ]
+        )
+
+
+@dataclass
+class CascadeGains:
+    """Section 4.1's quadrotor gains: each row is [proportional, derivative]."""
+
+    K_z: List[float] = field(default_factory=lambda: [3.1623, 4.0404])
+    K_xy: List[float] = field(default_factory=lambda: [0.25, 0.4195])
+    K_tau_roll: List[float] = field(default_factory=lambda: [12.2474, 4.5911])
+    K_tau_pitch: List[float] = field(default_factory=lambda: [12.2474, 4.5911])
+    K_tau_yaw: List[float] = field(default_factory=lambda: [37.4166, 14.3731])
+    # The thrust guard of eq (13b): cos(phi) cos(theta) is floored at this
+    # value, and a run stops when the attitude passes it (see CascadeController).
+    min_cos_tilt: float = 0.1
+
+
+@dataclass
+class ArmGains:
+    """Section 4.1's K_arm, split into its diagonal Kp and Kd."""
+
+    kp: List[float] = field(default_factory=lambda: [20.0, 40.0, 20.0])
+    kd: List[float] = field(default_factory=lambda: [6.0, 15.0, 6.0])
+
+
+def _default_simulator_config() -> SimulatorConfig:
+    return SimulatorConfig(
+        integration_scheme="runge_kutta3",
+        max_step_size=0.01,
+        accuracy=1e-7,
+        use_error_control=True,
+        target_realtime_rate=0.0,
+        publish_every_time_step=False,
+    )
+
+
+@dataclass
+class Scenario:
+    """Everything one run needs.  Positions and velocities are in N (NED)."""
+
+    duration_s: float = 15.0
+    quadrotor: QuadrotorParameters = field(default_factory=QuadrotorParameters)
+    quadrotor_initial_state: QuadrotorInitialState = field(default_factory=QuadrotorInitialState)
+    rally_point_m: List[float] = field(default_factory=lambda: [0.5, 0.5, 0.5])
+    rally_velocity_m_per_s: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    cascade_gains: CascadeGains = field(default_factory=CascadeGains)
+    # "as_printed" (Appendix 1 and eqs 14-15 as printed) or "rigid_body"
+    # (physical horizontal signs; see quadrotor_dynamics).
+    horizontal_model: str = "as_printed"
+    # X_NA, the arm base pose in the carrier's NED frame (frames.py).
+    arm_mount: Transform = field(default_factory=Transform)
+    arm_initial_positions_rad: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    arm_initial_velocities_rad_per_s: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    arm_gains: ArmGains = field(default_factory=ArmGains)
+    # "positive" takes q3 >= 0, "negative" q3 <= 0 (ArmKinematics).
+    elbow_branch: str = "positive"
+    # "zero" (omega_d = 0 in eq 11) or "jacobian" (omega_d = J^-1 v_quad).
+    joint_velocity_reference: str = "zero"
+    # Assumption 8: captured when |p_T - p_quad| < capture_radius_m.
+    capture_radius_m: float = 0.05
+    # A constant external force on the quadrotor in N (wind); not in the paper.
+    wind_force_N: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Tolerance that defines quad_settle_time_s and tip_converged_time_s.
+    settle_tolerance_m: float = 0.01
+    # Sampling period of trajectory.csv.
+    log_period_s: float = 0.01
+    simulator_config: SimulatorConfig = field(default_factory=_default_simulator_config)
+
+
+PAPER_SCENARIO = "paper"
+_VECTOR3_FIELDS = (
+    "rally_point_m",
+    "rally_velocity_m_per_s",
+    "arm_initial_positions_rad",
+    "arm_initial_velocities_rad_per_s",
+    "wind_force_N",
+    "quadrotor_initial_state.euler_angles_rad",
+    "quadrotor_initial_state.body_rates_rad_per_s",
+    "quadrotor_initial_state.position_m",
+    "quadrotor_initial_state.velocity_m_per_s",
+    "arm_gains.kp",
+    "arm_gains.kd",
+)
+_VECTOR2_FIELDS = (
+    "cascade_gains.K_z",
+    "cascade_gains.K_xy",
+    "cascade_gains.K_tau_roll",
+    "cascade_gains.K_tau_pitch",
+    "cascade_gains.K_tau_yaw",
+)
+_POSITIVE_FIELDS = (
+    "duration_s",
+    "quadrotor.mass_kg",
+    "quadrotor.arm_length_m",
+    "quadrotor.Ixx_kg_m2",
+    "quadrotor.Iyy_kg_m2",
+    "quadrotor.Izz_kg_m2",
+    "capture_radius_m",
+    "settle_tolerance_m",
+    "log_period_s",
+    "simulator_config.max_step_size",
+    "simulator_config.accuracy",
+)
+_CHOICES = {
+    "horizontal_model": ("as_printed", "rigid_body"),
+    "elbow_branch": ("positive", "negative"),
+    "joint_velocity_reference": ("zero", "jacobian"),
+}
+
+
+def paper_scenario_path() -> Path:
+    """Returns the path of the shipped paper scenario YAML."""
+    return Path(str(resources.files("recovery_drake") / "scenarios" / "paper.yaml"))
+
+
+def load_scenario(source: str = PAPER_SCENARIO) -> Scenario:
+    """Loads and validates a scenario.
+
+    Args:
+        source: ``"paper"`` for the shipped paper scenario, or a YAML path.
+
+    Returns:
+        The validated Scenario.
+
+    Raises:
+        ScenarioError: the file is missing or malformed, has an unknown key, or
+            holds a value that fails validate_scenario.
+    """
+    path = paper_scenario_path() if source == PAPER_SCENARIO else Path(source)
+    if not path.is_file():
+        raise ScenarioError(f"{path}: scenario file not found")
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as error:
+        raise ScenarioError(f"{path}: cannot read scenario: {error}") from None
+    try:
+        scenario = yaml_load_typed(schema=Scenario, data=text)
+    except Exception as error:  # Drake raises RuntimeError; yaml.YAMLError too.
+        message = " ".join(str(error).split())
+        raise ScenarioError(f"{path}: {message}") from None
+    validate_scenario(scenario, where=str(path))
+    return scenario
+
+
+def _get(scenario: Scenario, dotted: str):
+    value = scenario
+    for name in dotted.split("."):
+        value = getattr(value, name)
+    return value
+
+
+def _all_numbers(value, prefix: str):
+    """Yields (dotted name, number) for every number inside a dataclass."""
+    if dataclasses.is_dataclass(value):
+        for f in dataclasses.fields(value):
+            yield from _all_numbers(getattr(value, f.name), f"{prefix}{f.name}.")
+    elif isinstance(value, (list, tuple)):
+        for i, item in enumerate(value):
+            yield from _all_numbers(item, f"{prefix[:-1]}[{i}].")
+    elif isinstance(value, (int, float)) and not isinstance(value, bool):
+        yield prefix[:-1], float(value)
+
+
+def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
+    """Checks that a scenario is physically meaningful.
+
+    Raises:
+        ScenarioError: naming ``where`` and the offending field.
+    """
+    from recovery_drake.arm_kinematics import ArmKinematics
+
+    for name, number in _all_numbers(scenario, ""):
+        if not math.isfinite(number):
+            raise ScenarioError(f"{where}: {name} must be a finite number, got {number}")
+    try:
+        X_NA = scenario.arm_mount.GetDeterministicValue()
+    except Exception as error:
+        raise ScenarioError(f"{where}: arm_mount: {error}") from None
+    if not np.all(np.isfinite(X_NA.GetAsMatrix4())):
+        raise ScenarioError(f"{where}: arm_mount must hold finite numbers")
+    for name in _VECTOR3_FIELDS:
+        if len(_get(scenario, name)) != 3:
+            raise ScenarioError(f"{where}: {name} must have 3 numbers")
+    for name in _VECTOR2_FIELDS:
+        if len(_get(scenario, name)) != 2:
+            raise ScenarioError(f"{where}: {name} must have 2 numbers [P, D]")
+    for name in _POSITIVE_FIELDS:
+        value = _get(scenario, name)
+        if not value > 0:
+            raise ScenarioError(f"{where}: {name} must be positive, got {value}")
+    if scenario.quadrotor.Jr_kg_m2 < 0:
+        raise ScenarioError(f"{where}: quadrotor.Jr_kg_m2 must be non-negative")
+    if not 0 < scenario.cascade_gains.min_cos_tilt < 1:
+        raise ScenarioError(f"{where}: cascade_gains.min_cos_tilt must be in (0, 1)")
+    for name, choices in _CHOICES.items():
+        value = getattr(scenario, name)
+        if value not in choices:
+            raise ScenarioError(f"{where}: {name} must be one of {list(choices)}, got {value!r}")
+    if scenario.log_period_s > scenario.duration_s:
+        raise ScenarioError(f"{where}: log_period_s must not exceed duration_s")
+    kinematics = ArmKinematics()
+    distance = kinematics.distance_from_shoulder(X_NA, scenario.rally_point_m)
+    if distance > kinematics.reach:
+        raise ScenarioError(
+            f"{where}: rally_point_m {list(scenario.rally_point_m)} is out of the arm's "
+            f"reach: {distance:.3f} m from the shoulder, reach {kinematics.reach:.3f} m"
+        )

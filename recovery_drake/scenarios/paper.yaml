@@ -1,0 +1,48 @@
+# The simulation of Jiang et al. 2019, section 4.1.  Positions and velocities
+# are in the carrier's NED frame N (recovery_drake/frames.py).
+duration_s: 15.0
+quadrotor:
+  mass_kg: 1.64
+  arm_length_m: 0.4
+  Ixx_kg_m2: 0.044
+  Iyy_kg_m2: 0.044
+  Izz_kg_m2: 0.088
+  Jr_kg_m2: 9.0e-5
+quadrotor_initial_state:
+  euler_angles_rad: [0.5, 0.5, 0.0]
+  body_rates_rad_per_s: [0.0, 0.0, 0.0]
+  position_m: [2.657, 2.0, 3.0]
+  velocity_m_per_s: [0.0, 0.0, 0.0]
+rally_point_m: [0.5, 0.5, 0.5]
+rally_velocity_m_per_s: [0.0, 0.0, 0.0]
+cascade_gains:
+  K_z: [3.1623, 4.0404]
+  K_xy: [0.25, 0.4195]
+  K_tau_roll: [12.2474, 4.5911]
+  K_tau_pitch: [12.2474, 4.5911]
+  K_tau_yaw: [37.4166, 14.3731]
+  min_cos_tilt: 0.1
+# Appendix 1 and eqs 14-15 as printed.  "rigid_body" selects the physical signs.
+horizontal_model: as_printed
+# X_NA: the arm hangs beneath the carrier, its base frame on N (link 1 down).
+arm_mount:
+  translation: [0.0, 0.0, 0.0]
+  rotation: !Rpy { deg: [0.0, 0.0, 0.0] }
+arm_initial_positions_rad: [0.0, 0.0, 0.0]
+arm_initial_velocities_rad_per_s: [0.0, 0.0, 0.0]
+arm_gains:
+  kp: [20.0, 40.0, 20.0]
+  kd: [6.0, 15.0, 6.0]
+elbow_branch: positive
+joint_velocity_reference: zero
+capture_radius_m: 0.05
+wind_force_N: [0.0, 0.0, 0.0]
+settle_tolerance_m: 0.01
+log_period_s: 0.01
+simulator_config:
+  integration_scheme: runge_kutta3
+  max_step_size: 0.01
+  accuracy: 1.0e-7
+  use_error_control: true
+  target_realtime_rate: 0.0
+  publish_every_time_step: false

@@ -1,0 +1,198 @@
+"""Simulating a scenario: the logged diagram, the run, and its summary."""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
+from pydrake.systems.primitives import LogVectorOutput
+
+from recovery_drake.recovery_diagram import MakeRecoveryDiagram, SetInitialConditions
+from recovery_drake.scenario import Scenario
+
+SIMULATION_DIAGRAM_NAME = "recovery_simulation"
+# Recovery-diagram outputs that a run logs, with their trajectory.csv columns.
+LOGGED_OUTPUTS = {
+    "quadrotor_state": (
+        "phi", "theta", "psi", "p", "q", "r", "x", "y", "z", "vx", "vy", "vz",
+    ),
+    "arm_state": ("q1", "q2", "q3", "w1", "w2", "w3"),
+    "tip_position": ("tip_x", "tip_y", "tip_z"),
+    "joint_torque": ("tau1", "tau2", "tau3"),
+}  # fmt: skip
+TRAJECTORY_COLUMNS = ("t",) + tuple(c for cols in LOGGED_OUTPUTS.values() for c in cols)
+
+
+class SimulationDiverged(RuntimeError):
+    """The state left the model's domain (NaN, or tilted past the thrust guard)."""
+
+
+@dataclass
+class RunResult:
+    """One simulated run, sampled every scenario.log_period_s."""
+
+    scenario: Scenario
+    times: np.ndarray  # (N,)
+    quadrotor_state: np.ndarray  # (N, 12), in N
+    arm_state: np.ndarray  # (N, 6)
+    tip_position: np.ndarray  # (N, 3), p_NT
+    joint_torque: np.ndarray  # (N, 3), after saturation
+    scope_entry_time_s: float  # NaN if the quadrotor never entered the reach
+    capture_time_s: float  # NaN if never captured
+    diagram: Diagram
+
+    def trajectory_table(self) -> np.ndarray:
+        """Returns the (N, 25) table of TRAJECTORY_COLUMNS."""
+        return np.column_stack(
+            [
+                self.times,
+                self.quadrotor_state,
+                self.arm_state,
+                self.tip_position,
+                self.joint_torque,
+            ]
+        )
+
+
+def MakeSimulationDiagram(scenario: Scenario, *, recovery_diagram: Diagram = None):
+    """The recovery diagram with a logger on each of LOGGED_OUTPUTS.
+
+    Loggers are double-only, so they live in this outer diagram and the inner
+    ``recovery_system`` stays convertible.
+
+    Returns:
+        (diagram named ``recovery_simulation``, {output name: VectorLogSink}).
+    """
+    builder = DiagramBuilder()
+    recovery = builder.AddNamedSystem(
+        "recovery_system",
+        recovery_diagram if recovery_diagram is not None else MakeRecoveryDiagram(scenario),
+    )
+    loggers = {}
+    for name in LOGGED_OUTPUTS:
+        logger = LogVectorOutput(
+            recovery.GetOutputPort(name), builder, publish_period=scenario.log_period_s
+        )
+        logger.set_name(f"{name}_logger")
+        loggers[name] = logger
+    diagram = builder.Build()
+    diagram.set_name(SIMULATION_DIAGRAM_NAME)
+    return diagram, loggers
+
+
+def _divergence_monitor(diagram: Diagram, scenario: Scenario):
+    recovery = diagram.GetSubsystemByName("recovery_system")
+    quadrotor = recovery.GetSubsystemByName("quadrotor")
+    plant = recovery.GetSubsystemByName("arm_plant")
+    min_cos_tilt = scenario.cascade_gains.min_cos_tilt
+
+    def monitor(root_context):
+        x = quadrotor.GetMyContextFromRoot(root_context).get_continuous_state_vector()
+        x = x.CopyToVector()
+        arm = plant.GetPositionsAndVelocities(plant.GetMyContextFromRoot(root_context))
+        time = root_context.get_time()
+        for name, value in zip(LOGGED_OUTPUTS["quadrotor_state"], x, strict=True):
+            if not math.isfinite(value):
+                return EventStatus.Failed(
+                    quadrotor, f"quadrotor {name} = {value} at t = {time:.4f} s"
+                )
+        for name, value in zip(LOGGED_OUTPUTS["arm_state"], arm, strict=True):
+            if not math.isfinite(value):
+                return EventStatus.Failed(plant, f"arm {name} = {value} at t = {time:.4f} s")
+        cos_tilt = math.cos(x[0]) * math.cos(x[1])
+        if cos_tilt < min_cos_tilt:
+            return EventStatus.Failed(
+                quadrotor,
+                f"quadrotor tilted past the thrust guard at t = {time:.4f} s: "
+                f"cos(phi) cos(theta) = {cos_tilt:.3f} < min_cos_tilt = {min_cos_tilt}",
+            )
+        return EventStatus.Succeeded()
+
+    return monitor
+
+
+def run_scenario(scenario: Scenario, duration_s: float = None) -> RunResult:
+    """Simulates a scenario with its SimulatorConfig and logs it.
+
+    Args:
+        scenario: a validated Scenario.
+        duration_s: overrides scenario.duration_s.
+
+    Raises:
+        SimulationDiverged: naming the time and the quantity.
+    """
+    duration = scenario.duration_s if duration_s is None else float(duration_s)
+    diagram, loggers = MakeSimulationDiagram(scenario)
+    recovery = diagram.GetSubsystemByName("recovery_system")
+    simulator = Simulator(diagram)
+    ApplySimulatorConfig(scenario.simulator_config, simulator)
+    context = simulator.get_mutable_context()
+    # Witness functions isolate their event times to the context's accuracy.
+    context.SetAccuracy(scenario.simulator_config.accuracy)
+    SetInitialConditions(recovery, recovery.GetMyMutableContextFromRoot(context), scenario)
+    simulator.set_monitor(_divergence_monitor(diagram, scenario))
+    try:
+        simulator.Initialize()
+        simulator.AdvanceTo(duration)
+    except RuntimeError as error:
+        message = str(error)
+        if "failed" in message or "Failed" in message:
+            raise SimulationDiverged(message.splitlines()[-1].strip()) from None
+        raise
+    logs = {name: logger.FindLog(context) for name, logger in loggers.items()}
+    planner = recovery.GetSubsystemByName("ik_planner")
+    monitor = recovery.GetSubsystemByName("capture_monitor")
+    _, entry_time = planner.engagement(planner.GetMyContextFromRoot(context))
+    _, capture_time = monitor.capture(monitor.GetMyContextFromRoot(context))
+    times = logs["quadrotor_state"].sample_times()
+    return RunResult(
+        scenario=scenario,
+        times=times,
+        quadrotor_state=logs["quadrotor_state"].data().T,
+        arm_state=logs["arm_state"].data().T,
+        tip_position=logs["tip_position"].data().T,
+        joint_torque=logs["joint_torque"].data().T,
+        scope_entry_time_s=float(entry_time),
+        capture_time_s=float(capture_time),
+        diagram=diagram,
+    )
+
+
+def settle_time(times: np.ndarray, error: np.ndarray, tolerance: float) -> float:
+    """First sample time after which ``error`` stays below ``tolerance``.
+
+    Returns NaN if the error is above the tolerance at the last sample.
+    """
+    outside = np.flatnonzero(error >= tolerance)
+    if outside.size == 0:
+        return float(times[0])
+    if outside[-1] == len(times) - 1:
+        return math.nan
+    return float(times[outside[-1] + 1])
+
+
+def summarize(result: RunResult) -> dict:
+    """The run's key figures (each defined in the README)."""
+    scenario = result.scenario
+    position = result.quadrotor_state[:, 6:9]
+    quad_error = np.linalg.norm(position - np.array(scenario.rally_point_m), axis=1)
+    tip_error = np.linalg.norm(result.tip_position - position, axis=1)
+    tolerance = scenario.settle_tolerance_m
+
+    def number(value):
+        return None if not math.isfinite(value) else round(float(value), 6)
+
+    return {
+        "scope_entry_time_s": number(result.scope_entry_time_s),
+        "capture_time_s": number(result.capture_time_s),
+        "quad_settle_time_s": number(settle_time(result.times, quad_error, tolerance)),
+        "tip_converged_time_s": number(settle_time(result.times, tip_error, tolerance)),
+        "final_tip_error_m": number(tip_error[-1]),
+        "final_quad_error_m": number(quad_error[-1]),
+        "max_abs_joint_torque_Nm": [number(v) for v in np.max(np.abs(result.joint_torque), axis=0)],
+        "settle_tolerance_m": tolerance,
+        "capture_radius_m": scenario.capture_radius_m,
+        "duration_s": number(result.times[-1]),
+        "horizontal_model": scenario.horizontal_model,
+    }
