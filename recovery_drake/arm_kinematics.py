@@ -22,11 +22,16 @@ forward kinematics; the test suite checks FK(IK(p)) = p):
    link 2's frame is ``atan2(l3 sin q3, l2 + l3 cos q3)``.
 3. ``q1 = atan2(y, x)`` is undefined above the base axis (x = y = 0); there we
    keep a caller-given q1 (the arm's current one).
+   Both typos vanish where ``c = 0`` (q3 = +-90 deg): there
+   ``pi - acos(0) = acos(0)`` and ``atan2(0.5, 0.5)`` is symmetric in its
+   arguments.  The paper's rally point (0.5, 0.5, 0.5) is such a point, so the
+   printed formula is exact at the end of the paper run and wrong elsewhere.
 4. A target beyond the reach ``l2 + l3`` is mapped to the nearest reachable
    point, on the sphere about the shoulder S along the line to the target.
 """
 
 import numpy as np
+import pydrake.math as drake_math
 
 from recovery_drake import frames
 from recovery_drake.scalar_math import clip, select
@@ -56,17 +61,17 @@ class ArmKinematics:
 
     def forward(self, q):
         """Returns p_AT, the tip position in A (eqs 1-4)."""
-        c1, s1 = np.cos(q[0]), np.sin(q[0])
-        r = self.l2 * np.cos(q[1]) + self.l3 * np.cos(q[1] + q[2])
-        h = self.l2 * np.sin(q[1]) + self.l3 * np.sin(q[1] + q[2])
+        c1, s1 = drake_math.cos(q[0]), drake_math.sin(q[0])
+        r = self.l2 * drake_math.cos(q[1]) + self.l3 * drake_math.cos(q[1] + q[2])
+        h = self.l2 * drake_math.sin(q[1]) + self.l3 * drake_math.sin(q[1] + q[2])
         return np.array([c1 * r, s1 * r, self.l1 + h])
 
     def jacobian(self, q):
         """Returns J = d p_AT / d q, 3 x 3."""
-        c1, s1 = np.cos(q[0]), np.sin(q[0])
-        c23, s23 = np.cos(q[1] + q[2]), np.sin(q[1] + q[2])
-        r = self.l2 * np.cos(q[1]) + self.l3 * c23
-        h = self.l2 * np.sin(q[1]) + self.l3 * s23
+        c1, s1 = drake_math.cos(q[0]), drake_math.sin(q[0])
+        c23, s23 = drake_math.cos(q[1] + q[2]), drake_math.sin(q[1] + q[2])
+        r = self.l2 * drake_math.cos(q[1]) + self.l3 * c23
+        h = self.l2 * drake_math.sin(q[1]) + self.l3 * s23
         return np.array(
             [
                 [-s1 * r, -c1 * h, -c1 * self.l3 * s23],
@@ -83,7 +88,7 @@ class ArmKinematics:
     def nearest_reachable(self, p_AQ):
         """Maps a target to the nearest point of the reachable ball (correction 4)."""
         offset = np.asarray(p_AQ) - self.p_AS()
-        distance = np.sqrt(offset.dot(offset))
+        distance = drake_math.sqrt(offset.dot(offset))
         scale = select(distance > self.reach, self.reach / distance, 1.0 + 0.0 * distance)
         return self.p_AS() + offset * scale
 
@@ -99,12 +104,14 @@ class ArmKinematics:
             q, length 3.
         """
         x, y, z = p_AQ[0], p_AQ[1], p_AQ[2]
-        rho = np.sqrt(x * x + y * y)
-        q1 = select(rho > _AXIS_TOLERANCE_M, np.arctan2(y, x), q1_on_axis)
+        rho = drake_math.sqrt(x * x + y * y)
+        q1 = select(rho > _AXIS_TOLERANCE_M, drake_math.atan2(y, x), q1_on_axis)
         dz = z - self.l1
         cos_q3 = (rho * rho + dz * dz - self.l2**2 - self.l3**2) / (2 * self.l2 * self.l3)
-        q3 = elbow_sign * np.arccos(clip(cos_q3, -1.0, 1.0))
-        q2 = np.arctan2(dz, rho) - np.arctan2(self.l3 * np.sin(q3), self.l2 + self.l3 * np.cos(q3))
+        q3 = elbow_sign * drake_math.acos(clip(cos_q3, -1.0, 1.0))
+        q2 = drake_math.atan2(dz, rho) - drake_math.atan2(
+            self.l3 * drake_math.sin(q3), self.l2 + self.l3 * drake_math.cos(q3)
+        )
         return np.array([q1, q2, q3])
 
     def joint_velocities(self, q, v_AQ):

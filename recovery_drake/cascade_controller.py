@@ -1,6 +1,7 @@
 """The quadrotor's cascade controller, eqs (13)-(15)."""
 
 import numpy as np
+import pydrake.math as drake_math
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
@@ -45,7 +46,7 @@ def cascade_control_law(x, x_desired, gains: CascadeGains, mass, horizontal_sign
     # eq (13a)
     u_z = k_z * (x_desired[2] - position[2]) + k_zd * (x_desired[5] - velocity[2])
     # eq (13b), guarded.
-    cos_tilt = clip(np.cos(phi) * np.cos(theta), gains.min_cos_tilt, 1.0)
+    cos_tilt = clip(drake_math.cos(phi) * drake_math.cos(theta), gains.min_cos_tilt, 1.0)
     thrust = clip(mass * (g - u_z) / cos_tilt, 0.0, np.inf)
     # eq (14a).  With the rigid-body model the horizontal accelerations carry
     # the opposite sign (quadrotor_dynamics), so the commanded
@@ -57,9 +58,11 @@ def cascade_control_law(x, x_desired, gains: CascadeGains, mass, horizontal_sign
         k_xy * (x_desired[1] - position[1]) + k_xyd * (x_desired[4] - velocity[1])
     )
     # eqs (15a), (15b): the attitude that realises eqs (14b), (14c).
-    s_psi, c_psi = np.sin(psi), np.cos(psi)
-    phi_d = np.arcsin(clip(s_psi * u_xd - c_psi * u_yd, -1.0, 1.0))
-    theta_d = np.arcsin(clip((c_psi * u_xd + s_psi * u_yd) / np.cos(phi_d), -1.0, 1.0))
+    s_psi, c_psi = drake_math.sin(psi), drake_math.cos(psi)
+    phi_d = drake_math.asin(clip(s_psi * u_xd - c_psi * u_yd, -1.0, 1.0))
+    theta_d = drake_math.asin(
+        clip((c_psi * u_xd + s_psi * u_yd) / drake_math.cos(phi_d), -1.0, 1.0)
+    )
     psi_d = 0.0
     # eq (15c): PD on each Euler angle with the body rates as its derivative
     # and zero desired rates (the paper leaves xdot_ad unspecified; at hover the

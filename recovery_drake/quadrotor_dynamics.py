@@ -32,6 +32,7 @@ Rotor speed:
 """
 
 import numpy as np
+import pydrake.math as drake_math
 
 HORIZONTAL_SIGN = {"as_printed": 1.0, "rigid_body": -1.0}
 
@@ -69,9 +70,9 @@ def quadrotor_state_derivative(
     phi, theta, psi = x[0], x[1], x[2]
     p, q, r = x[3], x[4], x[5]
     F, tau_x, tau_y, tau_z = u[0], u[1], u[2], u[3]
-    s_phi, c_phi = np.sin(phi), np.cos(phi)
-    s_theta, c_theta = np.sin(theta), np.cos(theta)
-    s_psi, c_psi = np.sin(psi), np.cos(psi)
+    s_phi, c_phi = drake_math.sin(phi), drake_math.cos(phi)
+    s_theta, c_theta = drake_math.sin(theta), drake_math.cos(theta)
+    s_psi, c_psi = drake_math.sin(psi), drake_math.cos(psi)
     t_theta = s_theta / c_theta
     # Appendix 1, rows 1-3: ZYX Euler-angle rates from body rates.
     phi_dot = p + q * s_phi * t_theta + r * c_phi * t_theta

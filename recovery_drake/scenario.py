@@ -83,7 +83,7 @@ def _default_simulator_config() -> SimulatorConfig:
     return SimulatorConfig(
         integration_scheme="runge_kutta3",
         max_step_size=0.01,
-        accuracy=1e-7,
+        accuracy=1e-5,
         use_error_control=True,
         target_realtime_rate=0.0,
         publish_every_time_step=False,

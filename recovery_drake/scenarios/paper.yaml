@@ -42,7 +42,7 @@ log_period_s: 0.01
 simulator_config:
   integration_scheme: runge_kutta3
   max_step_size: 0.01
-  accuracy: 1.0e-7
+  accuracy: 1.0e-5
   use_error_control: true
   target_realtime_rate: 0.0
   publish_every_time_step: false
