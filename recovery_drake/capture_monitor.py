@@ -103,7 +103,7 @@ def CaptureMonitor_(T):
 
         def capture(self, context):
             """Returns (captured, capture_time_s) from a context of this system."""
-            values = context.get_discrete_state(self._capture_index).value()
+            values = context.get_discrete_state(self._capture_index).CopyToVector()
             return bool(values[CAPTURED_INDEX] > 0.5), values[CAPTURE_TIME_INDEX]
 
         def DoGetWitnessFunctions(self, context):
@@ -125,7 +125,7 @@ def CaptureMonitor_(T):
 
         def _distance_outside_capture(self, context):
             distance = self._distance(context)
-            captured = context.get_discrete_state(self._capture_index).value()[CAPTURED_INDEX]
+            captured = context.get_discrete_state(self._capture_index).GetAtIndex(CAPTURED_INDEX)
             # After the capture the witness stays positive and never fires again.
             return select(captured > 0.5, 1.0 + 0.0 * distance, distance - self._capture_radius)
 

@@ -113,7 +113,7 @@ def IkPlanner_(T):
 
         def engagement(self, context):
             """Returns (engaged, scope_entry_time_s) from a context of this system."""
-            values = context.get_discrete_state(self._engagement_index).value()
+            values = context.get_discrete_state(self._engagement_index).CopyToVector()
             return bool(values[ENGAGED_INDEX] > 0.5), values[SCOPE_ENTRY_TIME_INDEX]
 
         def DoGetWitnessFunctions(self, context):
@@ -126,7 +126,7 @@ def IkPlanner_(T):
         def _distance_outside_reach(self, context):
             offset = self._p_A_quadrotor(context) - self._kinematics.p_AS()
             distance = np.sqrt(offset.dot(offset))
-            engaged = context.get_discrete_state(self._engagement_index).value()[ENGAGED_INDEX]
+            engaged = context.get_discrete_state(self._engagement_index).GetAtIndex(ENGAGED_INDEX)
             # Once engaged the witness stays positive, so it never fires again.
             return select(engaged > 0.5, 1.0 + 0.0 * distance, distance - self._kinematics.reach)
 
@@ -143,9 +143,9 @@ def IkPlanner_(T):
             return EventStatus.Succeeded()
 
         def _calc_desired_state(self, context, output):
-            engaged_value = context.get_discrete_state(self._engagement_index).value()[
+            engaged_value = context.get_discrete_state(self._engagement_index).GetAtIndex(
                 ENGAGED_INDEX
-            ]
+            )
             kinematics = self._kinematics
             target = kinematics.nearest_reachable(self._p_A_quadrotor(context))
             q1_now = self._arm_state_port.Eval(context)[0]

@@ -22,5 +22,9 @@ def select(condition, if_true, if_false):
     ``condition`` is a bool (float/AutoDiffXd) or a symbolic Formula.
     """
     if isinstance(condition, Formula):
-        return if_then_else(condition, Expression(if_true), Expression(if_false))
+        return if_then_else(condition, _as_expression(if_true), _as_expression(if_false))
     return if_true if condition else if_false
+
+
+def _as_expression(value) -> Expression:
+    return value if isinstance(value, Expression) else Expression(value)

@@ -81,35 +81,46 @@ def MakeSimulationDiagram(scenario: Scenario, *, recovery_diagram: Diagram = Non
     return diagram, loggers
 
 
-def _divergence_monitor(diagram: Diagram, scenario: Scenario):
-    recovery = diagram.GetSubsystemByName("recovery_system")
-    quadrotor = recovery.GetSubsystemByName("quadrotor")
-    plant = recovery.GetSubsystemByName("arm_plant")
-    min_cos_tilt = scenario.cascade_gains.min_cos_tilt
+class _DivergenceMonitor:
+    """A Simulator monitor that stops a run whose state left the model's domain.
 
-    def monitor(root_context):
-        x = quadrotor.GetMyContextFromRoot(root_context).get_continuous_state_vector()
+    It fails on a non-finite quadrotor or arm state, and when the attitude
+    passes the thrust guard of eq (13b) (cos(phi) cos(theta) < min_cos_tilt).
+    The reason is kept in ``failure`` for the caller's error message.
+    """
+
+    def __init__(self, diagram: Diagram, scenario: Scenario):
+        recovery = diagram.GetSubsystemByName("recovery_system")
+        self._diagram = diagram
+        self._quadrotor = recovery.GetSubsystemByName("quadrotor")
+        self._plant = recovery.GetSubsystemByName("arm_plant")
+        self._min_cos_tilt = scenario.cascade_gains.min_cos_tilt
+        self.failure = None
+
+    def _fail(self, message: str):
+        self.failure = message
+        # The status names the root diagram: naming a Python leaf system here
+        # crashes pydrake 1.51 when the Simulator formats its message.
+        return EventStatus.Failed(self._diagram, message)
+
+    def __call__(self, root_context):
+        x = self._quadrotor.GetMyContextFromRoot(root_context).get_continuous_state_vector()
         x = x.CopyToVector()
-        arm = plant.GetPositionsAndVelocities(plant.GetMyContextFromRoot(root_context))
+        arm = self._plant.GetPositionsAndVelocities(self._plant.GetMyContextFromRoot(root_context))
         time = root_context.get_time()
         for name, value in zip(LOGGED_OUTPUTS["quadrotor_state"], x, strict=True):
             if not math.isfinite(value):
-                return EventStatus.Failed(
-                    quadrotor, f"quadrotor {name} = {value} at t = {time:.4f} s"
-                )
+                return self._fail(f"quadrotor {name} = {value} at t = {time:.4f} s")
         for name, value in zip(LOGGED_OUTPUTS["arm_state"], arm, strict=True):
             if not math.isfinite(value):
-                return EventStatus.Failed(plant, f"arm {name} = {value} at t = {time:.4f} s")
+                return self._fail(f"arm {name} = {value} at t = {time:.4f} s")
         cos_tilt = math.cos(x[0]) * math.cos(x[1])
-        if cos_tilt < min_cos_tilt:
-            return EventStatus.Failed(
-                quadrotor,
+        if cos_tilt < self._min_cos_tilt:
+            return self._fail(
                 f"quadrotor tilted past the thrust guard at t = {time:.4f} s: "
-                f"cos(phi) cos(theta) = {cos_tilt:.3f} < min_cos_tilt = {min_cos_tilt}",
+                f"cos(phi) cos(theta) = {cos_tilt:.4f} < min_cos_tilt = {self._min_cos_tilt}"
             )
         return EventStatus.Succeeded()
-
-    return monitor
 
 
 def run_scenario(scenario: Scenario, duration_s: float = None) -> RunResult:
@@ -131,15 +142,19 @@ def run_scenario(scenario: Scenario, duration_s: float = None) -> RunResult:
     # Witness functions isolate their event times to the context's accuracy.
     context.SetAccuracy(scenario.simulator_config.accuracy)
     SetInitialConditions(recovery, recovery.GetMyMutableContextFromRoot(context), scenario)
-    simulator.set_monitor(_divergence_monitor(diagram, scenario))
+    monitor = _DivergenceMonitor(diagram, scenario)
+    simulator.set_monitor(monitor)
     try:
         simulator.Initialize()
         simulator.AdvanceTo(duration)
     except RuntimeError as error:
-        message = str(error)
-        if "failed" in message or "Failed" in message:
-            raise SimulationDiverged(message.splitlines()[-1].strip()) from None
-        raise
+        if monitor.failure is not None:
+            raise SimulationDiverged(monitor.failure) from None
+        # Drake's own failures (e.g. the integrator's step size underflowing).
+        first_line = str(error).strip().splitlines()[0]
+        raise SimulationDiverged(
+            f"simulation failed at t = {context.get_time():.4f} s: {first_line}"
+        ) from None
     logs = {name: logger.FindLog(context) for name, logger in loggers.items()}
     planner = recovery.GetSubsystemByName("ik_planner")
     monitor = recovery.GetSubsystemByName("capture_monitor")

@@ -1,0 +1,209 @@
+"""The recovery-drake command line: the end-to-end run and every bad input."""
+
+import csv
+import json
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from recovery_drake.cli import main
+from recovery_drake.scenario import ScenarioError, load_scenario, paper_scenario_path
+from recovery_drake.simulation import TRAJECTORY_COLUMNS
+
+EXPECTED_COLUMNS = (
+    "t phi theta psi p q r x y z vx vy vz q1 q2 q3 w1 w2 w3 tip_x tip_y tip_z tau1 tau2 tau3"
+).split()
+SUMMARY_KEYS = {
+    "scope_entry_time_s",
+    "capture_time_s",
+    "quad_settle_time_s",
+    "tip_converged_time_s",
+    "final_tip_error_m",
+    "max_abs_joint_torque_Nm",
+}
+
+
+def _run(*args):
+    """Runs the installed console script; returns (exit code, stdout, stderr)."""
+    command = shutil.which("recovery-drake") or sys.executable
+    prefix = [] if command.endswith("recovery-drake") else ["-m", "recovery_drake"]
+    completed = subprocess.run([command, *prefix, *args], capture_output=True, text=True)
+    return completed.returncode, completed.stdout, completed.stderr
+
+
+def test_columns_are_the_documented_ones():
+    assert list(TRAJECTORY_COLUMNS) == EXPECTED_COLUMNS
+
+
+@pytest.fixture(scope="module")
+def simulated(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper")
+    code, stdout, stderr = _run("simulate", "--scenario", "paper", "--output", str(out))
+    assert code == 0, stderr
+    return out, stdout
+
+
+def test_simulate_writes_every_output(simulated):
+    out, stdout = simulated
+    names = {p.name for p in out.iterdir()}
+    assert {"trajectory.csv", "summary.json", "fig4_positions.png", "fig5_angles.png"} <= names
+    assert "diagram.dot" in names
+    if shutil.which("dot"):
+        assert (out / "diagram.svg").read_text().lstrip().startswith("<?xml")
+    assert not any(name.startswith(".staging") for name in names)
+    assert "scope entry" in stdout and "results written to" in stdout
+
+
+def test_trajectory_csv(simulated):
+    out, _ = simulated
+    with open(out / "trajectory.csv") as file:
+        header = next(csv.reader(file))
+    assert header == EXPECTED_COLUMNS
+    table = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)
+    assert table.shape == (1501, 25)
+    np.testing.assert_allclose(np.diff(table[:, 0]), 0.01, atol=1e-9)
+    np.testing.assert_allclose(table[0, 7:10], [2.657, 2.0, 3.0])
+    np.testing.assert_allclose(table[-1, 19:22], table[-1, 7:10], atol=1e-3)
+
+
+def test_summary_json(simulated):
+    out, _ = simulated
+    summary = json.loads((out / "summary.json").read_text())
+    assert SUMMARY_KEYS <= set(summary)
+    assert 3.0 <= summary["scope_entry_time_s"] <= 3.5
+    assert summary["scope_entry_time_s"] < summary["capture_time_s"] < 15
+    assert len(summary["max_abs_joint_torque_Nm"]) == 3
+
+
+def test_figures_are_real_pictures(simulated):
+    out, _ = simulated
+    for name in ("fig4_positions.png", "fig5_angles.png"):
+        data = (out / name).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20_000
+
+
+def test_duration_option(tmp_path):
+    assert main(["simulate", "--output", str(tmp_path), "--duration", "0.5"]) == 0
+    table = np.loadtxt(tmp_path / "trajectory.csv", delimiter=",", skiprows=1)
+    assert table[-1, 0] == pytest.approx(0.5)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["scope_entry_time_s"] is None
+
+
+def test_help_explains_every_option():
+    code, stdout, _ = _run("simulate", "--help")
+    assert code == 0
+    for option in ("--scenario", "--output", "--duration"):
+        assert option in stdout
+
+
+# ---- bad input -------------------------------------------------------------
+
+
+def _paper_text():
+    return paper_scenario_path().read_text()
+
+
+BAD_SCENARIOS = {
+    "unknown_key": (_paper_text() + "colour: red\n", "colour"),
+    "malformed": ("duration_s: [1, 2\n", "scenario"),
+    "nan": (_paper_text().replace("mass_kg: 1.64", "mass_kg: .nan"), "quadrotor.mass_kg"),
+    "infinite": (_paper_text().replace("duration_s: 15.0", "duration_s: .inf"), "duration_s"),
+    "negative_mass": (_paper_text().replace("mass_kg: 1.64", "mass_kg: -1.0"), "mass_kg"),
+    "zero_length": (_paper_text().replace("arm_length_m: 0.4", "arm_length_m: 0.0"), "arm_length"),
+    "zero_inertia": (_paper_text().replace("Izz_kg_m2: 0.088", "Izz_kg_m2: 0"), "Izz"),
+    "capture_radius": (
+        _paper_text().replace("capture_radius_m: 0.05", "capture_radius_m: 0.0"),
+        "capture_radius_m",
+    ),
+    "out_of_reach": (
+        _paper_text().replace("rally_point_m: [0.5, 0.5, 0.5]", "rally_point_m: [3.0, 0, 0.5]"),
+        "reach",
+    ),
+    "wrong_length": (
+        _paper_text().replace("rally_point_m: [0.5, 0.5, 0.5]", "rally_point_m: [0.5, 0.5]"),
+        "rally_point_m",
+    ),
+    "bad_choice": (
+        _paper_text().replace("elbow_branch: positive", "elbow_branch: sideways"),
+        "elbow_branch",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_SCENARIOS))
+def test_bad_scenario_is_one_line_exit_2(case, tmp_path):
+    text, expected = BAD_SCENARIOS[case]
+    path = tmp_path / f"{case}.yaml"
+    path.write_text(text)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "keep.txt").write_text("untouched")
+    code, stdout, stderr = _run("simulate", "--scenario", str(path), "--output", str(out))
+    assert code == 2
+    assert "Traceback" not in stderr
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1, stderr
+    assert lines[0].startswith("recovery-drake: error:") and expected in lines[0]
+    assert str(path) in lines[0] or case == "malformed"
+    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+
+
+def test_missing_scenario_file(tmp_path):
+    code, _, stderr = _run("simulate", "--scenario", str(tmp_path / "nope.yaml"))
+    assert code == 2 and "not found" in stderr and len(stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("value", ["-1", "0", "nan", "abc"])
+def test_bad_duration(value):
+    code, _, stderr = _run("simulate", "--duration", value)
+    assert code == 2 and "Traceback" not in stderr
+    assert len(stderr.strip().splitlines()) == 1
+
+
+def test_unwritable_output(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    code, _, stderr = _run("simulate", "--output", str(blocker / "sub"), "--duration", "0.1")
+    assert code == 2 and "Traceback" not in stderr and "cannot create" in stderr
+
+
+def test_diverging_simulation_names_time_and_quantity(tmp_path):
+    text = _paper_text().replace("K_tau_roll: [12.2474, 4.5911]", "K_tau_roll: [-12.2474, 4.5911]")
+    path = tmp_path / "unstable.yaml"
+    path.write_text(text)
+    out = tmp_path / "out"
+    code, _, stderr = _run("simulate", "--scenario", str(path), "--output", str(out))
+    assert code == 2 and "Traceback" not in stderr
+    assert "thrust guard at t = " in stderr and "cos(phi) cos(theta)" in stderr
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_nan_state_is_reported(paper_scenario):
+    from pydrake.systems.analysis import Simulator
+
+    from recovery_drake.simulation import MakeSimulationDiagram, _DivergenceMonitor
+
+    diagram, _ = MakeSimulationDiagram(paper_scenario)
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    quadrotor = diagram.GetSubsystemByName("recovery_system").GetSubsystemByName("quadrotor")
+    state = paper_scenario.quadrotor_initial_state.to_vector()
+    state[8] = np.nan
+    quadrotor.GetMyMutableContextFromRoot(context).SetContinuousState(state)
+    status = _DivergenceMonitor(diagram, paper_scenario)(context)
+    assert status.severity() == status.Severity.kFailed
+    assert "quadrotor z = nan at t = 0.0000 s" in status.message()
+
+
+def test_load_scenario_errors_are_scenario_errors(tmp_path):
+    path = tmp_path / "s.yaml"
+    path.write_text("duration_s: -3\n")
+    with pytest.raises(ScenarioError, match="duration_s must be positive"):
+        load_scenario(str(path))
+    # A partial file keeps the paper's defaults for what it leaves out.
+    path.write_text("duration_s: 2.0\n")
+    assert load_scenario(str(path)).rally_point_m == [0.5, 0.5, 0.5]
