@@ -82,7 +82,7 @@ class ArmKinematics:
 
     def distance_from_shoulder(self, X_NA, p_NQ) -> float:
         """Distance of a point given in N from the shoulder S."""
-        p_AQ = frames.p_AQ_from_p_NQ(X_NA, np.asarray(p_NQ, dtype=float))
+        p_AQ = frames.ArmMount(X_NA).p_AQ(np.asarray(p_NQ, dtype=float))
         return float(np.linalg.norm(p_AQ - self.p_AS()))
 
     def nearest_reachable(self, p_AQ):

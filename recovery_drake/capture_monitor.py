@@ -1,6 +1,7 @@
 """Capture detection, assumption (8): the tip comes within a radius of the CoM."""
 
 import numpy as np
+import pydrake.math as drake_math
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import (
     BasicVector_,
@@ -13,7 +14,6 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from recovery_drake import frames
 from recovery_drake.arm_kinematics import ArmKinematics
-from recovery_drake.scalar_math import select
 
 CAPTURED_INDEX = 0
 CAPTURE_TIME_INDEX = 1
@@ -49,7 +49,7 @@ def CaptureMonitor_(T):
             converter=None,
         ):
             LeafSystem_[T].__init__(self, converter)
-            self._X_NA = RigidTransform() if X_NA is None else RigidTransform(X_NA)
+            self._mount = frames.ArmMount(X_NA)
             self._capture_radius = float(capture_radius_m)
             self._link_lengths = link_lengths_m
             self._kinematics = ArmKinematics(link_lengths_m) if link_lengths_m else ArmKinematics()
@@ -79,7 +79,7 @@ def CaptureMonitor_(T):
         def _construct_copy(self, other, converter=None):
             Impl._construct(
                 self,
-                X_NA=other._X_NA,
+                X_NA=other._mount.X_NA,
                 capture_radius_m=other._capture_radius,
                 link_lengths_m=other._link_lengths,
                 converter=converter,
@@ -107,15 +107,17 @@ def CaptureMonitor_(T):
             return bool(values[CAPTURED_INDEX] > 0.5), values[CAPTURE_TIME_INDEX]
 
         def DoGetWitnessFunctions(self, context):
-            return [self._witness]
+            # After the capture the witness retires (only simulators ask).
+            captured = context.get_discrete_state(self._capture_index).GetAtIndex(CAPTURED_INDEX)
+            return [] if captured > 0.5 else [self._witness]
 
         def _p_NT(self, context):
             q = self._arm_state_port.Eval(context)[:3]
-            return frames.p_NQ_from_p_AQ(self._X_NA, self._kinematics.forward(q))
+            return self._mount.p_NQ(self._kinematics.forward(q))
 
         def _distance(self, context):
             offset = self._p_NT(context) - self._quadrotor_state_port.Eval(context)[6:9]
-            return np.sqrt(offset.dot(offset))
+            return drake_math.sqrt(offset.dot(offset))
 
         def _calc_tip_position(self, context, output):
             output.SetFromVector(self._p_NT(context))
@@ -124,10 +126,7 @@ def CaptureMonitor_(T):
             output.SetFromVector([self._distance(context)])
 
         def _distance_outside_capture(self, context):
-            distance = self._distance(context)
-            captured = context.get_discrete_state(self._capture_index).GetAtIndex(CAPTURED_INDEX)
-            # After the capture the witness stays positive and never fires again.
-            return select(captured > 0.5, 1.0 + 0.0 * distance, distance - self._capture_radius)
+            return self._distance(context) - self._capture_radius
 
         def _record_capture(self, context, event, state):
             captured, _ = self.capture(context)

@@ -70,29 +70,33 @@ def p_AS(l1: float) -> np.ndarray:
     return np.array([0.0, 0.0, l1])
 
 
-def p_AQ_from_p_NQ(X_NA, p_NQ):
-    """Re-expresses a point given in N as a point in A (any scalar type).
+class ArmMount:
+    """The arm mount X_NA and the point/vector maps between N and A.
 
-    Args:
-        X_NA: the arm mount pose, a float RigidTransform.
-        p_NQ: position of point Q in N, a length-3 array of float, AutoDiffXd
-            or Expression.
-
-    Returns:
-        p_AQ as a length-3 numpy array of the same scalar type.
+    The rotations and offsets are computed once, so the maps are cheap enough
+    for the systems' hot path, and they act on numpy arrays of any scalar
+    type (float, AutoDiffXd, Expression).
     """
-    X_AN = X_NA.inverse()
-    return X_AN.rotation().matrix() @ np.asarray(p_NQ) + X_AN.translation()
 
+    def __init__(self, X_NA: RigidTransform = None):
+        self.X_NA = RigidTransform() if X_NA is None else RigidTransform(X_NA)
+        X_AN = self.X_NA.inverse()
+        self._R_NA = self.X_NA.rotation().matrix()
+        self._p_NA = self.X_NA.translation()
+        self._R_AN = X_AN.rotation().matrix()
+        self._p_AN = X_AN.translation()
 
-def v_A_from_v_N(X_NA, v_N):
-    """Re-expresses a free vector (a velocity) given in N in A."""
-    return X_NA.rotation().matrix().T @ np.asarray(v_N)
+    def p_AQ(self, p_NQ):
+        """Position of a point Q in A, given p_NQ."""
+        return self._R_AN @ p_NQ + self._p_AN
 
+    def p_NQ(self, p_AQ):
+        """Position of a point Q in N, given p_AQ."""
+        return self._R_NA @ p_AQ + self._p_NA
 
-def p_NQ_from_p_AQ(X_NA, p_AQ):
-    """Re-expresses a point given in A as a point in N (any scalar type)."""
-    return X_NA.rotation().matrix() @ np.asarray(p_AQ) + X_NA.translation()
+    def v_A(self, v_N):
+        """A free vector (e.g. a velocity) expressed in N, re-expressed in A."""
+        return self._R_AN @ v_N
 
 
 def p_WQ_from_p_NQ(p_NQ):

@@ -1,7 +1,9 @@
 """The arm's planner: analytic IK of the quadrotor's centre of mass (Appendix 3)."""
 
 import numpy as np
+import pydrake.math as drake_math
 from pydrake.math import RigidTransform
+from pydrake.symbolic import Expression
 from pydrake.systems.framework import (
     BasicVector_,
     EventStatus,
@@ -63,8 +65,9 @@ def IkPlanner_(T):
                 raise ValueError(f"elbow_branch must be one of {sorted(ELBOW_SIGN)}")
             if joint_velocity_reference not in VELOCITY_REFERENCES:
                 raise ValueError(f"joint_velocity_reference must be one of {VELOCITY_REFERENCES}")
-            self._X_NA = RigidTransform() if X_NA is None else RigidTransform(X_NA)
+            self._mount = frames.ArmMount(X_NA)
             self._hold_positions = np.array(hold_positions, dtype=float)
+            self._hold_state = np.concatenate([self._hold_positions, np.zeros(3)])
             self._elbow_branch = elbow_branch
             self._elbow_sign = ELBOW_SIGN[elbow_branch]
             self._velocity_reference = joint_velocity_reference
@@ -90,7 +93,7 @@ def IkPlanner_(T):
         def _construct_copy(self, other, converter=None):
             Impl._construct(
                 self,
-                X_NA=other._X_NA,
+                X_NA=other._mount.X_NA,
                 hold_positions=other._hold_positions,
                 elbow_branch=other._elbow_branch,
                 joint_velocity_reference=other._velocity_reference,
@@ -117,18 +120,18 @@ def IkPlanner_(T):
             return bool(values[ENGAGED_INDEX] > 0.5), values[SCOPE_ENTRY_TIME_INDEX]
 
         def DoGetWitnessFunctions(self, context):
-            return [self._scope_witness]
+            # Once engaged the planner stays engaged: the witness retires.
+            # (Only simulators ask, and they run on float or AutoDiffXd.)
+            engaged = context.get_discrete_state(self._engagement_index).GetAtIndex(ENGAGED_INDEX)
+            return [] if engaged > 0.5 else [self._scope_witness]
 
         def _p_A_quadrotor(self, context):
             x = self._quadrotor_state_port.Eval(context)
-            return frames.p_AQ_from_p_NQ(self._X_NA, x[6:9])
+            return self._mount.p_AQ(x[6:9])
 
         def _distance_outside_reach(self, context):
             offset = self._p_A_quadrotor(context) - self._kinematics.p_AS()
-            distance = np.sqrt(offset.dot(offset))
-            engaged = context.get_discrete_state(self._engagement_index).GetAtIndex(ENGAGED_INDEX)
-            # Once engaged the witness stays positive, so it never fires again.
-            return select(engaged > 0.5, 1.0 + 0.0 * distance, distance - self._kinematics.reach)
+            return drake_math.sqrt(offset.dot(offset)) - self._kinematics.reach
 
         def _engage(self, context, event, state):
             engaged, _ = self.engagement(context)
@@ -146,25 +149,30 @@ def IkPlanner_(T):
             engaged_value = context.get_discrete_state(self._engagement_index).GetAtIndex(
                 ENGAGED_INDEX
             )
+            symbolic = isinstance(engaged_value, Expression)
+            if not symbolic and engaged_value < 0.5:
+                # float and AutoDiffXd: the hold needs no IK.
+                output.SetFromVector(self._hold_state + 0.0 * engaged_value)
+                return
             kinematics = self._kinematics
             target = kinematics.nearest_reachable(self._p_A_quadrotor(context))
             q1_now = self._arm_state_port.Eval(context)[0]
             q_d = kinematics.inverse(target, self._elbow_sign, q1_now)
             if self._velocity_reference == "jacobian":
                 x = self._quadrotor_state_port.Eval(context)
-                v_d = kinematics.joint_velocities(q_d, frames.v_A_from_v_N(self._X_NA, x[9:12]))
+                v_d = kinematics.joint_velocities(q_d, self._mount.v_A(x[9:12]))
             else:
                 v_d = np.zeros(3) + 0.0 * q_d
-            engaged = engaged_value > 0.5
-            desired = [
-                select(engaged, value, hold)
-                for value, hold in zip(
-                    np.concatenate([q_d, v_d]),
-                    np.concatenate([self._hold_positions, np.zeros(3)]),
-                    strict=True,
+            desired = np.concatenate([q_d, v_d])
+            if symbolic:
+                engaged = engaged_value > 0.5
+                desired = np.array(
+                    [
+                        select(engaged, value, hold)
+                        for value, hold in zip(desired, self._hold_state, strict=True)
+                    ]
                 )
-            ]
-            output.SetFromVector(np.array(desired))
+            output.SetFromVector(desired)
 
     return Impl
 

@@ -55,11 +55,21 @@ def write_summary_json(summary: dict, path: Path) -> None:
     path.write_text(json.dumps(summary, indent=2) + "\n")
 
 
-def write_diagram_files(diagram, folder: Path, stem: str = "diagram") -> list:
-    """Writes stem.dot, and stem.svg where Graphviz's dot is on the PATH."""
+def write_diagram_files(diagram, folder: Path, stem: str = "diagram", keep_dot=True) -> list:
+    """Writes stem.dot, and stem.svg where Graphviz's dot is on the PATH.
+
+    Args:
+        diagram: the Diagram to draw (its GetGraphvizString, one level deep).
+        folder: where to write.
+        stem: file name without extension.
+        keep_dot: False writes the SVG only (the .dot is then a temporary).
+
+    Returns:
+        The paths written.
+    """
     dot_path = folder / f"{stem}.dot"
     dot_path.write_text(diagram.GetGraphvizString(max_depth=1))
-    written = [dot_path]
+    written = [dot_path] if keep_dot else []
     dot = shutil.which("dot")
     if dot:
         svg_path = folder / f"{stem}.svg"
@@ -67,6 +77,8 @@ def write_diagram_files(diagram, folder: Path, stem: str = "diagram") -> list:
             [dot, "-Tsvg", str(dot_path), "-o", str(svg_path)], check=True, capture_output=True
         )
         written.append(svg_path)
+    if not keep_dot:
+        dot_path.unlink()
     return written
 
 

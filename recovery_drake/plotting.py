@@ -53,7 +53,7 @@ def figure5_angles(result: RunResult):
         ax.set_ylabel("angle [deg]")
         ax.set_title(title, fontsize="medium")
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="upper right", fontsize="small")
+        ax.legend(loc="best", fontsize="small", framealpha=0.9)
     axes[-1].set_xlabel("time [s]")
     figure.suptitle("Fig. 5: angles in the system")
     return figure

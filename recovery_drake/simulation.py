@@ -6,7 +6,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
-from pydrake.systems.primitives import LogVectorOutput
+from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
 from recovery_drake.recovery_diagram import MakeRecoveryDiagram, SetInitialConditions
 from recovery_drake.scenario import Scenario
@@ -62,23 +62,28 @@ def MakeSimulationDiagram(scenario: Scenario, *, recovery_diagram: Diagram = Non
     ``recovery_system`` stays convertible.
 
     Returns:
-        (diagram named ``recovery_simulation``, {output name: VectorLogSink}).
+        (diagram named ``recovery_simulation``, its VectorLogSink, whose rows
+        are TRAJECTORY_COLUMNS without ``t``).
     """
     builder = DiagramBuilder()
     recovery = builder.AddNamedSystem(
         "recovery_system",
         recovery_diagram if recovery_diagram is not None else MakeRecoveryDiagram(scenario),
     )
-    loggers = {}
-    for name in LOGGED_OUTPUTS:
-        logger = LogVectorOutput(
-            recovery.GetOutputPort(name), builder, publish_period=scenario.log_period_s
-        )
-        logger.set_name(f"{name}_logger")
-        loggers[name] = logger
+    # One logger on a multiplexer of all logged outputs: one publish event per
+    # sample instead of one per output.
+    multiplexer = builder.AddNamedSystem(
+        "logged_outputs", Multiplexer([len(columns) for columns in LOGGED_OUTPUTS.values()])
+    )
+    for i, name in enumerate(LOGGED_OUTPUTS):
+        builder.Connect(recovery.GetOutputPort(name), multiplexer.get_input_port(i))
+    logger = LogVectorOutput(
+        multiplexer.get_output_port(), builder, publish_period=scenario.log_period_s
+    )
+    logger.set_name("trajectory_logger")
     diagram = builder.Build()
     diagram.set_name(SIMULATION_DIAGRAM_NAME)
-    return diagram, loggers
+    return diagram, logger
 
 
 class _DivergenceMonitor:
@@ -134,7 +139,7 @@ def run_scenario(scenario: Scenario, duration_s: float = None) -> RunResult:
         SimulationDiverged: naming the time and the quantity.
     """
     duration = scenario.duration_s if duration_s is None else float(duration_s)
-    diagram, loggers = MakeSimulationDiagram(scenario)
+    diagram, logger = MakeSimulationDiagram(scenario)
     recovery = diagram.GetSubsystemByName("recovery_system")
     simulator = Simulator(diagram)
     ApplySimulatorConfig(scenario.simulator_config, simulator)
@@ -155,19 +160,19 @@ def run_scenario(scenario: Scenario, duration_s: float = None) -> RunResult:
         raise SimulationDiverged(
             f"simulation failed at t = {context.get_time():.4f} s: {first_line}"
         ) from None
-    logs = {name: logger.FindLog(context) for name, logger in loggers.items()}
+    log = logger.FindLog(context)
+    data = log.data().T
     planner = recovery.GetSubsystemByName("ik_planner")
     monitor = recovery.GetSubsystemByName("capture_monitor")
     _, entry_time = planner.engagement(planner.GetMyContextFromRoot(context))
     _, capture_time = monitor.capture(monitor.GetMyContextFromRoot(context))
-    times = logs["quadrotor_state"].sample_times()
     return RunResult(
         scenario=scenario,
-        times=times,
-        quadrotor_state=logs["quadrotor_state"].data().T,
-        arm_state=logs["arm_state"].data().T,
-        tip_position=logs["tip_position"].data().T,
-        joint_torque=logs["joint_torque"].data().T,
+        times=log.sample_times(),
+        quadrotor_state=data[:, 0:12],
+        arm_state=data[:, 12:18],
+        tip_position=data[:, 18:21],
+        joint_torque=data[:, 21:24],
         scope_entry_time_s=float(entry_time),
         capture_time_s=float(capture_time),
         diagram=diagram,
@@ -203,6 +208,7 @@ def summarize(result: RunResult) -> dict:
         "capture_time_s": number(result.capture_time_s),
         "quad_settle_time_s": number(settle_time(result.times, quad_error, tolerance)),
         "tip_converged_time_s": number(settle_time(result.times, tip_error, tolerance)),
+        "tip_converged_1mm_time_s": number(settle_time(result.times, tip_error, 0.001)),
         "final_tip_error_m": number(tip_error[-1]),
         "final_quad_error_m": number(quad_error[-1]),
         "max_abs_joint_torque_Nm": [number(v) for v in np.max(np.abs(result.joint_torque), axis=0)],

@@ -38,7 +38,7 @@ def test_forward_kinematics_matches_plant(mounted_plant):
         q = rng.uniform(-np.pi, np.pi, 3)
         plant.SetPositions(context, q)
         p_WT = plant.CalcPointsPositions(context, tip, np.zeros(3), plant.world_frame())[:, 0]
-        p_NT = frames.p_NQ_from_p_AQ(X_NA, KINEMATICS.forward(q))
+        p_NT = frames.ArmMount(X_NA).p_NQ(KINEMATICS.forward(q))
         np.testing.assert_allclose(frames.p_WQ_from_p_NQ(p_NT), p_WT, atol=1e-12)
 
 

@@ -19,9 +19,12 @@ def test_R_WN_is_the_enu_ned_rotation():
 def test_point_conversions_round_trip():
     X_NA = RigidTransform(RollPitchYaw(0.3, -0.2, 1.1), [0.1, -0.4, 0.2])
     p_NQ = np.array([1.0, 2.0, 3.0])
-    p_AQ = frames.p_AQ_from_p_NQ(X_NA, p_NQ)
-    np.testing.assert_allclose(frames.p_NQ_from_p_AQ(X_NA, p_AQ), p_NQ, atol=1e-14)
+    mount = frames.ArmMount(X_NA)
+    p_AQ = mount.p_AQ(p_NQ)
+    np.testing.assert_allclose(mount.p_NQ(p_AQ), p_NQ, atol=1e-14)
     np.testing.assert_allclose(X_NA.multiply(p_AQ), p_NQ, atol=1e-14)
+    v_N = np.array([0.3, -0.1, 0.2])
+    np.testing.assert_allclose(X_NA.rotation().multiply(mount.v_A(v_N)), v_N, atol=1e-14)
 
 
 def test_paper_mount_numbers():
