@@ -6,7 +6,7 @@ BASE_STAMP := $(VENV)/.installed-base
 TEST_STAMP := $(VENV)/.installed-test
 DEPS := pyproject.toml constraints.txt
 
-.PHONY: demo test lint bench diagrams clean
+.PHONY: demo test lint bench figures clean
 
 $(VENV)/bin/python:
 	$(PYTHON) -m venv $(VENV)
@@ -35,6 +35,10 @@ lint: $(TEST_STAMP)
 ## bench: time the paper scenario against an independent scipy integration
 bench: $(TEST_STAMP)
 	$(PY) benchmarks/bench_paper.py
+
+## figures: re-make the README's pictures (docs/) from a paper run
+figures: demo
+	cp results/paper/fig4_positions.png results/paper/fig5_angles.png docs/
 
 clean:
 	rm -rf $(VENV) results build *.egg-info
