@@ -39,10 +39,9 @@ the plant by exactly the amount below, and that the corrected form matches):
    ``+(I_3yy - I_3xx + m3 r_3com^2) cos(2q2 + 2q3) / 2``: the signs of ``I_3yy``
    and ``m3 r_3com^2`` are flipped (printed - correct =
    ``-(I_3yy + m3 r_3com^2) cos(2q2 + 2q3)``).  The printed ``C1`` and ``C3``
-   carry the correct combination ``I_3yy - I_3xx + m3 r_3com^2``, so this is a
-   transcription error in ``m11`` alone, as is the mirrored ``cos 2q2`` term
-   ``(I_2yy - I_2xx + l2^2 m3 + m2 r_2com^2) cos 2q2 / 2``, which is printed
-   correctly.
+   carry the correct combination ``I_3yy - I_3xx + m3 r_3com^2``, and m11's
+   link-2 counterpart ``(I_2yy - I_2xx + l2^2 m3 + m2 r_2com^2) cos 2q2 / 2`` is
+   printed correctly, so this is a transcription error in ``m11`` alone.
 3. ``C1``, the ``sin(2q2 + q3)`` coefficient: printed
    ``(2 l2 m3 qd2 r_3com + l2 m3 qd2 r_3com)`` = ``3 l2 m3 r_3com qd2``; correct
    ``l2 m3 r_3com (2 qd2 + qd3)``: the second ``qd2`` must be ``qd3`` (from
@@ -54,7 +53,9 @@ the plant by exactly the amount below, and that the corrected form matches):
    upright ENU arm (link 1 pointing up, against gravity) and thus of eq (12);
    under eq (8) the compensation must be ``tau_com = G``, so Appendix 2's ``G``
    and eq (12) contradict each other.  Eq (12) is correct for the upright arm
-   (``X_NA = Rx(180 deg)``, ``+z_A`` up); the printed ``G`` is correct for the
+   (``X_NA = Rx(180 deg)``, ``+z_A`` up; then ``X_WA = Rz(90 deg)``, while
+   ``X_NA = R_NW`` gives ``X_WA = identity``: M, C and G do not depend on the
+   base's yaw about the vertical); the printed ``G`` is correct for the
    hanging arm (``X_NA = identity``, gravity along ``+z_A``) that the paper's
    numbers imply (frames.py) -- for that mount eq (12) as printed has the
    wrong sign: ``tau_com = -eq12``.

@@ -1,22 +1,15 @@
 """Capture detection, assumption (8): the tip comes within a radius of the CoM."""
 
-import numpy as np
 import pydrake.math as drake_math
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import (
-    BasicVector_,
-    EventStatus,
     LeafSystem_,
-    UnrestrictedUpdateEvent_,
-    WitnessFunctionDirection,
 )
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from recovery_drake import frames
 from recovery_drake.arm_kinematics import ArmKinematics
-
-CAPTURED_INDEX = 0
-CAPTURE_TIME_INDEX = 1
+from recovery_drake.event_latch import EventLatch
 
 
 @TemplateSystem.define("CaptureMonitor_")
@@ -55,7 +48,9 @@ def CaptureMonitor_(T):
             self._kinematics = ArmKinematics(link_lengths_m) if link_lengths_m else ArmKinematics()
             self._quadrotor_state_port = self.DeclareVectorInputPort("quadrotor_state", 12)
             self._arm_state_port = self.DeclareVectorInputPort("arm_state", 6)
-            self._capture_index = self.DeclareDiscreteState(BasicVector_[T]([0.0, np.nan]))
+            self._capture = EventLatch(
+                self, T, "arm tip within the capture radius", self._distance_outside_capture
+            )
             self._tip_port = self.DeclareVectorOutputPort(
                 "tip_position",
                 3,
@@ -68,13 +63,6 @@ def CaptureMonitor_(T):
                 self._calc_distance_output,
                 {self.all_input_ports_ticket()},
             )
-            self._witness = self.MakeWitnessFunction(
-                "arm tip within the capture radius",
-                WitnessFunctionDirection.kPositiveThenNonPositive,
-                self._distance_outside_capture,
-                UnrestrictedUpdateEvent_[T](self._record_capture),
-            )
-            self.DeclareInitializationUnrestrictedUpdateEvent(self._capture_if_inside)
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(
@@ -103,13 +91,10 @@ def CaptureMonitor_(T):
 
         def capture(self, context):
             """Returns (captured, capture_time_s) from a context of this system."""
-            values = context.get_discrete_state(self._capture_index).CopyToVector()
-            return bool(values[CAPTURED_INDEX] > 0.5), values[CAPTURE_TIME_INDEX]
+            return self._capture.read(context)
 
         def DoGetWitnessFunctions(self, context):
-            # After the capture the witness retires (only simulators ask).
-            captured = context.get_discrete_state(self._capture_index).GetAtIndex(CAPTURED_INDEX)
-            return [] if captured > 0.5 else [self._witness]
+            return self._capture.witness_functions(context)
 
         def _p_NT(self, context):
             q = self._arm_state_port.Eval(context)[:3]
@@ -127,18 +112,6 @@ def CaptureMonitor_(T):
 
         def _distance_outside_capture(self, context):
             return self._distance(context) - self._capture_radius
-
-        def _record_capture(self, context, event, state):
-            captured, _ = self.capture(context)
-            if not captured:
-                state.get_mutable_discrete_state(self._capture_index).set_value(
-                    [1.0, context.get_time()]
-                )
-
-        def _capture_if_inside(self, context, state):
-            if self._distance_outside_capture(context) <= 0.0:
-                self._record_capture(context, None, state)
-            return EventStatus.Succeeded()
 
     return Impl
 

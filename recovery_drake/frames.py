@@ -28,7 +28,8 @@ the carrier: the paper scenario mounts the arm with ``X_NA = identity``, so
 link 1 points down (+z_N), the shoulder sits 0.5 m below the carrier, the rally
 point (0.5, 0.5, 0.5)_N is level with the shoulder and 0.707 m from it, and the
 start (2.657, 2, 3)_N is 3 m below the carrier.  The paper's ENU arm, upright
-on a deck, is ``X_NA = Rx(180 deg)``: then ``+z_A`` is up.
+on a deck, is ``X_NA = R_NW`` (A = W, ``+z_A`` up); ``Rx(180 deg)`` is upright
+too, turned 90 deg about the vertical.
 
 The carrier flies at constant velocity (assumption 1), so N is an inertial
 frame up to a Galilean shift: Newton's and Lagrange's equations, gravity

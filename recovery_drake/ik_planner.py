@@ -5,21 +5,15 @@ import pydrake.math as drake_math
 from pydrake.math import RigidTransform
 from pydrake.symbolic import Expression
 from pydrake.systems.framework import (
-    BasicVector_,
-    EventStatus,
     LeafSystem_,
-    UnrestrictedUpdateEvent_,
-    WitnessFunctionDirection,
 )
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from recovery_drake import frames
 from recovery_drake.arm_kinematics import ELBOW_SIGN, ArmKinematics
+from recovery_drake.event_latch import EventLatch
 from recovery_drake.scalar_math import select
 
-# Layout of the planner's discrete state.
-ENGAGED_INDEX = 0
-SCOPE_ENTRY_TIME_INDEX = 1
 VELOCITY_REFERENCES = ("zero", "jacobian")
 
 
@@ -75,20 +69,15 @@ def IkPlanner_(T):
             self._kinematics = ArmKinematics(link_lengths_m) if link_lengths_m else ArmKinematics()
             self._quadrotor_state_port = self.DeclareVectorInputPort("quadrotor_state", 12)
             self._arm_state_port = self.DeclareVectorInputPort("arm_state", 6)
-            self._engagement_index = self.DeclareDiscreteState(BasicVector_[T]([0.0, np.nan]))
+            self._engagement = EventLatch(
+                self, T, "quadrotor enters the arm's reach", self._distance_outside_reach
+            )
             self._desired_state_port = self.DeclareVectorOutputPort(
                 "desired_state",
                 6,
                 self._calc_desired_state,
                 {self.xd_ticket(), self.all_input_ports_ticket()},
             )
-            self._scope_witness = self.MakeWitnessFunction(
-                "quadrotor enters the arm's reach",
-                WitnessFunctionDirection.kPositiveThenNonPositive,
-                self._distance_outside_reach,
-                UnrestrictedUpdateEvent_[T](self._engage),
-            )
-            self.DeclareInitializationUnrestrictedUpdateEvent(self._engage_if_inside)
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(
@@ -116,14 +105,10 @@ def IkPlanner_(T):
 
         def engagement(self, context):
             """Returns (engaged, scope_entry_time_s) from a context of this system."""
-            values = context.get_discrete_state(self._engagement_index).CopyToVector()
-            return bool(values[ENGAGED_INDEX] > 0.5), values[SCOPE_ENTRY_TIME_INDEX]
+            return self._engagement.read(context)
 
         def DoGetWitnessFunctions(self, context):
-            # Once engaged the planner stays engaged: the witness retires.
-            # (Only simulators ask, and they run on float or AutoDiffXd.)
-            engaged = context.get_discrete_state(self._engagement_index).GetAtIndex(ENGAGED_INDEX)
-            return [] if engaged > 0.5 else [self._scope_witness]
+            return self._engagement.witness_functions(context)
 
         def _p_A_quadrotor(self, context):
             x = self._quadrotor_state_port.Eval(context)
@@ -133,22 +118,8 @@ def IkPlanner_(T):
             offset = self._p_A_quadrotor(context) - self._kinematics.p_AS()
             return drake_math.sqrt(offset.dot(offset)) - self._kinematics.reach
 
-        def _engage(self, context, event, state):
-            engaged, _ = self.engagement(context)
-            if not engaged:
-                state.get_mutable_discrete_state(self._engagement_index).set_value(
-                    [1.0, context.get_time()]
-                )
-
-        def _engage_if_inside(self, context, state):
-            if self._distance_outside_reach(context) <= 0.0:
-                self._engage(context, None, state)
-            return EventStatus.Succeeded()
-
         def _calc_desired_state(self, context, output):
-            engaged_value = context.get_discrete_state(self._engagement_index).GetAtIndex(
-                ENGAGED_INDEX
-            )
+            engaged_value = self._engagement.fired_value(context)
             symbolic = isinstance(engaged_value, Expression)
             if not symbolic and engaged_value < 0.5:
                 # float and AutoDiffXd: the hold needs no IK.

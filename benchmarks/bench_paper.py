@@ -1,0 +1,216 @@
+"""Times the paper scenario in Drake beside an independent scipy integration.
+
+Run ``python benchmarks/bench_paper.py`` (``make bench``).  It prints:
+
+1. the Drake run (recovery_drake.simulation.run_scenario, 15 s simulated):
+   wall time of the best of 3 runs, split into building the diagram and the
+   rest, and the real-time factor (simulated seconds per wall second);
+2. scipy ``solve_ivp`` (benchmarks/scipy_reference.py, the same closed-loop
+   equations without Drake) with LSODA, BDF and RK45 at the Drake run's
+   accuracy (``rtol = atol = simulator_config.accuracy``) and at 1e-7, each
+   compared with the Drake run's state at t = 15 s and at its logged samples,
+   and all of them (Drake included) with a tight DOP853 solution
+   (rtol = atol = 1e-11), whose difference from Drake is Drake's own error;
+3. the ratio drake_wall / best_scipy_wall, both measured in this process, at
+   equal tolerance and at matched accuracy.  Drake's step is capped by
+   max_step_size and the 0.01 s logging period, so at a loose accuracy it is
+   far more accurate than a scipy run at the same tolerance;
+4. a cProfile of one Drake run: the top 15 functions by total (own) time and
+   by cumulative time.
+"""
+
+import cProfile
+import math
+import pstats
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks.scipy_reference import simulate  # noqa: E402
+from recovery_drake.scenario import load_scenario  # noqa: E402
+from recovery_drake.simulation import MakeSimulationDiagram, run_scenario  # noqa: E402
+
+REPEATS = 3
+METHODS = ("LSODA", "BDF", "RK45")
+EXTRA_TOLERANCE = 1e-7
+TIGHT_TOLERANCE = 1e-11
+PROFILE_ROWS = 15
+AGREEMENT_GOAL = 1e-4
+# A scipy run counts as "as accurate as Drake" within this factor of its error.
+MATCHED_ERROR_FACTOR = 2.0
+
+
+def best_of(function, repeats=REPEATS):
+    """Returns (best wall time in s, result of the last call)."""
+    best, result = math.inf, None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        result = function()
+        best = min(best, time.perf_counter() - start)
+    return best, result
+
+
+def drake_final_state(run) -> np.ndarray:
+    """The 18-state [quadrotor (12), q (3), w (3)] of a Drake run's last sample."""
+    return np.concatenate([run.quadrotor_state[-1], run.arm_state[-1]])
+
+
+def max_differences(state, reference):
+    """(max |dp_quad|, max |dq_arm|, max over all 18 states)."""
+    difference = np.abs(np.asarray(state) - np.asarray(reference))
+    return difference[6:9].max(), difference[12:15].max(), difference.max()
+
+
+def short_name(function_key) -> str:
+    filename, line, name = function_key
+    if filename == "~":
+        return name
+    return f"{Path(filename).name}:{line}({name})"
+
+
+def profile_table(stats: pstats.Stats, sort_key: str, rows: int):
+    """Lines of the top functions by ``sort_key`` ("tottime" or "cumtime")."""
+    column = {"tottime": 2, "cumtime": 3}[sort_key]
+    entries = sorted(stats.stats.items(), key=lambda item: item[1][column], reverse=True)
+    lines = [f"  {'ncalls':>9} {'tottime':>8} {'cumtime':>8}  function"]
+    for key, (_, ncalls, tottime, cumtime, _) in entries[:rows]:
+        lines.append(f"  {ncalls:>9} {tottime:>8.3f} {cumtime:>8.3f}  {short_name(key)}")
+    return lines
+
+
+def count_calls(stats: pstats.Stats, function_name: str) -> int:
+    return sum(value[1] for (_, _, name), value in stats.stats.items() if name == function_name)
+
+
+def main():
+    scenario = load_scenario("paper")
+    duration = scenario.duration_s
+    accuracy = scenario.simulator_config.accuracy
+    config = scenario.simulator_config
+    print(
+        f"paper scenario: {duration:g} s simulated, Drake {config.integration_scheme}, "
+        f"accuracy {accuracy:g}, max_step {config.max_step_size:g}; best of {REPEATS} runs"
+    )
+
+    build_wall, _ = best_of(lambda: MakeSimulationDiagram(scenario))
+    drake_wall, drake_run = best_of(lambda: run_scenario(scenario))
+    if not math.isclose(drake_run.times[-1], duration):
+        raise RuntimeError(f"the Drake log ends at {drake_run.times[-1]}, not {duration}")
+    drake_state = drake_final_state(drake_run)
+
+    samples = drake_run.times
+    drake_trajectory = np.hstack([drake_run.quadrotor_state, drake_run.arm_state])
+
+    def run_scipy(method, tolerance):
+        return simulate(scenario, method, tolerance, tolerance, t_eval=samples)
+
+    tight = run_scipy("DOP853", TIGHT_TOLERANCE)
+    rows = []
+    for tolerance in (accuracy, EXTRA_TOLERANCE):
+        for method in METHODS:
+            wall, result = best_of(lambda m=method, t=tolerance: run_scipy(m, t))
+            rows.append((f"scipy {method}", tolerance, wall, result))
+
+    print()
+    header = (
+        f"{'run':<14}{'tol':>7}{'wall s':>8}{'RTF':>7}{'nfev':>7}{'entry s':>11}"
+        f"{'capture s':>11}{'final |dp|':>12}{'final |dq|':>12}{'max |dp|':>10}{'max |dq|':>10}"
+        f"{'error':>9}"
+    )
+    print(header)
+    print("-" * len(header))
+
+    def error(trajectory):
+        """Max |dp|, |dq| from the tight DOP853 solution over the samples."""
+        along = np.abs(trajectory - tight.trajectory)
+        return max(along[:, 6:9].max(), along[:, 12:15].max())
+
+    drake_error = error(drake_trajectory)
+    print(
+        f"{'Drake':<14}{accuracy:>7.0e}{drake_wall:>8.3f}{duration / drake_wall:>7.1f}"
+        f"{'':>7}{drake_run.scope_entry_time_s:>11.6f}{drake_run.capture_time_s:>11.6f}"
+        f"{'':>44}{drake_error:>9.1e}"
+    )
+    simulate_wall = drake_wall - build_wall
+    print(f"{'  diagram':<14}{'':>7}{build_wall:>8.3f}")
+    print(f"{'  simulate':<14}{'':>7}{simulate_wall:>8.3f}{duration / simulate_wall:>7.1f}")
+    worst = 0.0
+    for name, tolerance, wall, result in rows + [
+        ("scipy DOP853", TIGHT_TOLERANCE, tight.wall_time_s, tight)
+    ]:
+        if not np.array_equal(result.times, samples):
+            raise RuntimeError(f"{name}: the samples differ from the Drake log's")
+        dp, dq = max_differences(result.state, drake_state)[:2]
+        along = np.abs(result.trajectory - drake_trajectory)
+        dp_max, dq_max = along[:, 6:9].max(), along[:, 12:15].max()
+        if result is not tight:
+            worst = max(worst, dp, dq)
+        print(
+            f"{name:<14}{tolerance:>7.0e}{wall:>8.3f}{duration / wall:>7.1f}"
+            f"{result.nfev:>7}{result.scope_entry_time_s:>11.6f}{result.capture_time_s:>11.6f}"
+            f"{dp:>12.1e}{dq:>12.1e}{dp_max:>10.1e}{dq_max:>10.1e}"
+            f"{error(result.trajectory) if result is not tight else 0.0:>9.1e}"
+        )
+    notes = (
+        "|dp| quadrotor position (m), |dq| joint angles (rad): max abs difference from the Drake",
+        f"run at t = {duration:g} s (final) and over its {samples.size} logged samples (max).",
+        "The DOP853 run (tol 1e-11) is the accurate solution: its row is the Drake run's own",
+        "error.  error: max of |dp|, |dq| over the samples from DOP853.",
+        f"wall: best of {REPEATS} (DOP853: one run).  RTF: simulated s / wall s.",
+    )
+    print("\n".join("  " + line for line in notes))
+    print(
+        f"  Drake's scope entry is {drake_run.scope_entry_time_s - tight.scope_entry_time_s:+.1e} s"
+        " from DOP853's (witness isolation at the Drake accuracy)."
+    )
+    comparable = [row for row in rows if row[1] == accuracy]
+    best_method, _, best_wall, _ = min(comparable, key=lambda row: row[2])
+    best_method = best_method.removeprefix("scipy ")
+    print()
+    print(
+        f"drake_wall / best_scipy_wall = {drake_wall:.3f} / {best_wall:.3f} "
+        f"= {drake_wall / best_wall:.2f}  (scipy {best_method}, tol {accuracy:g}; "
+        f"Drake including diagram build)"
+    )
+    matched = [
+        row for row in rows if error(row[3].trajectory) <= MATCHED_ERROR_FACTOR * drake_error
+    ]
+    if matched:
+        name, tolerance, wall, _ = min(matched, key=lambda row: row[2])
+        print(
+            f"at matched accuracy (error <= {MATCHED_ERROR_FACTOR:g} x Drake's {drake_error:.1e}): "
+            f"drake_wall / best_scipy_wall = {drake_wall / wall:.2f}  ({name}, tol {tolerance:g})"
+        )
+    else:
+        print(f"no scipy run is as accurate as the Drake run (error {drake_error:.1e})")
+    print(
+        f"max final |dp|, |dq| of LSODA/BDF/RK45 vs Drake: {worst:.1e} "
+        f"({'within' if worst <= AGREEMENT_GOAL else 'ABOVE'} the {AGREEMENT_GOAL:g} goal)"
+    )
+
+    profiler = cProfile.Profile()
+    start = time.perf_counter()
+    profiler.enable()
+    run_scenario(scenario)
+    profiler.disable()
+    profiled_wall = time.perf_counter() - start
+    stats = pstats.Stats(profiler)
+    print()
+    print(
+        f"cProfile of one Drake run: {profiled_wall:.3f} s under the profiler, "
+        f"{count_calls(stats, 'DoCalcTimeDerivatives')} quadrotor derivative evaluations, "
+        f"{count_calls(stats, '_calc_control')} cascade, "
+        f"{count_calls(stats, '_calc_desired_state')} IK planner evaluations"
+    )
+    print(f"top {PROFILE_ROWS} by total (own) time:")
+    print("\n".join(profile_table(stats, "tottime", PROFILE_ROWS)))
+    print(f"top {PROFILE_ROWS} by cumulative time:")
+    print("\n".join(profile_table(stats, "cumtime", PROFILE_ROWS)))
+
+
+if __name__ == "__main__":
+    main()

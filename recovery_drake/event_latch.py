@@ -1,0 +1,73 @@
+"""A once-only event held in a system's discrete state, found by a witness.
+
+The IK planner (scope entry) and the capture monitor (capture) both need the
+same thing: the first instant a distance-like function crosses zero from above,
+kept in the Context as ``[fired, time]`` so that a Context fully describes a run
+and one diagram can run many simulations.  EventLatch declares that state, the
+witness function that isolates the crossing, an initialization event for a run
+that starts already inside, and retires the witness once it has fired.
+"""
+
+from collections.abc import Callable
+
+import numpy as np
+from pydrake.systems.framework import (
+    BasicVector_,
+    EventStatus,
+    UnrestrictedUpdateEvent_,
+    WitnessFunctionDirection,
+)
+
+FIRED_INDEX = 0
+TIME_INDEX = 1
+
+
+class EventLatch:
+    """``[fired, time]`` discrete state set once, when ``signed_distance <= 0``.
+
+    Args:
+        system: the LeafSystem_[T] that owns the latch (call from _construct).
+        T: the system's scalar type.
+        description: what the event is, for Drake's witness logs.
+        signed_distance: ``f(context) -> T``, positive before the event.
+    """
+
+    def __init__(self, system, T, description: str, signed_distance: Callable):
+        self._signed_distance = signed_distance
+        self._index = system.DeclareDiscreteState(BasicVector_[T]([0.0, np.nan]))
+        self._witness = system.MakeWitnessFunction(
+            description,
+            WitnessFunctionDirection.kPositiveThenNonPositive,
+            signed_distance,
+            UnrestrictedUpdateEvent_[T](self._fire),
+        )
+        system.DeclareInitializationUnrestrictedUpdateEvent(self._fire_if_inside)
+
+    @property
+    def state_index(self):
+        return self._index
+
+    def fired_value(self, context):
+        """The ``fired`` flag as the context's scalar type (1 once fired, else 0)."""
+        return context.get_discrete_state(self._index).GetAtIndex(FIRED_INDEX)
+
+    def read(self, context):
+        """Returns (fired, time_s); time is NaN before the event."""
+        values = context.get_discrete_state(self._index).CopyToVector()
+        return bool(values[FIRED_INDEX] > 0.5), values[TIME_INDEX]
+
+    def witness_functions(self, context) -> list:
+        """For DoGetWitnessFunctions: the witness until it fires, then none.
+
+        Only simulators ask, and they run on float or AutoDiffXd.
+        """
+        return [] if self.fired_value(context) > 0.5 else [self._witness]
+
+    def _fire(self, context, event, state):
+        if not self.read(context)[0]:
+            state.get_mutable_discrete_state(self._index).set_value([1.0, context.get_time()])
+
+    def _fire_if_inside(self, context, state):
+        if self._signed_distance(context) <= 0.0:
+            self._fire(context, None, state)
+        return EventStatus.Succeeded()
