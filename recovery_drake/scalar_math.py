@@ -13,6 +13,8 @@ from pydrake.symbolic import Expression, Formula, if_then_else
 
 def clip(value, lower: float, upper: float):
     """Clamps ``value`` to [lower, upper] for float, AutoDiffXd or Expression."""
+    if isinstance(value, float):  # the simulation's hot path: no pybind calls.
+        return lower if value < lower else upper if value > upper else value
     return drake_math.min(drake_math.max(value, lower), upper)
 
 
