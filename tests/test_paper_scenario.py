@@ -101,3 +101,20 @@ def test_settle_time_definition():
     assert settle_time(times, np.array([5, 4, 0.5, 2, 0.1, 0.1]), 1.0) == 4.0
     assert settle_time(times, np.array([0, 0, 0, 0, 0, 0.0]), 1.0) == 0.0
     assert math.isnan(settle_time(times, np.array([0, 0, 0, 0, 0, 2.0]), 1.0))
+
+
+def test_upright_mount_also_catches(paper_scenario):
+    """An upright arm (link 1 up, X_NA = Rx(180 deg) at 1 m below the carrier)
+    with its shoulder where the hanging arm's is: the same rally point."""
+    from pydrake.common.schema import Rotation, Transform
+
+    mount = Transform()
+    mount.translation = [0.0, 0.0, 1.0]
+    mount.rotation = Rotation()
+    mount.rotation.set_rpy_deg([180.0, 0.0, 0.0])
+    upright = dataclasses.replace(paper_scenario, arm_mount=mount)
+    run = run_scenario(upright)
+    assert 3.0 <= run.scope_entry_time_s <= 3.5
+    assert _tip_error(run)[-1] < 0.001
+    # The arm started straight out along x_A; link 1 now points up (-z_N).
+    np.testing.assert_allclose(run.tip_position[0], [1.0, 0.0, 0.5], atol=1e-12)
