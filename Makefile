@@ -6,7 +6,7 @@ BASE_STAMP := $(VENV)/.installed-base
 TEST_STAMP := $(VENV)/.installed-test
 DEPS := pyproject.toml constraints.txt
 
-.PHONY: demo test lint bench figures clean
+.PHONY: demo test lint bench figures diagrams browser clean
 
 $(VENV)/bin/python:
 	$(PYTHON) -m venv $(VENV)
@@ -20,13 +20,21 @@ $(TEST_STAMP): $(BASE_STAMP) $(DEPS)
 	$(PY) -m pip install --quiet -c constraints.txt -e '.[test]'
 	touch $@
 
-## demo: simulate the paper scenario into results/paper/
+## demo: simulate the paper scenario into results/paper/, with its 3-D animation
 demo: $(BASE_STAMP)
-	$(VENV)/bin/recovery-drake simulate --scenario paper --output results/paper
+	$(VENV)/bin/recovery-drake simulate --scenario paper --output results/paper \
+		--animation results/paper/animation.html
 
 ## test: lint, then the whole test suite
-test: $(TEST_STAMP) lint
+test: $(TEST_STAMP) lint browser
 	MPLBACKEND=Agg $(PY) -m pytest
+
+## browser: Debian's chromium for the animation's screenshot test, where missing
+browser:
+	@command -v chromium >/dev/null 2>&1 || \
+		(apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium \
+			>/dev/null) || \
+		echo "make: chromium could not be installed; the animation screenshot test will skip"
 
 lint: $(TEST_STAMP)
 	$(VENV)/bin/ruff check .
@@ -37,8 +45,14 @@ bench: $(TEST_STAMP)
 	$(PY) benchmarks/bench_paper.py
 
 ## figures: re-make the README's pictures (docs/) from a paper run
-figures: demo
+figures: demo browser
 	cp results/paper/fig4_positions.png results/paper/fig5_angles.png docs/
+	$(PY) -m recovery_drake.screenshot results/paper/animation.html docs/animation.png \
+		--time 0 --time 2 --time 4 --time 10
+
+## diagrams: re-make every diagrams/*.svg (each script builds, simulates, draws)
+diagrams: $(BASE_STAMP)
+	for script in diagrams/*.py; do $(PY) $$script || exit 1; done
 
 clean:
 	rm -rf $(VENV) results build *.egg-info

@@ -1,27 +1,50 @@
 """The whole recovery system (Fig. 3 of the paper) as a Drake diagram.
 
-Builds ``recovery_system`` from the shipped paper scenario, simulates it for
-one second, and writes its block diagram beside this script as
-``recovery_system.svg`` (Graphviz, from the diagram's own GetGraphvizString).
-Run: ``.venv/bin/python diagrams/recovery_system.py``.
+Builds ``recovery_system`` (recovery_diagram.MakeRecoveryDiagram) from the
+shipped paper scenario, simulates it for one second, and writes its block
+diagram beside this script as ``recovery_system.svg`` (Graphviz, from the
+diagram's own GetGraphvizString).
+Run: ``.venv/bin/python diagrams/recovery_system.py [--output DIR]``.
 """
 
+import argparse
 from pathlib import Path
 
+from pydrake.systems.analysis import Simulator
+
 from recovery_drake.outputs import write_diagram_files
+from recovery_drake.recovery_diagram import MakeRecoveryDiagram, SetInitialConditions
 from recovery_drake.scenario import load_scenario
-from recovery_drake.simulation import run_scenario
+
+NAME = "recovery_system"
+HERE = Path(__file__).resolve().parent
 
 
-def main() -> None:
-    result = run_scenario(load_scenario("paper"), duration_s=1.0)
-    diagram = result.diagram.GetSubsystemByName("recovery_system")
-    here = Path(__file__).resolve().parent
-    written = write_diagram_files(diagram, here, stem="recovery_system", keep_dot=False)
-    x = result.quadrotor_state[-1]
-    print(f"simulated 1.0 s: quadrotor at ({x[6]:.3f}, {x[7]:.3f}, {x[8]:.3f}) m in N")
-    for path in written:
-        print(f"wrote {path.relative_to(here.parent)}")
+def make_diagram():
+    """The diagram this script draws."""
+    return MakeRecoveryDiagram(load_scenario("paper"))
+
+
+def simulate(diagram, duration_s: float = 1.0) -> str:
+    """Simulates the diagram briefly; returns a one-line account."""
+    scenario = load_scenario("paper")
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    context.SetAccuracy(scenario.simulator_config.accuracy)
+    SetInitialConditions(diagram, context, scenario)
+    simulator.AdvanceTo(duration_s)
+    x = diagram.GetOutputPort("quadrotor_state").Eval(context)
+    return f"simulated {duration_s} s: quadrotor at ({x[6]:.3f}, {x[7]:.3f}, {x[8]:.3f}) m in N"
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--output", type=Path, default=HERE, help="folder for the SVG")
+    args = parser.parse_args(argv)
+    diagram = make_diagram()
+    print(simulate(diagram))
+    for path in write_diagram_files(diagram, args.output, stem=NAME, keep_dot=False):
+        print(f"wrote {path}")
 
 
 if __name__ == "__main__":

@@ -1,13 +1,16 @@
 """The ``recovery-drake`` command line.
 
 Every expected failure (bad arguments, a bad scenario, an unwritable output
-folder, a diverging simulation) prints one line ``recovery-drake: error: ...``
+folder, a diverging simulation, an operating point that is no equilibrium or
+cannot be linearised) prints one line ``recovery-drake: error: ...``
 to stderr and exits with status 2, without a traceback.
 """
 
 import argparse
+import logging
 import math
 import sys
+import time
 from pathlib import Path
 
 EXIT_USAGE = 2
@@ -29,6 +32,13 @@ def _positive_seconds(text: str) -> float:
     return value
 
 
+def _html_file(text: str) -> Path:
+    path = Path(text)
+    if path.suffix.lower() != ".html":
+        raise argparse.ArgumentTypeError(f"must be a .html file name, got {text!r}")
+    return path
+
+
 def _build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="recovery-drake",
@@ -44,7 +54,8 @@ def _build_parser() -> argparse.ArgumentParser:
         description=(
             "Simulate a scenario and write trajectory.csv (sampled every log_period_s), "
             "summary.json, fig4_positions.png, fig5_angles.png, diagram.dot and, where "
-            "Graphviz is installed, diagram.svg into the output folder."
+            "Graphviz is installed, diagram.svg into the output folder; --meshcat draws the "
+            "run live in a browser, --animation writes it as a page that plays offline."
         ),
     )
     simulate.add_argument(
@@ -66,6 +77,44 @@ def _build_parser() -> argparse.ArgumentParser:
         metavar="SECONDS",
         help="simulated time in seconds (default: the scenario's duration_s)",
     )
+    simulate.add_argument(
+        "--meshcat",
+        action="store_true",
+        help=(
+            "draw the run live in Meshcat on localhost at real-time speed (the address is "
+            "printed), then keep serving its replay until Ctrl+C"
+        ),
+    )
+    simulate.add_argument(
+        "--animation",
+        type=_html_file,
+        metavar="FILE.html",
+        help="record the run and write it as a self-contained HTML page that plays offline",
+    )
+    analyze = commands.add_parser(
+        "analyze",
+        help="linearise the loops, find the LQR origin of the gains, their margins and limits",
+        description=(
+            "Linearise the quadrotor and arm loops at the scenario's hover (Drake's Linearize "
+            "through AutoDiffXd), check whether the paper's gains are LQR gains, compute gain, "
+            "phase and delay margins and sweep each gain set from 0.1 to 10 times the paper's; "
+            "write linearization.json, closed_loop_eigenvalues.png, loop_margins.png and "
+            "gain_sweep.png into the output folder and print a summary."
+        ),
+    )
+    analyze.add_argument(
+        "--scenario",
+        default="paper",
+        metavar="paper|PATH",
+        help="'paper' for the shipped section-4 scenario (default), or a scenario YAML file",
+    )
+    analyze.add_argument(
+        "--output",
+        default="results/analysis",
+        type=Path,
+        metavar="DIR",
+        help="folder to write the results into (created if missing; default results/analysis)",
+    )
     return parser
 
 
@@ -83,19 +132,75 @@ def _print_summary(summary: dict, output: Path) -> None:
     print(f"results written to {output}/")
 
 
+def _start_meshcat():
+    from recovery_drake.outputs import OutputError
+    from recovery_drake.visualization import MakeMeshcat
+
+    # Drake logs the address at INFO; the command prints it itself with --meshcat.
+    drake_logger = logging.getLogger("drake")
+    level = drake_logger.level
+    drake_logger.setLevel(logging.WARNING)
+    try:
+        return MakeMeshcat()
+    except RuntimeError as error:
+        first_line = str(error).strip().splitlines()[0]
+        raise OutputError(f"meshcat: cannot serve on localhost: {first_line}") from None
+    finally:
+        drake_logger.setLevel(level)
+
+
+def _serve_until_interrupted(meshcat) -> None:
+    print(f"meshcat: replay at {meshcat.web_url()}; press Ctrl+C to stop serving", flush=True)
+    try:
+        while True:
+            time.sleep(0.5)
+    except KeyboardInterrupt:
+        print("meshcat: stopped", flush=True)
+
+
 def _simulate(args) -> None:
-    from recovery_drake.outputs import write_run
+    from recovery_drake.outputs import check_animation_path, write_animation_html, write_run
     from recovery_drake.scenario import load_scenario
     from recovery_drake.simulation import run_scenario
 
     scenario = load_scenario(args.scenario)
-    result = run_scenario(scenario, duration_s=args.duration)
+    if args.animation is not None:
+        check_animation_path(args.animation)
+    meshcat = None
+    if args.meshcat or args.animation is not None:
+        meshcat = _start_meshcat()
+    if args.meshcat:
+        print(f"meshcat: {meshcat.web_url()} (drawing the run live)", flush=True)
+    result = run_scenario(
+        scenario,
+        duration_s=args.duration,
+        meshcat=meshcat,
+        realtime_rate=1.0 if args.meshcat else None,
+    )
     summary = write_run(result, args.output)
+    if args.animation is not None:
+        write_animation_html(meshcat.StaticHtml(), args.animation)
     _print_summary(summary, args.output)
+    if args.animation is not None:
+        print(f"animation written to {args.animation}", flush=True)
+    if args.meshcat:
+        _serve_until_interrupted(meshcat)
+
+
+def _analyze(args) -> None:
+    from recovery_drake.analysis_report import analyze, summary_text, write_analysis
+    from recovery_drake.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    analysis = analyze(scenario, source=args.scenario)
+    write_analysis(analysis, args.output)
+    print(summary_text(analysis))
+    print(f"results written to {args.output}/")
 
 
 def main(argv=None) -> int:
     """Entry point of the ``recovery-drake`` console script."""
+    from recovery_drake.linearization import AnalysisError
     from recovery_drake.outputs import OutputError
     from recovery_drake.scenario import ScenarioError
     from recovery_drake.simulation import SimulationDiverged
@@ -104,7 +209,9 @@ def main(argv=None) -> int:
     try:
         if args.command == "simulate":
             _simulate(args)
-    except (ScenarioError, OutputError, SimulationDiverged) as error:
+        elif args.command == "analyze":
+            _analyze(args)
+    except (ScenarioError, OutputError, SimulationDiverged, AnalysisError) as error:
         message = " ".join(str(error).split())
         sys.stderr.write(f"recovery-drake: error: {message}\n")
         return EXIT_USAGE

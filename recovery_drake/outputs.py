@@ -8,6 +8,7 @@ atomic ``os.replace``.  An error part-way leaves the output folder as it was.
 import contextlib
 import json
 import os
+import re
 import shutil
 import subprocess
 import tempfile
@@ -17,9 +18,11 @@ import numpy as np
 
 from recovery_drake.simulation import TRAJECTORY_COLUMNS, RunResult, summarize
 
+ANIMATION_SUFFIX = ".html"
+
 
 class OutputError(RuntimeError):
-    """The output folder cannot be written."""
+    """The output folder or file cannot be written."""
 
 
 @contextlib.contextmanager
@@ -55,11 +58,52 @@ def write_summary_json(summary: dict, path: Path) -> None:
     path.write_text(json.dumps(summary, indent=2) + "\n")
 
 
+# Graphviz node and cluster ids that Drake derives from system ids ("s12",
+# "_12", "cluster12diagram", "clusters12in"); see graphviz_string.
+_GRAPHVIZ_ID = re.compile(r"(?<![A-Za-z0-9])(clusters|cluster|s|_)(\d+)")
+
+
+_GRAPHVIZ_EDGE = re.compile(r"^s\d+:\S+ -> s\d+:\S+")
+
+
+def graphviz_string(diagram, max_depth: int = 1) -> str:
+    """The diagram's GetGraphvizString in a canonical form.
+
+    Drake names Graphviz nodes after system ids, which count every system the
+    process has built, and lists edges in the order of a map keyed by system
+    addresses; so the same diagram built in another process, or twice in one,
+    gives another text and possibly another layout.  Here the ids are
+    renumbered from 1 in order of appearance and each run of edge lines is
+    sorted, so the text, and the SVG drawn from it, depend on the diagram
+    alone.
+    """
+    numbers = {}
+
+    def renumber(match):
+        number = numbers.setdefault(match.group(2), str(len(numbers) + 1))
+        return match.group(1) + number
+
+    def edge_key(line):
+        return [int(part) if part.isdigit() else part for part in re.split(r"(\d+)", line)]
+
+    text = _GRAPHVIZ_ID.sub(renumber, diagram.GetGraphvizString(max_depth=max_depth))
+    lines, edges = [], []
+    for line in text.splitlines():
+        if _GRAPHVIZ_EDGE.match(line):
+            edges.append(line)
+            continue
+        lines.extend(sorted(edges, key=edge_key))
+        edges = []
+        lines.append(line)
+    lines.extend(sorted(edges, key=edge_key))
+    return "\n".join(lines) + "\n"
+
+
 def write_diagram_files(diagram, folder: Path, stem: str = "diagram", keep_dot=True) -> list:
     """Writes stem.dot, and stem.svg where Graphviz's dot is on the PATH.
 
     Args:
-        diagram: the Diagram to draw (its GetGraphvizString, one level deep).
+        diagram: the Diagram to draw (graphviz_string, one level deep).
         folder: where to write.
         stem: file name without extension.
         keep_dot: False writes the SVG only (the .dot is then a temporary).
@@ -68,7 +112,7 @@ def write_diagram_files(diagram, folder: Path, stem: str = "diagram", keep_dot=T
         The paths written.
     """
     dot_path = folder / f"{stem}.dot"
-    dot_path.write_text(diagram.GetGraphvizString(max_depth=1))
+    dot_path.write_text(graphviz_string(diagram))
     written = [dot_path] if keep_dot else []
     dot = shutil.which("dot")
     if dot:
@@ -80,6 +124,60 @@ def write_diagram_files(diagram, folder: Path, stem: str = "diagram", keep_dot=T
     if not keep_dot:
         dot_path.unlink()
     return written
+
+
+def check_animation_path(path: Path) -> Path:
+    """Checks, before a run, that an animation can be written at ``path``.
+
+    The folders on the way may be missing (write_animation_html creates
+    them); the nearest one that exists must be a writable folder, which is
+    probed by creating and removing a file in it (``os.access`` says yes to
+    root even on a read-only file system).
+
+    Returns:
+        The path.
+
+    Raises:
+        OutputError: naming the path and the reason.
+    """
+    path = Path(path)
+    if path.suffix.lower() != ANIMATION_SUFFIX:
+        raise OutputError(f"{path}: the animation file name must end in {ANIMATION_SUFFIX}")
+    if path.is_dir():
+        raise OutputError(f"{path}: cannot write the animation: it is a folder")
+    ancestor = path.parent
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise OutputError(f"{path}: cannot write the animation: {ancestor} is not a folder")
+    try:
+        with tempfile.NamedTemporaryFile(dir=ancestor, prefix=".probe-"):
+            pass
+    except OSError as error:
+        raise OutputError(f"{path}: cannot write the animation: {error.strerror}") from None
+    return path
+
+
+def write_animation_html(html: str, path: Path) -> Path:
+    """Writes a Meshcat page (Meshcat.StaticHtml) to ``path``, atomically.
+
+    The page is written beside its destination and moved into place, so a
+    failure leaves no half-written file.
+
+    Raises:
+        OutputError: the file or its folder cannot be written.
+    """
+    path = check_animation_path(path)
+    staging = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        staging.write_text(html, encoding="utf-8")
+        os.replace(staging, path)
+    except OSError as error:
+        with contextlib.suppress(OSError):
+            staging.unlink()
+        raise OutputError(f"{path}: cannot write the animation: {error.strerror}") from None
+    return path
 
 
 def write_run(result: RunResult, output_dir: Path) -> dict:

@@ -1,6 +1,7 @@
 """The whole recovery system as one named Drake Diagram."""
 
 import numpy as np
+from pydrake.geometry import CollisionFilterDeclaration, SceneGraph
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.controllers import JointStiffnessController
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
@@ -12,7 +13,9 @@ from recovery_drake.capture_monitor import CaptureMonitor
 from recovery_drake.cascade_controller import CascadeController
 from recovery_drake.ik_planner import IkPlanner
 from recovery_drake.quadrotor import Quadrotor
+from recovery_drake.quadrotor_geometry import QuadrotorGeometry
 from recovery_drake.scenario import Scenario
+from recovery_drake.scene import AddCaptureSphere, RegisterSceneGeometry
 
 DIAGRAM_NAME = "recovery_system"
 # Exported output ports of the recovery diagram, and what each carries.
@@ -28,28 +31,22 @@ EXPORTED_OUTPUTS = {
 }
 
 
-def MakeRecoveryDiagram(scenario: Scenario) -> Diagram:
-    """Builds the recovery system of section 3 (Fig. 3) from a scenario.
+# Exported output ports of the quadrotor-with-controller diagram.
+QUADROTOR_CONTROL_DIAGRAM_NAME = "quadrotor_control"
+QUADROTOR_CONTROL_OUTPUTS = ("quadrotor_state", "thrust_and_torques")
+# Exported ports of the arm-with-planner-and-controller diagram.
+ARM_CONTROL_DIAGRAM_NAME = "arm_control"
+ARM_CONTROL_OUTPUTS = ("arm_state", "desired_joint_state", "joint_torque_command", "joint_torque")
+# The SceneGraph's query port, exported by MakeRecoveryDiagram(scene_graph=True).
+QUERY_OBJECT_OUTPUT = "query_object"
 
-    Subsystems (all named): ``quadrotor`` (Appendix 1), ``rally_point`` and
-    ``wind`` (constant sources), ``cascade_controller`` (eqs 13-15),
-    ``arm_plant`` (MultibodyPlant of recovery_arm.urdf, continuous time),
-    ``ik_planner`` (Appendix 3), ``pd_gravity_controller`` (eq 11, Drake's
-    JointStiffnessController) and ``capture_monitor`` (assumption 8).  The
-    outputs in EXPORTED_OUTPUTS are exported.  The diagram holds no
-    visualiser or logger, so it converts to AutoDiffXd and Expression.
 
-    Args:
-        scenario: a validated Scenario.
+def _add_quadrotor_loop(builder: DiagramBuilder, scenario: Scenario):
+    """Adds the quadrotor, its cascade controller, the rally point and the wind.
 
     Returns:
-        The Diagram, named ``recovery_system``.  Its default context starts
-        the quadrotor and the arm at the scenario's initial positions; call
-        SetInitialConditions for the full initial state.
+        (quadrotor, cascade controller).
     """
-    builder = DiagramBuilder()
-    X_NA = scenario.arm_mount.GetDeterministicValue()
-
     quadrotor = builder.AddNamedSystem(
         "quadrotor",
         Quadrotor(
@@ -80,22 +77,55 @@ def MakeRecoveryDiagram(scenario: Scenario) -> Diagram:
         quadrotor.get_thrust_and_torques_input_port(),
     )
     builder.Connect(wind.get_output_port(), quadrotor.get_external_force_input_port())
+    return quadrotor, controller
 
+
+def _add_arm_plant(builder: DiagramBuilder, scenario: Scenario, scene_graph=None):
+    """Adds the finalized continuous-time arm plant named ``arm_plant``.
+
+    With a ``scene_graph``, the plant registers the URDF's geometry and the
+    capture sphere on the tip with it, and collisions among the arm's links
+    are filtered out: the geometry is for looking at and must not add contact
+    forces, so the dynamics are those of the plant without a SceneGraph.
+    """
+    X_NA = scenario.arm_mount.GetDeterministicValue()
     plant = builder.AddNamedSystem("arm_plant", MultibodyPlant(time_step=0.0))
-    AddRecoveryArm(plant, frames.X_WA_from_mount(X_NA))
+    if scene_graph is not None:
+        plant.RegisterAsSourceForSceneGraph(scene_graph)
+    instance = AddRecoveryArm(plant, frames.X_WA_from_mount(X_NA))
+    if scene_graph is not None:
+        AddCaptureSphere(plant, scenario.capture_radius_m)
     plant.mutable_gravity_field().set_gravity_vector(frames.gravity_in_world())
     plant.Finalize()
     plant.SetDefaultPositions(np.array(scenario.arm_initial_positions_rad))
-    link_lengths = link_lengths_from_plant(plant)
+    if scene_graph is not None:
+        bodies = [plant.get_body(index) for index in plant.GetBodyIndices(instance)]
+        scene_graph.collision_filter_manager().Apply(
+            CollisionFilterDeclaration().ExcludeWithin(plant.CollectRegisteredGeometries(bodies))
+        )
+        builder.Connect(
+            plant.get_geometry_pose_output_port(),
+            scene_graph.get_source_pose_port(plant.get_source_id()),
+        )
+        builder.Connect(scene_graph.get_query_output_port(), plant.get_geometry_query_input_port())
+    return plant
 
+
+def _add_arm_control(builder: DiagramBuilder, scenario: Scenario, plant: MultibodyPlant):
+    """Adds the IK planner and the PD + gravity controller around the arm plant.
+
+    Returns:
+        (IK planner, PD + gravity controller).  The planner's quadrotor_state
+        input is left for the caller to connect.
+    """
     planner = builder.AddNamedSystem(
         "ik_planner",
         IkPlanner(
-            X_NA=X_NA,
+            X_NA=scenario.arm_mount.GetDeterministicValue(),
             hold_positions=scenario.arm_initial_positions_rad,
             elbow_branch=scenario.elbow_branch,
             joint_velocity_reference=scenario.joint_velocity_reference,
-            link_lengths_m=link_lengths,
+            link_lengths_m=link_lengths_from_plant(plant),
         ),
     )
     # eq (11): tau = Kp (q_d - q) + Kd (w_d - w) + tau_com, with tau_com the
@@ -107,21 +137,58 @@ def MakeRecoveryDiagram(scenario: Scenario) -> Diagram:
             plant, np.array(scenario.arm_gains.kp), np.array(scenario.arm_gains.kd)
         ),
     )
-    monitor = builder.AddNamedSystem(
-        "capture_monitor",
-        CaptureMonitor(
-            X_NA=X_NA,
-            capture_radius_m=scenario.capture_radius_m,
-            link_lengths_m=link_lengths,
-        ),
-    )
-    builder.Connect(quadrotor.get_state_output_port(), planner.get_quadrotor_state_input_port())
     builder.Connect(plant.get_state_output_port(), planner.get_arm_state_input_port())
     builder.Connect(
         planner.get_desired_state_output_port(), pd_gravity.get_input_port_desired_state()
     )
     builder.Connect(plant.get_state_output_port(), pd_gravity.get_input_port_estimated_state())
     builder.Connect(pd_gravity.get_output_port_actuation(), plant.get_actuation_input_port())
+    return planner, pd_gravity
+
+
+def MakeRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -> Diagram:
+    """Builds the recovery system of section 3 (Fig. 3) from a scenario.
+
+    Subsystems (all named): ``quadrotor`` (Appendix 1), ``rally_point`` and
+    ``wind`` (constant sources), ``cascade_controller`` (eqs 13-15),
+    ``arm_plant`` (MultibodyPlant of recovery_arm.urdf, continuous time),
+    ``ik_planner`` (Appendix 3), ``pd_gravity_controller`` (eq 11, Drake's
+    JointStiffnessController) and ``capture_monitor`` (assumption 8).  The
+    outputs in EXPORTED_OUTPUTS are exported.  By default the diagram holds
+    no geometry, visualiser or logger, so it converts to AutoDiffXd and
+    Expression.
+
+    Args:
+        scenario: a validated Scenario.
+        scene_graph: also add a ``scene_graph`` (SceneGraph) holding the arm's
+            URDF visuals, the capture sphere on its tip, the quadrotor
+            (``quadrotor_geometry``, QuadrotorGeometry) and the carrier
+            underside and rally point (scene.py), and export its
+            ``query_object`` output for a visualiser.  The dynamics are
+            unchanged, but QuadrotorGeometry is double-only, so this diagram
+            does not convert.
+
+    Returns:
+        The Diagram, named ``recovery_system``.  Its default context starts
+        the quadrotor and the arm at the scenario's initial positions; call
+        SetInitialConditions for the full initial state.
+    """
+    builder = DiagramBuilder()
+    X_NA = scenario.arm_mount.GetDeterministicValue()
+    scene = builder.AddNamedSystem("scene_graph", SceneGraph()) if scene_graph else None
+
+    quadrotor, controller = _add_quadrotor_loop(builder, scenario)
+    plant = _add_arm_plant(builder, scenario, scene_graph=scene)
+    planner, pd_gravity = _add_arm_control(builder, scenario, plant)
+    monitor = builder.AddNamedSystem(
+        "capture_monitor",
+        CaptureMonitor(
+            X_NA=X_NA,
+            capture_radius_m=scenario.capture_radius_m,
+            link_lengths_m=link_lengths_from_plant(plant),
+        ),
+    )
+    builder.Connect(quadrotor.get_state_output_port(), planner.get_quadrotor_state_input_port())
     builder.Connect(quadrotor.get_state_output_port(), monitor.get_quadrotor_state_input_port())
     builder.Connect(plant.get_state_output_port(), monitor.get_arm_state_input_port())
 
@@ -135,10 +202,68 @@ def MakeRecoveryDiagram(scenario: Scenario) -> Diagram:
         "tip_position": monitor.get_tip_position_output_port(),
         "tip_to_quadrotor_distance": monitor.get_tip_to_quadrotor_distance_output_port(),
     }
+    if scene is not None:
+        QuadrotorGeometry.AddToBuilder(
+            builder, quadrotor.get_state_output_port(), scene, scenario.quadrotor.arm_length_m
+        )
+        RegisterSceneGeometry(scene, scenario)
+        exports[QUERY_OBJECT_OUTPUT] = scene.get_query_output_port()
     for name, port in exports.items():
         builder.ExportOutput(port, name)
     diagram = builder.Build()
     diagram.set_name(DIAGRAM_NAME)
+    return diagram
+
+
+def MakeQuadrotorControlDiagram(scenario: Scenario) -> Diagram:
+    """The quadrotor with its cascade controller alone (eqs 10, 13-15).
+
+    Subsystems ``quadrotor``, ``cascade_controller``, ``rally_point`` and
+    ``wind``, wired as in MakeRecoveryDiagram; exports QUADROTOR_CONTROL_OUTPUTS.
+
+    Args:
+        scenario: a validated Scenario (its quadrotor, gains, rally point,
+            wind and initial state are used).
+
+    Returns:
+        The Diagram, named ``quadrotor_control``; its default context starts
+        at the scenario's initial quadrotor state.
+    """
+    builder = DiagramBuilder()
+    quadrotor, controller = _add_quadrotor_loop(builder, scenario)
+    builder.ExportOutput(quadrotor.get_state_output_port(), "quadrotor_state")
+    builder.ExportOutput(controller.get_thrust_and_torques_output_port(), "thrust_and_torques")
+    diagram = builder.Build()
+    diagram.set_name(QUADROTOR_CONTROL_DIAGRAM_NAME)
+    return diagram
+
+
+def MakeArmControlDiagram(scenario: Scenario) -> Diagram:
+    """The arm with its IK planner and PD + gravity controller alone (Fig. 3).
+
+    Subsystems ``arm_plant``, ``ik_planner`` and ``pd_gravity_controller``,
+    wired as in MakeRecoveryDiagram.  The planner's target comes in on the
+    exported input ``quadrotor_state`` (the 12-state in N; only its position
+    is tracked); the outputs are ARM_CONTROL_OUTPUTS.
+
+    Args:
+        scenario: a validated Scenario (its arm mount, gains, IK options and
+            initial arm state are used).
+
+    Returns:
+        The Diagram, named ``arm_control``; its default context starts the
+        arm at the scenario's initial joint angles.
+    """
+    builder = DiagramBuilder()
+    plant = _add_arm_plant(builder, scenario)
+    planner, pd_gravity = _add_arm_control(builder, scenario, plant)
+    builder.ExportInput(planner.get_quadrotor_state_input_port(), "quadrotor_state")
+    builder.ExportOutput(plant.get_state_output_port(), "arm_state")
+    builder.ExportOutput(planner.get_desired_state_output_port(), "desired_joint_state")
+    builder.ExportOutput(pd_gravity.get_output_port_actuation(), "joint_torque_command")
+    builder.ExportOutput(plant.get_net_actuation_output_port(), "joint_torque")
+    diagram = builder.Build()
+    diagram.set_name(ARM_CONTROL_DIAGRAM_NAME)
     return diagram
 
 

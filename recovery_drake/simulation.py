@@ -4,12 +4,23 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
-from recovery_drake.recovery_diagram import MakeRecoveryDiagram, SetInitialConditions
+from recovery_drake.recovery_diagram import (
+    QUERY_OBJECT_OUTPUT,
+    MakeRecoveryDiagram,
+    SetInitialConditions,
+)
 from recovery_drake.scenario import Scenario
+from recovery_drake.visualization import (
+    VISUALIZER_NAME,
+    AddRecoveryVisualizer,
+    PrepareMeshcatScene,
+    visualizer_publish_period,
+)
 
 SIMULATION_DIAGRAM_NAME = "recovery_simulation"
 # Recovery-diagram outputs that a run logs, with their trajectory.csv columns.
@@ -55,21 +66,31 @@ class RunResult:
         )
 
 
-def MakeSimulationDiagram(scenario: Scenario, *, recovery_diagram: Diagram = None):
+def MakeSimulationDiagram(
+    scenario: Scenario, *, recovery_diagram: Diagram = None, meshcat: Meshcat = None
+):
     """The recovery diagram with a logger on each of LOGGED_OUTPUTS.
 
     Loggers are double-only, so they live in this outer diagram and the inner
     ``recovery_system`` stays convertible.
+
+    Args:
+        scenario: a validated Scenario.
+        recovery_diagram: a prebuilt recovery diagram to log; by default
+            MakeRecoveryDiagram(scenario), with ``scene_graph=True`` when
+            ``meshcat`` is given.
+        meshcat: if given, a MeshcatVisualizer named ``meshcat_visualizer``
+            draws the recovery diagram's ``query_object`` output (so a given
+            recovery_diagram must then be built with ``scene_graph=True``).
 
     Returns:
         (diagram named ``recovery_simulation``, its VectorLogSink, whose rows
         are TRAJECTORY_COLUMNS without ``t``).
     """
     builder = DiagramBuilder()
-    recovery = builder.AddNamedSystem(
-        "recovery_system",
-        recovery_diagram if recovery_diagram is not None else MakeRecoveryDiagram(scenario),
-    )
+    if recovery_diagram is None:
+        recovery_diagram = MakeRecoveryDiagram(scenario, scene_graph=meshcat is not None)
+    recovery = builder.AddNamedSystem("recovery_system", recovery_diagram)
     # One logger on a multiplexer of all logged outputs: one publish event per
     # sample instead of one per output.
     multiplexer = builder.AddNamedSystem(
@@ -81,6 +102,13 @@ def MakeSimulationDiagram(scenario: Scenario, *, recovery_diagram: Diagram = Non
         multiplexer.get_output_port(), builder, publish_period=scenario.log_period_s
     )
     logger.set_name("trajectory_logger")
+    if meshcat is not None:
+        AddRecoveryVisualizer(
+            builder,
+            recovery.GetOutputPort(QUERY_OBJECT_OUTPUT),
+            meshcat,
+            visualizer_publish_period(scenario.log_period_s),
+        )
     diagram = builder.Build()
     diagram.set_name(SIMULATION_DIAGRAM_NAME)
     return diagram, logger
@@ -128,27 +156,47 @@ class _DivergenceMonitor:
         return EventStatus.Succeeded()
 
 
-def run_scenario(scenario: Scenario, duration_s: float = None) -> RunResult:
+def run_scenario(
+    scenario: Scenario,
+    duration_s: float = None,
+    *,
+    meshcat: Meshcat = None,
+    realtime_rate: float = None,
+) -> RunResult:
     """Simulates a scenario with its SimulatorConfig and logs it.
 
     Args:
         scenario: a validated Scenario.
         duration_s: overrides scenario.duration_s.
+        meshcat: if given, the run is drawn in this Meshcat as it goes and
+            recorded into its animation, which is published when the run
+            ends (then ``meshcat.StaticHtml()`` holds the whole animation).
+            The camera is set to frame the scene (PrepareMeshcatScene).
+        realtime_rate: overrides the SimulatorConfig's target_realtime_rate
+            (e.g. 1.0 to watch a run live).
 
     Raises:
         SimulationDiverged: naming the time and the quantity.
     """
     duration = scenario.duration_s if duration_s is None else float(duration_s)
-    diagram, logger = MakeSimulationDiagram(scenario)
+    diagram, logger = MakeSimulationDiagram(scenario, meshcat=meshcat)
     recovery = diagram.GetSubsystemByName("recovery_system")
     simulator = Simulator(diagram)
     ApplySimulatorConfig(scenario.simulator_config, simulator)
+    if realtime_rate is not None:
+        simulator.set_target_realtime_rate(realtime_rate)
     context = simulator.get_mutable_context()
     # Witness functions isolate their event times to the context's accuracy.
     context.SetAccuracy(scenario.simulator_config.accuracy)
     SetInitialConditions(recovery, recovery.GetMyMutableContextFromRoot(context), scenario)
     monitor = _DivergenceMonitor(diagram, scenario)
     simulator.set_monitor(monitor)
+    visualizer = None
+    if meshcat is not None:
+        PrepareMeshcatScene(meshcat, scenario)
+        visualizer = diagram.GetSubsystemByName(VISUALIZER_NAME)
+        visualizer.DeleteRecording()
+        visualizer.StartRecording()
     try:
         simulator.Initialize()
         simulator.AdvanceTo(duration)
@@ -160,6 +208,11 @@ def run_scenario(scenario: Scenario, duration_s: float = None) -> RunResult:
         raise SimulationDiverged(
             f"simulation failed at t = {context.get_time():.4f} s: {first_line}"
         ) from None
+    finally:
+        if visualizer is not None:
+            # Published even when a run stops early: the replay shows how.
+            visualizer.StopRecording()
+            visualizer.PublishRecording()
     log = logger.FindLog(context)
     data = log.data().T
     planner = recovery.GetSubsystemByName("ik_planner")

@@ -1,0 +1,59 @@
+"""The arm with its IK planner and PD + gravity controller alone (Fig. 3, eq 11).
+
+Builds ``arm_control`` (recovery_diagram.MakeArmControlDiagram) from the
+shipped paper scenario, holds its ``quadrotor_state`` input at a hover on the
+rally point, lets the arm reach for it for five seconds, and writes its block
+diagram beside this script as ``arm_control.svg`` (Graphviz, from the
+diagram's GetGraphvizString).
+Run: ``.venv/bin/python diagrams/arm_control.py [--output DIR]``.
+"""
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+
+from recovery_drake.arm_kinematics import ArmKinematics
+from recovery_drake.frames import ArmMount
+from recovery_drake.outputs import write_diagram_files
+from recovery_drake.recovery_diagram import MakeArmControlDiagram
+from recovery_drake.scenario import load_scenario
+
+NAME = "arm_control"
+HERE = Path(__file__).resolve().parent
+
+
+def make_diagram():
+    """The diagram this script draws."""
+    return MakeArmControlDiagram(load_scenario("paper"))
+
+
+def simulate(diagram, duration_s: float = 5.0) -> str:
+    """Simulates the diagram briefly; returns a one-line account."""
+    scenario = load_scenario("paper")
+    hover = np.zeros(12)
+    hover[6:9] = scenario.rally_point_m
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    context.SetAccuracy(scenario.simulator_config.accuracy)
+    diagram.GetInputPort("quadrotor_state").FixValue(context, hover)
+    simulator.AdvanceTo(duration_s)
+    q = diagram.GetOutputPort("arm_state").Eval(context)[:3]
+    p_NT = ArmMount(scenario.arm_mount.GetDeterministicValue()).p_NQ(ArmKinematics().forward(q))
+    error = np.linalg.norm(p_NT - hover[6:9])
+    return f"simulated {duration_s} s: arm tip {error * 1000:.3f} mm from the hovering quadrotor"
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--output", type=Path, default=HERE, help="folder for the SVG")
+    args = parser.parse_args(argv)
+    diagram = make_diagram()
+    print(simulate(diagram))
+    for path in write_diagram_files(diagram, args.output, stem=NAME, keep_dot=False):
+        print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,50 @@
+"""The quadrotor with its cascade controller alone (eqs 10, 13-15).
+
+Builds ``quadrotor_control`` (recovery_diagram.MakeQuadrotorControlDiagram)
+from the shipped paper scenario, flies it from the paper's start towards the
+rally point for five seconds, and writes its block diagram beside this script
+as ``quadrotor_control.svg`` (Graphviz, from the diagram's GetGraphvizString).
+Run: ``.venv/bin/python diagrams/quadrotor_control.py [--output DIR]``.
+"""
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+
+from recovery_drake.outputs import write_diagram_files
+from recovery_drake.recovery_diagram import MakeQuadrotorControlDiagram
+from recovery_drake.scenario import load_scenario
+
+NAME = "quadrotor_control"
+HERE = Path(__file__).resolve().parent
+
+
+def make_diagram():
+    """The diagram this script draws."""
+    return MakeQuadrotorControlDiagram(load_scenario("paper"))
+
+
+def simulate(diagram, duration_s: float = 5.0) -> str:
+    """Simulates the diagram briefly; returns a one-line account."""
+    scenario = load_scenario("paper")
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(duration_s)
+    x = diagram.GetOutputPort("quadrotor_state").Eval(simulator.get_context())
+    error = np.linalg.norm(x[6:9] - np.array(scenario.rally_point_m))
+    return f"simulated {duration_s} s: quadrotor {error:.3f} m from the rally point"
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--output", type=Path, default=HERE, help="folder for the SVG")
+    args = parser.parse_args(argv)
+    diagram = make_diagram()
+    print(simulate(diagram))
+    for path in write_diagram_files(diagram, args.output, stem=NAME, keep_dot=False):
+        print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()

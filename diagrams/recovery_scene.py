@@ -1,0 +1,80 @@
+"""The recovery system with its SceneGraph, as Meshcat draws it.
+
+Builds ``recovery_system`` with ``scene_graph=True``
+(recovery_diagram.MakeRecoveryDiagram): the same dynamics plus a SceneGraph
+holding the arm's URDF visuals and capture sphere (through the plant), the
+quadrotor (QuadrotorGeometry) and the carrier underside and rally point
+(scene.py).  Simulates it for one second with a MeshcatVisualizer on
+localhost (visualization.AddRecoveryVisualizer), and writes the block diagram beside
+this script as ``recovery_scene.svg`` (Graphviz, from GetGraphvizString).
+Run: ``.venv/bin/python diagrams/recovery_scene.py [--output DIR]``.
+"""
+
+import argparse
+import logging
+from pathlib import Path
+
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+
+from recovery_drake.outputs import write_diagram_files
+from recovery_drake.recovery_diagram import (
+    QUERY_OBJECT_OUTPUT,
+    MakeRecoveryDiagram,
+    SetInitialConditions,
+)
+from recovery_drake.scenario import load_scenario
+from recovery_drake.visualization import (
+    AddRecoveryVisualizer,
+    MakeMeshcat,
+    PrepareMeshcatScene,
+    visualizer_publish_period,
+)
+
+NAME = "recovery_scene"
+HERE = Path(__file__).resolve().parent
+
+
+def make_diagram():
+    """The diagram this script draws."""
+    return MakeRecoveryDiagram(load_scenario("paper"), scene_graph=True)
+
+
+def simulate(diagram, duration_s: float = 1.0) -> str:
+    """Simulates the diagram briefly, drawn in Meshcat; returns a one-line account."""
+    scenario = load_scenario("paper")
+    builder = DiagramBuilder()
+    recovery = builder.AddSystem(diagram)
+    logging.getLogger("drake").setLevel(logging.WARNING)
+    meshcat = MakeMeshcat()
+    PrepareMeshcatScene(meshcat, scenario)
+    AddRecoveryVisualizer(
+        builder,
+        recovery.GetOutputPort(QUERY_OBJECT_OUTPUT),
+        meshcat,
+        visualizer_publish_period(scenario.log_period_s),
+    )
+    simulator = Simulator(builder.Build())
+    context = simulator.get_mutable_context()
+    context.SetAccuracy(scenario.simulator_config.accuracy)
+    SetInitialConditions(diagram, diagram.GetMyMutableContextFromRoot(context), scenario)
+    simulator.AdvanceTo(duration_s)
+    x = diagram.GetOutputPort("quadrotor_state").Eval(diagram.GetMyContextFromRoot(context))
+    return (
+        f"simulated {duration_s} s, drawn in Meshcat at {meshcat.web_url()}: "
+        f"quadrotor at ({x[6]:.3f}, {x[7]:.3f}, {x[8]:.3f}) m in N"
+    )
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--output", type=Path, default=HERE, help="folder for the SVG")
+    args = parser.parse_args(argv)
+    diagram = make_diagram()
+    print(simulate(diagram))
+    for path in write_diagram_files(diagram, args.output, stem=NAME, keep_dot=False):
+        print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
