@@ -7,13 +7,12 @@ as ``quadrotor_control.svg`` (Graphviz, from the diagram's GetGraphvizString).
 Run: ``.venv/bin/python diagrams/quadrotor_control.py [--output DIR]``.
 """
 
-import argparse
 from pathlib import Path
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
 
-from recovery_drake.outputs import write_diagram_files
+from recovery_drake.outputs import run_diagram_script
 from recovery_drake.recovery_diagram import MakeQuadrotorControlDiagram
 from recovery_drake.scenario import load_scenario
 
@@ -37,13 +36,7 @@ def simulate(diagram, duration_s: float = 5.0) -> str:
 
 
 def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--output", type=Path, default=HERE, help="folder for the SVG")
-    args = parser.parse_args(argv)
-    diagram = make_diagram()
-    print(simulate(diagram))
-    for path in write_diagram_files(diagram, args.output, stem=NAME, keep_dot=False):
-        print(f"wrote {path}")
+    run_diagram_script(NAME, make_diagram, simulate, __doc__.splitlines()[0], HERE, argv)
 
 
 if __name__ == "__main__":

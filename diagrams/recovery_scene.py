@@ -10,14 +10,13 @@ this script as ``recovery_scene.svg`` (Graphviz, from GetGraphvizString).
 Run: ``.venv/bin/python diagrams/recovery_scene.py [--output DIR]``.
 """
 
-import argparse
 import logging
 from pathlib import Path
 
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from recovery_drake.outputs import write_diagram_files
+from recovery_drake.outputs import run_diagram_script
 from recovery_drake.recovery_diagram import (
     QUERY_OBJECT_OUTPUT,
     MakeRecoveryDiagram,
@@ -67,13 +66,7 @@ def simulate(diagram, duration_s: float = 1.0) -> str:
 
 
 def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--output", type=Path, default=HERE, help="folder for the SVG")
-    args = parser.parse_args(argv)
-    diagram = make_diagram()
-    print(simulate(diagram))
-    for path in write_diagram_files(diagram, args.output, stem=NAME, keep_dot=False):
-        print(f"wrote {path}")
+    run_diagram_script(NAME, make_diagram, simulate, __doc__.splitlines()[0], HERE, argv)
 
 
 if __name__ == "__main__":

@@ -55,6 +55,7 @@ from recovery_drake.arm_kinematics import ELBOW_SIGN, ArmKinematics
 from recovery_drake.arm_model import MakeArmPlant, link_lengths_from_plant
 from recovery_drake.cascade_controller import CascadeController
 from recovery_drake.quadrotor import PARAMETER_NAMES, STATE_NAMES, Quadrotor
+from recovery_drake.recovery_diagram import MakeQuadrotorControlDiagram
 from recovery_drake.scenario import ArmGains, CascadeGains, Scenario
 
 QUADROTOR_STATE_NAMES = STATE_NAMES
@@ -67,7 +68,6 @@ PARAMETER_SYMBOLS = {"mass": "m", "gravity": "g"}
 # The paper's gain sets (section 4.1), by their scenario field names.
 GAIN_SETS = ("K_z", "K_xy", "K_tau_roll", "K_tau_pitch", "K_tau_yaw", "K_arm")
 
-QUADROTOR_CLOSED_LOOP_NAME = "quadrotor_closed_loop"
 ARM_CLOSED_LOOP_NAME = "arm_closed_loop"
 
 # |xdot| below which a point counts as an equilibrium (m/s^2, rad/s^2).
@@ -172,46 +172,21 @@ def linearize(
 
 
 def MakeQuadrotorClosedLoop(scenario: Scenario, *, gains: CascadeGains | None = None) -> Diagram:
-    """The quadrotor and its cascade controller, wired as in the recovery diagram.
+    """The quadrotor and its cascade controller: MakeQuadrotorControlDiagram.
 
-    Subsystems ``quadrotor``, ``cascade_controller``, ``rally_point`` and
-    ``wind`` are those of MakeRecoveryDiagram; the arm side (which the
-    quadrotor does not feel) is left out, so the diagram is purely
-    continuous and Linearize accepts it.
+    The arm side (which the quadrotor does not feel) is left out, so the
+    diagram is purely continuous and Linearize accepts it.
 
     Args:
         scenario: the scenario (quadrotor, rally point, wind, horizontal model).
         gains: replaces ``scenario.cascade_gains`` (gain sweeps).
 
     Returns:
-        The Diagram, named ``quadrotor_closed_loop``, with no ports.
+        The ``quadrotor_control`` Diagram of recovery_diagram.py.
     """
-    gains = scenario.cascade_gains if gains is None else gains
-    builder = DiagramBuilder()
-    quadrotor = builder.AddNamedSystem(
-        "quadrotor",
-        Quadrotor(parameters=scenario.quadrotor, horizontal_model=scenario.horizontal_model),
-    )
-    controller = builder.AddNamedSystem(
-        "cascade_controller",
-        CascadeController(
-            gains=gains,
-            mass_kg=scenario.quadrotor.mass_kg,
-            horizontal_model=scenario.horizontal_model,
-        ),
-    )
-    rally_point = builder.AddNamedSystem("rally_point", ConstantVectorSource(_desired(scenario)))
-    wind = builder.AddNamedSystem("wind", ConstantVectorSource(np.array(scenario.wind_force_N)))
-    builder.Connect(quadrotor.get_state_output_port(), controller.get_quadrotor_state_input_port())
-    builder.Connect(rally_point.get_output_port(), controller.get_desired_state_input_port())
-    builder.Connect(
-        controller.get_thrust_and_torques_output_port(),
-        quadrotor.get_thrust_and_torques_input_port(),
-    )
-    builder.Connect(wind.get_output_port(), quadrotor.get_external_force_input_port())
-    diagram = builder.Build()
-    diagram.set_name(QUADROTOR_CLOSED_LOOP_NAME)
-    return diagram
+    if gains is not None:
+        scenario = dataclasses.replace(scenario, cascade_gains=gains)
+    return MakeQuadrotorControlDiagram(scenario)
 
 
 def _desired(scenario: Scenario) -> np.ndarray:
