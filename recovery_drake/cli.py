@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 
 EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130
 
 
 class _Parser(argparse.ArgumentParser):
@@ -215,6 +216,10 @@ def main(argv=None) -> int:
         message = " ".join(str(error).split())
         sys.stderr.write(f"recovery-drake: error: {message}\n")
         return EXIT_USAGE
+    except KeyboardInterrupt:
+        # Ctrl+C during a live --meshcat run: the staged outputs are discarded.
+        sys.stderr.write("recovery-drake: interrupted\n")
+        return EXIT_INTERRUPTED
     return 0
 
 

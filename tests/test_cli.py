@@ -207,3 +207,15 @@ def test_load_scenario_errors_are_scenario_errors(tmp_path):
     # A partial file keeps the paper's defaults for what it leaves out.
     path.write_text("duration_s: 2.0\n")
     assert load_scenario(str(path)).rally_point_m == [0.5, 0.5, 0.5]
+
+
+def test_interrupt_is_one_line(monkeypatch, capsys):
+    """Ctrl+C (e.g. during a live --meshcat run) gives one line, no traceback."""
+    import recovery_drake.cli as cli
+
+    def interrupted(args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "_simulate", interrupted)
+    assert cli.main(["simulate"]) == cli.EXIT_INTERRUPTED
+    assert capsys.readouterr().err == "recovery-drake: interrupted\n"
