@@ -55,7 +55,7 @@ from recovery_drake.arm_kinematics import ELBOW_SIGN, ArmKinematics
 from recovery_drake.arm_model import MakeArmPlant, link_lengths_from_plant
 from recovery_drake.cascade_controller import CascadeController
 from recovery_drake.quadrotor import PARAMETER_NAMES, STATE_NAMES, Quadrotor
-from recovery_drake.recovery_diagram import MakeQuadrotorControlDiagram
+from recovery_drake.recovery_diagram import MakeQuadrotorControlDiagram, scenario_desired_state
 from recovery_drake.scenario import ArmGains, CascadeGains, Scenario
 
 QUADROTOR_STATE_NAMES = STATE_NAMES
@@ -187,10 +187,6 @@ def MakeQuadrotorClosedLoop(scenario: Scenario, *, gains: CascadeGains | None = 
     if gains is not None:
         scenario = dataclasses.replace(scenario, cascade_gains=gains)
     return MakeQuadrotorControlDiagram(scenario)
-
-
-def _desired(scenario: Scenario) -> np.ndarray:
-    return np.concatenate([scenario.rally_point_m, scenario.rally_velocity_m_per_s]).astype(float)
 
 
 def _hover_guess(scenario: Scenario) -> np.ndarray:
@@ -330,7 +326,7 @@ def find_quadrotor_equilibrium(
     return QuadrotorOperatingPoint(
         state=x,
         thrust_and_torques=np.array(u),
-        desired_state=_desired(scenario),
+        desired_state=scenario_desired_state(scenario),
         wind_force_N=np.array(scenario.wind_force_N, dtype=float),
     )
 

@@ -37,12 +37,22 @@ QUADROTOR_CONTROL_OUTPUTS = ("quadrotor_state", "thrust_and_torques")
 # Exported ports of the arm-with-planner-and-controller diagram.
 ARM_CONTROL_DIAGRAM_NAME = "arm_control"
 ARM_CONTROL_OUTPUTS = ("arm_state", "desired_joint_state", "joint_torque_command", "joint_torque")
+# Inputs exported by MakeRecoveryDiagram(export_inputs=True) in place of the
+# scenario's constant rally point and wind.
+EXPORTED_INPUTS = {
+    "desired_state": "quadrotor target [x y z xdot ydot zdot] in N (cascade controller)",
+    "external_force": "force on the quadrotor's CoM in N, newtons (wind); zero if unconnected",
+}
 # The SceneGraph's query port, exported by MakeRecoveryDiagram(scene_graph=True).
 QUERY_OBJECT_OUTPUT = "query_object"
 
 
-def _add_quadrotor_loop(builder: DiagramBuilder, scenario: Scenario):
+def _add_quadrotor_loop(builder: DiagramBuilder, scenario: Scenario, export_inputs=False):
     """Adds the quadrotor, its cascade controller, the rally point and the wind.
+
+    With ``export_inputs`` the two constant sources are left out and the
+    controller's ``desired_state`` and the quadrotor's ``external_force``
+    inputs are exported instead (EXPORTED_INPUTS).
 
     Returns:
         (quadrotor, cascade controller).
@@ -63,21 +73,27 @@ def _add_quadrotor_loop(builder: DiagramBuilder, scenario: Scenario):
             horizontal_model=scenario.horizontal_model,
         ),
     )
-    rally_point = builder.AddNamedSystem(
-        "rally_point",
-        ConstantVectorSource(
-            np.concatenate([scenario.rally_point_m, scenario.rally_velocity_m_per_s])
-        ),
-    )
-    wind = builder.AddNamedSystem("wind", ConstantVectorSource(np.array(scenario.wind_force_N)))
     builder.Connect(quadrotor.get_state_output_port(), controller.get_quadrotor_state_input_port())
-    builder.Connect(rally_point.get_output_port(), controller.get_desired_state_input_port())
     builder.Connect(
         controller.get_thrust_and_torques_output_port(),
         quadrotor.get_thrust_and_torques_input_port(),
     )
+    if export_inputs:
+        builder.ExportInput(controller.get_desired_state_input_port(), "desired_state")
+        builder.ExportInput(quadrotor.get_external_force_input_port(), "external_force")
+        return quadrotor, controller
+    rally_point = builder.AddNamedSystem(
+        "rally_point", ConstantVectorSource(scenario_desired_state(scenario))
+    )
+    wind = builder.AddNamedSystem("wind", ConstantVectorSource(np.array(scenario.wind_force_N)))
+    builder.Connect(rally_point.get_output_port(), controller.get_desired_state_input_port())
     builder.Connect(wind.get_output_port(), quadrotor.get_external_force_input_port())
     return quadrotor, controller
+
+
+def scenario_desired_state(scenario: Scenario) -> np.ndarray:
+    """The quadrotor's constant target ``[rally point, rally velocity]`` in N."""
+    return np.concatenate([scenario.rally_point_m, scenario.rally_velocity_m_per_s]).astype(float)
 
 
 def _add_arm_plant(builder: DiagramBuilder, scenario: Scenario, scene_graph=None):
@@ -146,7 +162,9 @@ def _add_arm_control(builder: DiagramBuilder, scenario: Scenario, plant: Multibo
     return planner, pd_gravity
 
 
-def MakeRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -> Diagram:
+def MakeRecoveryDiagram(
+    scenario: Scenario, *, scene_graph: bool = False, export_inputs: bool = False
+) -> Diagram:
     """Builds the recovery system of section 3 (Fig. 3) from a scenario.
 
     Subsystems (all named): ``quadrotor`` (Appendix 1), ``rally_point`` and
@@ -167,6 +185,10 @@ def MakeRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -> Dia
             ``query_object`` output for a visualiser.  The dynamics are
             unchanged, but QuadrotorGeometry is double-only, so this diagram
             does not convert.
+        export_inputs: leave out the ``rally_point`` and ``wind`` sources and
+            export EXPORTED_INPUTS instead, for a moving target or a gusting
+            wind from outside (``desired_state`` must then be connected or
+            fixed; ``external_force`` defaults to zero).
 
     Returns:
         The Diagram, named ``recovery_system``.  Its default context starts
@@ -177,7 +199,7 @@ def MakeRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -> Dia
     X_NA = scenario.arm_mount.GetDeterministicValue()
     scene = builder.AddNamedSystem("scene_graph", SceneGraph()) if scene_graph else None
 
-    quadrotor, controller = _add_quadrotor_loop(builder, scenario)
+    quadrotor, controller = _add_quadrotor_loop(builder, scenario, export_inputs)
     plant = _add_arm_plant(builder, scenario, scene_graph=scene)
     planner, pd_gravity = _add_arm_control(builder, scenario, plant)
     monitor = builder.AddNamedSystem(

@@ -138,3 +138,23 @@ def test_gravity_compensation_holds_the_arm_still():
         log = logger.FindLog(context).data()
         assert np.max(np.abs(log[:3] - q[:, None])) < 1e-9
         assert np.max(np.abs(log[3:])) < 1e-9
+
+
+def test_exported_inputs_replace_the_constant_sources(diagram, paper_scenario):
+    """export_inputs=True: the same dynamics, driven through desired_state and
+    external_force; a different target or wind changes them."""
+    from recovery_drake.recovery_diagram import EXPORTED_INPUTS, scenario_desired_state
+
+    driven = MakeRecoveryDiagram(paper_scenario, export_inputs=True)
+    assert not driven.HasSubsystemNamed("rally_point") and not driven.HasSubsystemNamed("wind")
+    names = {driven.get_input_port(i).get_name() for i in range(driven.num_input_ports())}
+    assert names == set(EXPORTED_INPUTS)
+    context = driven.CreateDefaultContext()
+    driven.GetInputPort("desired_state").FixValue(context, scenario_desired_state(paper_scenario))
+    expected = diagram.EvalTimeDerivatives(diagram.CreateDefaultContext()).CopyToVector()
+    # external_force left unconnected is zero, like the scenario's wind.
+    np.testing.assert_allclose(driven.EvalTimeDerivatives(context).CopyToVector(), expected)
+    driven.GetInputPort("external_force").FixValue(context, [0.0, 0.0, -1.64])
+    xdot = driven.EvalTimeDerivatives(context).CopyToVector()
+    assert xdot[11] == pytest.approx(expected[11] - 1.0)
+    assert driven.ToAutoDiffXd().num_input_ports() == 2
