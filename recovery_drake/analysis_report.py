@@ -80,6 +80,22 @@ class StabilityAnalysis:
     sweeps: dict  # gain set -> GainSweep
 
 
+def _require_closed_loops(scenario: Scenario) -> None:
+    """Every gain of every loop must be positive for the PD analysis to apply."""
+    gain_sets = {
+        f"cascade_gains.{name}": getattr(scenario.cascade_gains, name)
+        for name in ("K_z", "K_xy", "K_tau_roll", "K_tau_pitch", "K_tau_yaw")
+    }
+    gain_sets["arm_gains.kp"] = scenario.arm_gains.kp
+    gain_sets["arm_gains.kd"] = scenario.arm_gains.kd
+    for name, gains in gain_sets.items():
+        if not min(gains) > 0:
+            raise linearization.AnalysisError(
+                f"{name} = {list(gains)} has a gain that is not positive: that loop is "
+                "not a closed PD loop, so it has no LQR design, margins or sweep to analyse"
+            )
+
+
 def analyze(
     scenario: Scenario, *, source: str = "scenario", sweep_scales=None
 ) -> StabilityAnalysis:
@@ -91,8 +107,11 @@ def analyze(
         sweep_scales: the gain factors of the sweep (default 41 from 0.1 to 10).
 
     Raises:
-        AnalysisError: no hover, no arm equilibrium, or a failed linearisation.
+        AnalysisError: no hover, no arm equilibrium, a gain set with a zero
+            gain (an open loop has no LQR design or margins), or a failed
+            linearisation.
     """
+    _require_closed_loops(scenario)
     quadrotor_point = linearization.find_quadrotor_equilibrium(scenario)
     try:
         arm_point = linearization.arm_equilibrium(scenario, quadrotor_point.position)
@@ -101,9 +120,10 @@ def analyze(
         if np.linalg.norm(offset) == 0:
             raise
         raise linearization.AnalysisError(
-            f"{error} (wind_force_N {list(scenario.wind_force_N)} shifts the hover by "
-            f"{np.round(offset, 4).tolist()} m from the rally point: the cascade controller "
-            "has no integral action)"
+            f"{error} (the hover is {np.round(offset, 4).tolist()} m from the rally point: "
+            "the cascade controller has no integral action against wind_force_N "
+            f"{list(scenario.wind_force_N)} or rally_velocity_m_per_s "
+            f"{list(scenario.rally_velocity_m_per_s)})"
         ) from None
     open_loop = linearization.quadrotor_open_loop(scenario, quadrotor_point)
     D = linearization.cascade_controller_jacobian(scenario, quadrotor_point)

@@ -27,7 +27,13 @@ class OutputError(RuntimeError):
 
 @contextlib.contextmanager
 def staged_output(output_dir: Path):
-    """Yields a staging folder; on success moves its files into output_dir."""
+    """Yields a staging folder; on success moves its files into output_dir.
+
+    Before anything is moved, every target is checked: a target that exists
+    and is not a plain file (a folder, say) stops the whole move with an
+    OutputError, so output_dir is never left with some files new and some old.
+    Each move is an atomic ``os.replace`` within one file system.
+    """
     output_dir = Path(output_dir)
     try:
         output_dir.mkdir(parents=True, exist_ok=True)
@@ -36,8 +42,18 @@ def staged_output(output_dir: Path):
         raise OutputError(f"{output_dir}: cannot create output folder: {error.strerror}") from None
     try:
         yield staging
-        for path in sorted(staging.iterdir()):
-            os.replace(path, output_dir / path.name)
+        staged = sorted(staging.iterdir())
+        for path in staged:
+            target = output_dir / path.name
+            if target.exists() and not target.is_file():
+                raise OutputError(f"{target}: exists and is not a file; nothing was written")
+        try:
+            for path in staged:
+                os.replace(path, output_dir / path.name)
+        except OSError as error:
+            raise OutputError(
+                f"{output_dir}: cannot write {error.filename}: {error.strerror}"
+            ) from None
     finally:
         shutil.rmtree(staging, ignore_errors=True)
 
@@ -225,8 +241,9 @@ def run_diagram_script(
     import argparse
 
     parser = argparse.ArgumentParser(description=description)
-    parser.add_argument("--output", type=Path, default=Path("diagrams"), help="folder for the SVG")
+    parser.add_argument("--output", type=Path, default=folder, help="folder for the SVG")
     args = parser.parse_args(argv)
+    args.output.mkdir(parents=True, exist_ok=True)
     diagram = make_diagram()
     print(simulate(diagram))
     for path in write_diagram_files(diagram, args.output, stem=name, keep_dot=False):

@@ -9,15 +9,17 @@ reported as one ``ScenarioError`` naming the file and the field.
 
 import dataclasses
 import math
+import typing
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import List
 
 import numpy as np
+import yaml
 from pydrake.common.schema import Transform
 from pydrake.common.yaml import yaml_load_typed
-from pydrake.systems.analysis import SimulatorConfig
+from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 
 class ScenarioError(ValueError):
@@ -157,6 +159,7 @@ _POSITIVE_FIELDS = (
     "simulator_config.max_step_size",
     "simulator_config.accuracy",
 )
+_NON_NEGATIVE_GAINS = _VECTOR2_FIELDS + ("arm_gains.kp", "arm_gains.kd")
 _CHOICES = {
     "horizontal_model": ("as_printed", "rigid_body"),
     "elbow_branch": ("positive", "negative"),
@@ -189,6 +192,7 @@ def load_scenario(source: str = PAPER_SCENARIO) -> Scenario:
         text = path.read_text()
     except (OSError, UnicodeDecodeError) as error:
         raise ScenarioError(f"{path}: cannot read scenario: {error}") from None
+    _check_yaml_types(text, where=str(path))
     try:
         scenario = yaml_load_typed(schema=Scenario, data=text)
     except Exception as error:  # Drake raises RuntimeError; yaml.YAMLError too.
@@ -196,6 +200,71 @@ def load_scenario(source: str = PAPER_SCENARIO) -> Scenario:
         raise ScenarioError(f"{path}: {message}") from None
     validate_scenario(scenario, where=str(path))
     return scenario
+
+
+class _TagTolerantLoader(yaml.SafeLoader):
+    """Reads Drake's tagged values (``!Rpy {...}``) as plain YAML nodes."""
+
+
+def _construct_tagged(loader, tag_suffix, node):
+    if isinstance(node, yaml.MappingNode):
+        return loader.construct_mapping(node, deep=True)
+    if isinstance(node, yaml.SequenceNode):
+        return loader.construct_sequence(node, deep=True)
+    return loader.construct_scalar(node)
+
+
+_TagTolerantLoader.add_multi_constructor("!", _construct_tagged)
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _check_node(value, schema, dotted: str, where: str) -> None:
+    """Checks one YAML value against a field type, naming the field on error."""
+    origin = typing.get_origin(schema)
+    if schema is float:
+        if not _is_number(value):
+            raise ScenarioError(f"{where}: {dotted} must be a number, got {value!r}")
+    elif schema is str:
+        if not isinstance(value, str):
+            raise ScenarioError(f"{where}: {dotted} must be a string, got {value!r}")
+    elif origin is list:
+        (item_type,) = typing.get_args(schema)
+        if not isinstance(value, list):
+            raise ScenarioError(f"{where}: {dotted} must be a list, got {value!r}")
+        for i, item in enumerate(value):
+            _check_node(item, item_type, f"{dotted}[{i}]", where)
+    elif dataclasses.is_dataclass(schema):
+        if not isinstance(value, dict):
+            raise ScenarioError(f"{where}: {dotted} must be a mapping of keys, got {value!r}")
+        hints = typing.get_type_hints(schema)
+        for key, item in value.items():
+            if key in hints:
+                _check_node(item, hints[key], f"{dotted}.{key}", where)
+    elif not isinstance(value, dict):  # Drake's own structs: Transform, SimulatorConfig.
+        raise ScenarioError(f"{where}: {dotted} must be a mapping of keys, got {value!r}")
+
+
+def _check_yaml_types(text: str, where: str) -> None:
+    """Names the field of a wrongly typed value before Drake's loader sees it.
+
+    Drake's yaml_load_typed rejects such a file too, but its message does not
+    always say which key; unknown keys and malformed YAML are left to it.
+    """
+    try:
+        document = yaml.load(text, Loader=_TagTolerantLoader)
+    except yaml.YAMLError:
+        return  # malformed: Drake's loader reports it with its position.
+    if document is None:
+        raise ScenarioError(f"{where}: the scenario file is empty")
+    if not isinstance(document, dict):
+        raise ScenarioError(f"{where}: a scenario must be a mapping of keys, got {document!r}")
+    hints = typing.get_type_hints(Scenario)
+    for key, value in document.items():
+        if key in hints:
+            _check_node(value, hints[key], str(key), where)
 
 
 def _get(scenario: Scenario, dotted: str):
@@ -228,10 +297,9 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
     for name, number in _all_numbers(scenario, ""):
         if not math.isfinite(number):
             raise ScenarioError(f"{where}: {name} must be a finite number, got {number}")
-    try:
-        X_NA = scenario.arm_mount.GetDeterministicValue()
-    except Exception as error:
-        raise ScenarioError(f"{where}: arm_mount: {error}") from None
+    if not scenario.arm_mount.IsDeterministic():
+        raise ScenarioError(f"{where}: arm_mount must be a fixed pose, not a random one")
+    X_NA = scenario.arm_mount.GetDeterministicValue()
     if not np.all(np.isfinite(X_NA.GetAsMatrix4())):
         raise ScenarioError(f"{where}: arm_mount must hold finite numbers")
     for name in _VECTOR3_FIELDS:
@@ -244,6 +312,18 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
         value = _get(scenario, name)
         if not value > 0:
             raise ScenarioError(f"{where}: {name} must be positive, got {value}")
+    for name in _NON_NEGATIVE_GAINS:
+        if min(_get(scenario, name)) < 0:
+            raise ScenarioError(
+                f"{where}: {name} must be non-negative (a negative gain is positive "
+                f"feedback), got {list(_get(scenario, name))}"
+            )
+    scheme = scenario.simulator_config.integration_scheme
+    if scheme not in GetIntegrationSchemes():
+        raise ScenarioError(
+            f"{where}: simulator_config.integration_scheme must be one of "
+            f"{GetIntegrationSchemes()}, got {scheme!r}"
+        )
     if scenario.quadrotor.Jr_kg_m2 < 0:
         raise ScenarioError(f"{where}: quadrotor.Jr_kg_m2 must be non-negative")
     if not 0 < scenario.cascade_gains.min_cos_tilt < 1:

@@ -14,7 +14,7 @@ from recovery_drake.recovery_diagram import (
     MakeRecoveryDiagram,
     SetInitialConditions,
 )
-from recovery_drake.scenario import Scenario
+from recovery_drake.scenario import Scenario, ScenarioError
 from recovery_drake.visualization import (
     VISUALIZER_NAME,
     AddRecoveryVisualizer,
@@ -35,6 +35,10 @@ LOGGED_OUTPUTS = {
 TRAJECTORY_COLUMNS = ("t",) + tuple(c for cols in LOGGED_OUTPUTS.values() for c in cols)
 
 
+# A joint rate past which a run is stopped as diverged (rad/s).
+MAX_JOINT_RATE_RAD_PER_S = 50.0
+
+
 class SimulationDiverged(RuntimeError):
     """The state left the model's domain (NaN, or tilted past the thrust guard)."""
 
@@ -51,6 +55,7 @@ class RunResult:
     joint_torque: np.ndarray  # (N, 3), after saturation
     scope_entry_time_s: float  # NaN if the quadrotor never entered the reach
     capture_time_s: float  # NaN if never captured
+    duration_s: float  # the simulated time (the last sample may be earlier)
     diagram: Diagram
 
     def trajectory_table(self) -> np.ndarray:
@@ -117,9 +122,11 @@ def MakeSimulationDiagram(
 class _DivergenceMonitor:
     """A Simulator monitor that stops a run whose state left the model's domain.
 
-    It fails on a non-finite quadrotor or arm state, and when the attitude
-    passes the thrust guard of eq (13b) (cos(phi) cos(theta) < min_cos_tilt).
-    The reason is kept in ``failure`` for the caller's error message.
+    It fails on a non-finite quadrotor or arm state, when the attitude
+    passes the thrust guard of eq (13b) (cos(phi) cos(theta) < min_cos_tilt),
+    and when a joint spins faster than MAX_JOINT_RATE_RAD_PER_S (five times the
+    URDF's velocity limit: the arm's loop has gone unstable).  The reason is
+    kept in ``failure`` for the caller's error message.
     """
 
     def __init__(self, diagram: Diagram, scenario: Scenario):
@@ -147,6 +154,12 @@ class _DivergenceMonitor:
         for name, value in zip(LOGGED_OUTPUTS["arm_state"], arm, strict=True):
             if not math.isfinite(value):
                 return self._fail(f"arm {name} = {value} at t = {time:.4f} s")
+        for name, value in zip(LOGGED_OUTPUTS["arm_state"][3:], arm[3:], strict=True):
+            if abs(value) > MAX_JOINT_RATE_RAD_PER_S:
+                return self._fail(
+                    f"arm {name} = {value:.1f} rad/s at t = {time:.4f} s exceeds "
+                    f"{MAX_JOINT_RATE_RAD_PER_S:g} rad/s: the arm diverged"
+                )
         cos_tilt = math.cos(x[0]) * math.cos(x[1])
         if cos_tilt < self._min_cos_tilt:
             return self._fail(
@@ -176,9 +189,15 @@ def run_scenario(
             (e.g. 1.0 to watch a run live).
 
     Raises:
+        ScenarioError: the duration is shorter than one log period.
         SimulationDiverged: naming the time and the quantity.
     """
     duration = scenario.duration_s if duration_s is None else float(duration_s)
+    if not duration >= scenario.log_period_s:
+        raise ScenarioError(
+            f"the duration {duration:g} s is shorter than log_period_s = "
+            f"{scenario.log_period_s:g} s"
+        )
     diagram, logger = MakeSimulationDiagram(scenario, meshcat=meshcat)
     recovery = diagram.GetSubsystemByName("recovery_system")
     simulator = Simulator(diagram)
@@ -228,6 +247,7 @@ def run_scenario(
         joint_torque=data[:, 21:24],
         scope_entry_time_s=float(entry_time),
         capture_time_s=float(capture_time),
+        duration_s=duration,
         diagram=diagram,
     )
 
@@ -267,6 +287,6 @@ def summarize(result: RunResult) -> dict:
         "max_abs_joint_torque_Nm": [number(v) for v in np.max(np.abs(result.joint_torque), axis=0)],
         "settle_tolerance_m": tolerance,
         "capture_radius_m": scenario.capture_radius_m,
-        "duration_s": number(result.times[-1]),
+        "duration_s": number(result.duration_s),
         "horizontal_model": scenario.horizontal_model,
     }

@@ -141,6 +141,14 @@ BAD = {
         "rally_point_m: [3.0, 0, 0.5]",
         "reach",
     ),
+    "zero_altitude_gain": ("K_z: [3.1623, 4.0404]", "K_z: [0.0, 0.0]", "cascade_gains.K_z"),
+    "zero_yaw_gain": ("K_tau_yaw: [37.4166, 14.3731]", "K_tau_yaw: [0, 0]", "K_tau_yaw"),
+    "zero_arm_gains": ("kp: [20.0, 40.0, 20.0]", "kp: [0.0, 0.0, 0.0]", "arm_gains.kp"),
+    "rally_velocity_offsets_hover": (
+        "rally_velocity_m_per_s: [0.0, 0.0, 0.0]",
+        "rally_velocity_m_per_s: [1.0, 0.0, 0.0]",
+        "rally_velocity_m_per_s [1.0, 0.0, 0.0]",
+    ),
 }
 
 

@@ -131,6 +131,25 @@ BAD_SCENARIOS = {
         _paper_text().replace("elbow_branch: positive", "elbow_branch: sideways"),
         "elbow_branch",
     ),
+    "string_for_number": ('duration_s: "abc"\n', "duration_s must be a number"),
+    "string_in_list": ('rally_point_m: [0.5, 0.5, "x"]\n', "rally_point_m[2] must be a number"),
+    "number_for_list": ("rally_point_m: 3\n", "rally_point_m must be a list"),
+    "number_for_mapping": ("quadrotor: 5\n", "quadrotor must be a mapping"),
+    "string_for_mount": ('arm_mount: "hello"\n', "arm_mount must be a mapping"),
+    "empty": ("", "the scenario file is empty"),
+    "list_root": ("- 1\n- 2\n", "a scenario must be a mapping"),
+    "integration_scheme": (
+        "simulator_config:\n  integration_scheme: nope\n",
+        "simulator_config.integration_scheme must be one of",
+    ),
+    "random_mount": (
+        "arm_mount:\n  translation: [0, 0, 0]\n  rotation: !Uniform {}\n",
+        "arm_mount must be a fixed pose",
+    ),
+    "negative_gain": (
+        "arm_gains:\n  kp: [20, 40, 20]\n  kd: [-6, -15, -6]\n",
+        "arm_gains.kd must be non-negative",
+    ),
 }
 
 
@@ -148,7 +167,7 @@ def test_bad_scenario_is_one_line_exit_2(case, tmp_path):
     lines = stderr.strip().splitlines()
     assert len(lines) == 1, stderr
     assert lines[0].startswith("recovery-drake: error:") and expected in lines[0]
-    assert str(path) in lines[0] or case == "malformed"
+    assert str(path) in lines[0]
     assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
 
 
@@ -172,7 +191,8 @@ def test_unwritable_output(tmp_path):
 
 
 def test_diverging_simulation_names_time_and_quantity(tmp_path):
-    text = _paper_text().replace("K_tau_roll: [12.2474, 4.5911]", "K_tau_roll: [-12.2474, 4.5911]")
+    # A 200 N side wind: the quadrotor tilts into it past the thrust guard.
+    text = _paper_text().replace("wind_force_N: [0.0, 0.0, 0.0]", "wind_force_N: [200.0, 0.0, 0.0]")
     path = tmp_path / "unstable.yaml"
     path.write_text(text)
     out = tmp_path / "out"
@@ -219,3 +239,40 @@ def test_interrupt_is_one_line(monkeypatch, capsys):
     monkeypatch.setattr(cli, "_simulate", interrupted)
     assert cli.main(["simulate"]) == cli.EXIT_INTERRUPTED
     assert capsys.readouterr().err == "recovery-drake: interrupted\n"
+
+
+def test_output_collision_writes_nothing(tmp_path):
+    """A target that is a folder stops the move before any file is replaced."""
+    out = tmp_path / "out"
+    (out / "summary.json").mkdir(parents=True)
+    (out / "trajectory.csv").write_text("old")
+    code, _, stderr = _run("simulate", "--output", str(out), "--duration", "0.1")
+    assert code == 2 and "Traceback" not in stderr and "is not a file" in stderr
+    assert (out / "trajectory.csv").read_text() == "old"
+    assert sorted(p.name for p in out.iterdir()) == ["summary.json", "trajectory.csv"]
+
+
+def test_duration_shorter_than_a_log_period():
+    code, _, stderr = _run("simulate", "--duration", "0.005")
+    assert code == 2 and "shorter than log_period_s" in stderr
+    assert len(stderr.strip().splitlines()) == 1
+
+
+def test_summary_duration_is_the_simulated_time(tmp_path):
+    assert main(["simulate", "--output", str(tmp_path), "--duration", "0.015"]) == 0
+    assert json.loads((tmp_path / "summary.json").read_text())["duration_s"] == 0.015
+
+
+def test_runaway_arm_is_reported(paper_scenario):
+    from pydrake.systems.analysis import Simulator
+
+    from recovery_drake.simulation import MakeSimulationDiagram, _DivergenceMonitor
+
+    diagram, _ = MakeSimulationDiagram(paper_scenario)
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    plant = diagram.GetSubsystemByName("recovery_system").GetSubsystemByName("arm_plant")
+    plant.SetVelocities(plant.GetMyMutableContextFromRoot(context), [0.0, 80.0, 0.0])
+    status = _DivergenceMonitor(diagram, paper_scenario)(context)
+    assert status.severity() == status.Severity.kFailed
+    assert "arm w2 = 80.0 rad/s" in status.message() and "diverged" in status.message()
