@@ -126,6 +126,10 @@ class Scenario:
 
 
 PAPER_SCENARIO = "paper"
+# Plausibility bounds (SI units) on every number, and on every positive one:
+# far beyond the paper's scales, they keep float arithmetic meaningful.
+MAX_MAGNITUDE = 1e6
+MIN_POSITIVE = 1e-9
 _VECTOR3_FIELDS = (
     "rally_point_m",
     "rally_velocity_m_per_s",
@@ -218,6 +222,18 @@ _TagTolerantLoader.add_multi_constructor("!", _construct_tagged)
 
 
 def _is_number(value) -> bool:
+    """A YAML number as Drake reads it.
+
+    PyYAML follows YAML 1.1, where ``1e-5`` and ``1.0e300`` (no dot, or no
+    exponent sign) are strings; Drake's loader reads them as numbers, so a
+    string that parses as a float counts as one.
+    """
+    if isinstance(value, str):
+        try:
+            float(value)
+        except ValueError:
+            return False
+        return True
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
@@ -297,6 +313,11 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
     for name, number in _all_numbers(scenario, ""):
         if not math.isfinite(number):
             raise ScenarioError(f"{where}: {name} must be a finite number, got {number}")
+        if abs(number) > MAX_MAGNITUDE:
+            raise ScenarioError(
+                f"{where}: {name} = {number:g} is beyond the +-{MAX_MAGNITUDE:g} this model "
+                "is meant for"
+            )
     if not scenario.arm_mount.IsDeterministic():
         raise ScenarioError(f"{where}: arm_mount must be a fixed pose, not a random one")
     X_NA = scenario.arm_mount.GetDeterministicValue()
@@ -312,6 +333,10 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
         value = _get(scenario, name)
         if not value > 0:
             raise ScenarioError(f"{where}: {name} must be positive, got {value}")
+        if value < MIN_POSITIVE:
+            raise ScenarioError(
+                f"{where}: {name} = {value:g} is below the {MIN_POSITIVE:g} this model is meant for"
+            )
     for name in _NON_NEGATIVE_GAINS:
         if min(_get(scenario, name)) < 0:
             raise ScenarioError(

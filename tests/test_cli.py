@@ -137,6 +137,11 @@ BAD_SCENARIOS = {
     "number_for_mapping": ("quadrotor: 5\n", "quadrotor must be a mapping"),
     "string_for_mount": ('arm_mount: "hello"\n', "arm_mount must be a mapping"),
     "empty": ("", "the scenario file is empty"),
+    "huge_position": (
+        "quadrotor_initial_state:\n  position_m: [1.0e300, 0, 0]\n",
+        "quadrotor_initial_state.position_m[0] = 1e+300 is beyond",
+    ),
+    "tiny_inertia": ("quadrotor:\n  Ixx_kg_m2: 1.0e-300\n", "quadrotor.Ixx_kg_m2 = 1e-300"),
     "list_root": ("- 1\n- 2\n", "a scenario must be a mapping"),
     "integration_scheme": (
         "simulator_config:\n  integration_scheme: nope\n",
@@ -217,6 +222,15 @@ def test_nan_state_is_reported(paper_scenario):
     status = _DivergenceMonitor(diagram, paper_scenario)(context)
     assert status.severity() == status.Severity.kFailed
     assert "quadrotor z = nan at t = 0.0000 s" in status.message()
+
+
+def test_yaml_1_2_numbers_are_numbers(tmp_path):
+    """1e-5 (a string to YAML 1.1 readers) is a number to Drake and to us."""
+    path = tmp_path / "s.yaml"
+    path.write_text("simulator_config:\n  accuracy: 1e-6\nquadrotor:\n  Jr_kg_m2: 9e-5\n")
+    scenario = load_scenario(str(path))
+    assert scenario.simulator_config.accuracy == 1e-6
+    assert scenario.quadrotor.Jr_kg_m2 == 9e-5
 
 
 def test_load_scenario_errors_are_scenario_errors(tmp_path):
