@@ -546,6 +546,9 @@ def figure_eigenvalues(analysis: StabilityAnalysis) -> Figure:
             )
         ax.axvline(0.0, color="k", linewidth=0.8)
         ax.set_xscale("symlog", linthresh=1.0)
+        # Room on the left for the fastest pole (the yaw loop's -160.7 1/s).
+        fastest = min(m.eigenvalue.real for m in modes)
+        ax.set_xlim(left=min(-10.0, 2.0 * fastest), right=1.0)
         ax.set_xlabel("Re [1/s] (symlog)")
         ax.set_ylabel("Im [rad/s]")
         ax.set_title(title, fontsize="medium")
@@ -562,6 +565,9 @@ def figure_margins(analysis: StabilityAnalysis) -> Figure:
     groups = (tuple(QUADROTOR_LOOP_STATES), tuple(ARM_LOOP_STATES))
     for column, names in enumerate(groups):
         for name in names:
+            # y and pitch repeat x and roll exactly: drawn dashed on top, so
+            # both stay visible.
+            style = "--" if name in ("y", "pitch") else "-"
             loop = analysis.broken_loops[name]
             margins = analysis.margins[name]
             w = gains_module.default_frequencies(loop)
@@ -571,11 +577,13 @@ def figure_margins(analysis: StabilityAnalysis) -> Figure:
                 f"{name}: PM {margins.phase_margin_deg:.1f} deg, "
                 f"DM {margins.delay_margin_s * 1000:.1f} ms"
             )
-            axes[0, column].semilogx(w, 20 * np.log10(np.abs(response)), color=colour, label=label)
+            axes[0, column].semilogx(
+                w, 20 * np.log10(np.abs(response)), style, color=colour, label=label
+            )
             phase = np.degrees(np.unwrap(np.angle(response)))
             # Shift by whole turns so that the high-frequency end lies in (-360, 0].
             phase -= 360.0 * np.ceil(phase[-1] / 360.0)
-            axes[1, column].semilogx(w, phase, color=colour, label=name)
+            axes[1, column].semilogx(w, phase, style, color=colour, label=name)
             if math.isfinite(margins.crossover_rad_s):
                 axes[0, column].plot(margins.crossover_rad_s, 0.0, "o", color=colour)
         axes[0, column].axhline(0.0, color="k", linewidth=0.8)
