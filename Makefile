@@ -42,12 +42,12 @@ lint: $(TEST_STAMP)
 
 ## bench: time the paper scenario against an independent scipy integration
 bench: $(TEST_STAMP)
-	$(PY) benchmarks/bench_paper.py
+	$(PY) -m benchmarks.bench_paper
 
 ## figures: re-make the README's pictures (docs/) from a paper run
 figures: demo browser
 	cp results/paper/fig4_positions.png results/paper/fig5_angles.png docs/
-	$(PY) -m recovery_drake.screenshot results/paper/animation.html docs/animation.png \
+	$(PY) -m tools.screenshot results/paper/animation.html docs/animation.png \
 		--time 0 --time 2 --time 4 --time 10
 
 ## diagrams: re-make every diagrams/*.svg (each script builds, simulates, draws)

@@ -22,17 +22,14 @@ Run ``python benchmarks/bench_paper.py`` (``make bench``).  It prints:
 import cProfile
 import math
 import pstats
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from benchmarks.scipy_reference import simulate  # noqa: E402
-from recovery_drake.scenario import load_scenario  # noqa: E402
-from recovery_drake.simulation import MakeSimulationDiagram, run_scenario  # noqa: E402
+from recovery_drake.scenario import LoadScenario
+from recovery_drake.systems.simulation import MakeSimulationDiagram, run_scenario
+from tests.oracles.scipy_reference import simulate
 
 REPEATS = 3
 METHODS = ("LSODA", "BDF", "RK45")
@@ -87,7 +84,7 @@ def count_calls(stats: pstats.Stats, function_name: str) -> int:
 
 
 def main():
-    scenario = load_scenario("paper")
+    scenario = LoadScenario(scenario_name="paper")
     duration = scenario.duration_s
     accuracy = scenario.simulator_config.accuracy
     config = scenario.simulator_config

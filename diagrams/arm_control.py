@@ -11,13 +11,13 @@ Run: ``.venv/bin/python diagrams/arm_control.py [--output DIR]``.
 from pathlib import Path
 
 import numpy as np
+from _script import run_diagram_script
 from pydrake.systems.analysis import Simulator
 
-from recovery_drake.arm_kinematics import ArmKinematics
-from recovery_drake.frames import ArmMount
-from recovery_drake.outputs import run_diagram_script
-from recovery_drake.recovery_diagram import MakeArmControlDiagram
-from recovery_drake.scenario import load_scenario
+from recovery_drake.model.arm_kinematics import ArmKinematics
+from recovery_drake.model.frames import ArmMount
+from recovery_drake.scenario import LoadScenario
+from recovery_drake.systems.diagrams import MakeArmControlDiagram
 
 NAME = "arm_control"
 HERE = Path(__file__).resolve().parent
@@ -25,12 +25,12 @@ HERE = Path(__file__).resolve().parent
 
 def make_diagram():
     """The diagram this script draws."""
-    return MakeArmControlDiagram(load_scenario("paper"))
+    return MakeArmControlDiagram(LoadScenario(scenario_name="paper"))
 
 
 def simulate(diagram, duration_s: float = 5.0) -> str:
     """Simulates the diagram briefly; returns a one-line account."""
-    scenario = load_scenario("paper")
+    scenario = LoadScenario(scenario_name="paper")
     hover = np.zeros(12)
     hover[6:9] = scenario.rally_point_m
     simulator = Simulator(diagram)

@@ -10,11 +10,11 @@ Run: ``.venv/bin/python diagrams/quadrotor_control.py [--output DIR]``.
 from pathlib import Path
 
 import numpy as np
+from _script import run_diagram_script
 from pydrake.systems.analysis import Simulator
 
-from recovery_drake.outputs import run_diagram_script
-from recovery_drake.recovery_diagram import MakeQuadrotorControlDiagram
-from recovery_drake.scenario import load_scenario
+from recovery_drake.scenario import LoadScenario
+from recovery_drake.systems.diagrams import MakeQuadrotorControlDiagram
 
 NAME = "quadrotor_control"
 HERE = Path(__file__).resolve().parent
@@ -22,12 +22,12 @@ HERE = Path(__file__).resolve().parent
 
 def make_diagram():
     """The diagram this script draws."""
-    return MakeQuadrotorControlDiagram(load_scenario("paper"))
+    return MakeQuadrotorControlDiagram(LoadScenario(scenario_name="paper"))
 
 
 def simulate(diagram, duration_s: float = 5.0) -> str:
     """Simulates the diagram briefly; returns a one-line account."""
-    scenario = load_scenario("paper")
+    scenario = LoadScenario(scenario_name="paper")
     simulator = Simulator(diagram)
     simulator.AdvanceTo(duration_s)
     x = diagram.GetOutputPort("quadrotor_state").Eval(simulator.get_context())

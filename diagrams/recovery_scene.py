@@ -13,17 +13,17 @@ Run: ``.venv/bin/python diagrams/recovery_scene.py [--output DIR]``.
 import logging
 from pathlib import Path
 
+from _script import run_diagram_script
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from recovery_drake.outputs import run_diagram_script
-from recovery_drake.recovery_diagram import (
+from recovery_drake.scenario import LoadScenario
+from recovery_drake.systems.diagrams import (
     QUERY_OBJECT_OUTPUT,
     MakeRecoveryDiagram,
     SetInitialConditions,
 )
-from recovery_drake.scenario import load_scenario
-from recovery_drake.visualization import (
+from recovery_drake.visualization.meshcat import (
     AddRecoveryVisualizer,
     MakeMeshcat,
     PrepareMeshcatScene,
@@ -36,12 +36,12 @@ HERE = Path(__file__).resolve().parent
 
 def make_diagram():
     """The diagram this script draws."""
-    return MakeRecoveryDiagram(load_scenario("paper"), scene_graph=True)
+    return MakeRecoveryDiagram(LoadScenario(scenario_name="paper"), scene_graph=True)
 
 
 def simulate(diagram, duration_s: float = 1.0) -> str:
     """Simulates the diagram briefly, drawn in Meshcat; returns a one-line account."""
-    scenario = load_scenario("paper")
+    scenario = LoadScenario(scenario_name="paper")
     builder = DiagramBuilder()
     recovery = builder.AddSystem(diagram)
     logging.getLogger("drake").setLevel(logging.WARNING)

@@ -9,11 +9,11 @@ Run: ``.venv/bin/python diagrams/recovery_system.py [--output DIR]``.
 
 from pathlib import Path
 
+from _script import run_diagram_script
 from pydrake.systems.analysis import Simulator
 
-from recovery_drake.outputs import run_diagram_script
-from recovery_drake.recovery_diagram import MakeRecoveryDiagram, SetInitialConditions
-from recovery_drake.scenario import load_scenario
+from recovery_drake.scenario import LoadScenario
+from recovery_drake.systems.diagrams import MakeRecoveryDiagram, SetInitialConditions
 
 NAME = "recovery_system"
 HERE = Path(__file__).resolve().parent
@@ -21,12 +21,12 @@ HERE = Path(__file__).resolve().parent
 
 def make_diagram():
     """The diagram this script draws."""
-    return MakeRecoveryDiagram(load_scenario("paper"))
+    return MakeRecoveryDiagram(LoadScenario(scenario_name="paper"))
 
 
 def simulate(diagram, duration_s: float = 1.0) -> str:
     """Simulates the diagram briefly; returns a one-line account."""
-    scenario = load_scenario("paper")
+    scenario = LoadScenario(scenario_name="paper")
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     context.SetAccuracy(scenario.simulator_config.accuracy)

@@ -134,8 +134,8 @@ def _print_summary(summary: dict, output: Path) -> None:
 
 
 def _start_meshcat():
-    from recovery_drake.outputs import OutputError
-    from recovery_drake.visualization import MakeMeshcat
+    from recovery_drake.report.files import OutputError
+    from recovery_drake.visualization.meshcat import MakeMeshcat
 
     # Drake logs the address at INFO; the command prints it itself with --meshcat.
     drake_logger = logging.getLogger("drake")
@@ -160,11 +160,11 @@ def _serve_until_interrupted(meshcat) -> None:
 
 
 def _simulate(args) -> None:
-    from recovery_drake.outputs import check_animation_path, write_animation_html, write_run
-    from recovery_drake.scenario import load_scenario
-    from recovery_drake.simulation import run_scenario
+    from recovery_drake.report.files import check_animation_path, write_animation_html, write_run
+    from recovery_drake.scenario import scenario_from_argument
+    from recovery_drake.systems.simulation import run_scenario
 
-    scenario = load_scenario(args.scenario)
+    scenario = scenario_from_argument(args.scenario)
     if args.animation is not None:
         check_animation_path(args.animation)
     meshcat = None
@@ -189,10 +189,10 @@ def _simulate(args) -> None:
 
 
 def _analyze(args) -> None:
-    from recovery_drake.analysis_report import analyze, summary_text, write_analysis
-    from recovery_drake.scenario import load_scenario
+    from recovery_drake.report.analysis_report import analyze, summary_text, write_analysis
+    from recovery_drake.scenario import scenario_from_argument
 
-    scenario = load_scenario(args.scenario)
+    scenario = scenario_from_argument(args.scenario)
     analysis = analyze(scenario, source=args.scenario)
     write_analysis(analysis, args.output)
     print(summary_text(analysis))
@@ -201,10 +201,10 @@ def _analyze(args) -> None:
 
 def main(argv=None) -> int:
     """Entry point of the ``recovery-drake`` console script."""
-    from recovery_drake.linearization import AnalysisError
-    from recovery_drake.outputs import OutputError
+    from recovery_drake.analysis.linearization import AnalysisError
+    from recovery_drake.report.files import OutputError
     from recovery_drake.scenario import ScenarioError
-    from recovery_drake.simulation import SimulationDiverged
+    from recovery_drake.systems.simulation import SimulationDiverged
 
     args = _build_parser().parse_args(argv)
     try:

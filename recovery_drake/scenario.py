@@ -2,11 +2,17 @@
 
 The paper's section 4 ships as ``recovery_drake/scenarios/paper.yaml``; every
 default below is also the paper's value, so ``Scenario()`` is the paper
-scenario.  ``load_scenario`` rejects unknown keys (Drake's yaml_load_typed does
-that) and then ``validate_scenario`` checks every number, so a bad file is
-reported as one ``ScenarioError`` naming the file and the field.
+scenario (tests/test_scenario.py holds the two equal).  ``LoadScenario``
+rejects unknown keys (Drake's yaml_load_typed does that) and then
+``validate_scenario`` checks every number, so a bad file is reported as one
+``ScenarioError`` naming the file and the field.  A Scenario built or edited in
+Python is validated by every function that runs it, with the same messages.
+
+A Scenario pickles (through its YAML form, since Drake's ``Transform`` and
+``SimulatorConfig`` do not), so process pools and Dask can ship it.
 """
 
+import copy
 import dataclasses
 import math
 import typing
@@ -18,8 +24,11 @@ from typing import List
 import numpy as np
 import yaml
 from pydrake.common.schema import Transform
-from pydrake.common.yaml import yaml_load_typed
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
+
+from recovery_drake.model.arm_kinematics import ELBOW_SIGN, JOINT_VELOCITY_REFERENCES, ArmKinematics
+from recovery_drake.model.quadrotor_dynamics import HORIZONTAL_SIGN
 
 
 class ScenarioError(ValueError):
@@ -124,6 +133,20 @@ class Scenario:
     log_period_s: float = 0.01
     simulator_config: SimulatorConfig = field(default_factory=_default_simulator_config)
 
+    def __reduce__(self):
+        # Drake's Transform and SimulatorConfig do not pickle; the YAML form
+        # holds every field exactly (floats are written round-trip).
+        return (_scenario_from_yaml, (yaml_dump_typed(self),))
+
+
+def _scenario_from_yaml(text: str) -> Scenario:
+    return yaml_load_typed(schema=Scenario, data=text)
+
+
+def scenario_to_yaml(scenario: Scenario) -> str:
+    """The scenario as YAML text that LoadScenario(data=...) reads back."""
+    return yaml_dump_typed(scenario)
+
 
 PAPER_SCENARIO = "paper"
 # Plausibility bounds (SI units) on every number, and on every positive one:
@@ -165,45 +188,101 @@ _POSITIVE_FIELDS = (
 )
 _NON_NEGATIVE_GAINS = _VECTOR2_FIELDS + ("arm_gains.kp", "arm_gains.kd")
 _CHOICES = {
-    "horizontal_model": ("as_printed", "rigid_body"),
-    "elbow_branch": ("positive", "negative"),
-    "joint_velocity_reference": ("zero", "jacobian"),
+    "horizontal_model": tuple(HORIZONTAL_SIGN),
+    "elbow_branch": tuple(ELBOW_SIGN),
+    "joint_velocity_reference": JOINT_VELOCITY_REFERENCES,
 }
+
+
+def scenarios_directory() -> Path:
+    """The folder of the shipped scenarios (``<name>.yaml``)."""
+    return Path(str(resources.files("recovery_drake") / "scenarios"))
+
+
+def shipped_scenario_names() -> tuple:
+    """The names LoadScenario(scenario_name=...) accepts, e.g. ``("paper",)``."""
+    return tuple(sorted(path.stem for path in scenarios_directory().glob("*.yaml")))
+
+
+def shipped_scenario_path(name: str) -> Path:
+    """The YAML file of a shipped scenario."""
+    if name not in shipped_scenario_names():
+        raise ScenarioError(
+            f"scenario_name must be one of {list(shipped_scenario_names())}, got {name!r}"
+        )
+    return scenarios_directory() / f"{name}.yaml"
 
 
 def paper_scenario_path() -> Path:
     """Returns the path of the shipped paper scenario YAML."""
-    return Path(str(resources.files("recovery_drake") / "scenarios" / "paper.yaml"))
+    return shipped_scenario_path(PAPER_SCENARIO)
 
 
-def load_scenario(source: str = PAPER_SCENARIO) -> Scenario:
-    """Loads and validates a scenario.
-
-    Args:
-        source: ``"paper"`` for the shipped paper scenario, or a YAML path.
-
-    Returns:
-        The validated Scenario.
-
-    Raises:
-        ScenarioError: the file is missing or malformed, has an unknown key, or
-            holds a value that fails validate_scenario.
-    """
-    path = paper_scenario_path() if source == PAPER_SCENARIO else Path(source)
+def _read_text(path: Path) -> str:
     if not path.is_file():
         raise ScenarioError(f"{path}: scenario file not found")
     try:
-        text = path.read_text()
+        return path.read_text()
     except (OSError, UnicodeDecodeError) as error:
         raise ScenarioError(f"{path}: cannot read scenario: {error}") from None
-    _check_yaml_types(text, where=str(path))
+
+
+def _load_layer(text: str, where: str, defaults: Scenario) -> Scenario:
+    _check_yaml_types(text, where=where)
     try:
-        scenario = yaml_load_typed(schema=Scenario, data=text)
+        return yaml_load_typed(schema=Scenario, data=text, defaults=defaults)
     except Exception as error:  # Drake raises RuntimeError; yaml.YAMLError too.
         message = " ".join(str(error).split())
-        raise ScenarioError(f"{path}: {message}") from None
-    validate_scenario(scenario, where=str(path))
+        raise ScenarioError(f"{where}: {message}") from None
+
+
+def LoadScenario(
+    *,
+    filename: str | Path | None = None,
+    data: str | None = None,
+    scenario_name: str | None = None,
+    defaults: Scenario | None = None,
+) -> Scenario:
+    """Loads and validates a scenario, in layers (as manipulation's station.py).
+
+    Each given source is read on top of the previous one, in this order:
+    ``defaults`` (the paper's values when None), the shipped scenario
+    ``scenario_name``, the YAML file ``filename``, the YAML text ``data``.  A
+    key a layer leaves out keeps the value below it, so
+    ``LoadScenario(scenario_name="paper", data="duration_s: 3")`` is the paper
+    run cut to 3 s.  Unlike manipulation's, ``scenario_name`` names a shipped
+    scenario (``shipped_scenario_names()``), not a key inside a file.
+
+    Returns:
+        The validated Scenario (a new object; ``defaults`` is not modified).
+
+    Raises:
+        ScenarioError: a file is missing or malformed, has an unknown key, or
+            holds a value that fails validate_scenario; the message names the
+            source and the field.
+    """
+    scenario = copy.deepcopy(defaults) if defaults is not None else Scenario()
+    where = "scenario"
+    if scenario_name is not None:
+        path = shipped_scenario_path(scenario_name)
+        where = str(path)
+        scenario = _load_layer(_read_text(path), where, scenario)
+    if filename is not None:
+        path = Path(filename)
+        where = str(path)
+        scenario = _load_layer(_read_text(path), where, scenario)
+    if data is not None:
+        where = "scenario data"
+        scenario = _load_layer(data, where, scenario)
+    validate_scenario(scenario, where=where)
     return scenario
+
+
+def scenario_from_argument(source: str) -> Scenario:
+    """A command line's ``--scenario``: a shipped name (``paper``) or a YAML path."""
+    if source in shipped_scenario_names():
+        return LoadScenario(scenario_name=source)
+    return LoadScenario(filename=source)
 
 
 class _TagTolerantLoader(yaml.SafeLoader):
@@ -302,14 +381,38 @@ def _all_numbers(value, prefix: str):
         yield prefix[:-1], float(value)
 
 
+def _check_python_types(value, schema, dotted: str, where: str) -> None:
+    """Checks a field set in Python against its type, naming the field on error."""
+    origin = typing.get_origin(schema)
+    if schema is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+            raise ScenarioError(f"{where}: {dotted} must be a number, got {value!r}")
+    elif schema is str:
+        if not isinstance(value, str):
+            raise ScenarioError(f"{where}: {dotted} must be a string, got {value!r}")
+    elif origin is list:
+        (item_type,) = typing.get_args(schema)
+        if not isinstance(value, (list, tuple, np.ndarray)):
+            raise ScenarioError(f"{where}: {dotted} must be a list, got {value!r}")
+        for i, item in enumerate(value):
+            _check_python_types(item, item_type, f"{dotted}[{i}]", where)
+    elif dataclasses.is_dataclass(schema):
+        if not isinstance(value, schema):
+            raise ScenarioError(
+                f"{where}: {dotted} must be a {schema.__name__}, got {type(value).__name__}"
+            )
+        for name, hint in typing.get_type_hints(schema).items():
+            _check_python_types(getattr(value, name), hint, f"{dotted}.{name}", where)
+    elif isinstance(schema, type) and not isinstance(value, schema):
+        raise ScenarioError(f"{where}: {dotted} must be a {schema.__name__}, got {value!r}")
+
+
 def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
     """Checks that a scenario is physically meaningful.
 
     Raises:
         ScenarioError: naming ``where`` and the offending field.
     """
-    from recovery_drake.arm_kinematics import ArmKinematics
-
     for name, number in _all_numbers(scenario, ""):
         if not math.isfinite(number):
             raise ScenarioError(f"{where}: {name} must be a finite number, got {number}")

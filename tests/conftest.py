@@ -9,20 +9,20 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 @pytest.fixture(scope="session")
 def paper_scenario():
-    from recovery_drake.scenario import load_scenario
+    from recovery_drake.scenario import LoadScenario
 
-    return load_scenario("paper")
+    return LoadScenario(scenario_name="paper")
 
 
 @pytest.fixture(scope="session")
 def paper_run(paper_scenario):
-    from recovery_drake.simulation import run_scenario
+    from recovery_drake.systems.simulation import run_scenario
 
     return run_scenario(paper_scenario)
 
 
 @pytest.fixture(scope="session")
 def paper_summary(paper_run):
-    from recovery_drake.simulation import summarize
+    from recovery_drake.report.summary import summarize
 
     return summarize(paper_run)

@@ -21,8 +21,8 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import pytest
 
-from recovery_drake.screenshot import find_chromium, screenshot_html
-from recovery_drake.visualization import MakeMeshcat, PrepareMeshcatScene
+from recovery_drake.visualization.meshcat import MakeMeshcat, PrepareMeshcatScene
+from tools.screenshot import find_chromium, screenshot_html
 
 SCREEN = (1280, 800)
 
@@ -174,7 +174,7 @@ def _hue_counts(rgb):
 def _illustration_geometry_count(scenario):
     from pydrake.geometry import Role
 
-    from recovery_drake.recovery_diagram import QUERY_OBJECT_OUTPUT, MakeRecoveryDiagram
+    from recovery_drake.systems.diagrams import QUERY_OBJECT_OUTPUT, MakeRecoveryDiagram
 
     diagram = MakeRecoveryDiagram(scenario, scene_graph=True)
     query = diagram.GetOutputPort(QUERY_OBJECT_OUTPUT).Eval(diagram.CreateDefaultContext())

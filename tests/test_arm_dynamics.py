@@ -8,9 +8,9 @@ from pydrake.autodiffutils import InitializeAutoDiff
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.controllers import JointStiffnessController
 
-from recovery_drake import arm_closed_form as acf
-from recovery_drake import frames
-from recovery_drake.arm_model import MakeArmPlant, link_lengths_from_plant
+from recovery_drake.model import frames
+from recovery_drake.systems.arm_plant import MakeArmPlant, link_lengths_from_plant
+from tests.oracles import arm_closed_form as acf
 
 NUM_SAMPLES = 20
 RTOL = 1e-9

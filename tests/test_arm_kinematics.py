@@ -6,9 +6,9 @@ from pydrake.autodiffutils import ExtractGradient, InitializeAutoDiff
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from recovery_drake import frames
-from recovery_drake.arm_kinematics import ARM_LINK_LENGTHS_M, ArmKinematics
-from recovery_drake.arm_model import TIP_FRAME_NAME, MakeArmPlant, link_lengths_from_plant
+from recovery_drake.model import frames
+from recovery_drake.model.arm_kinematics import ARM_LINK_LENGTHS_M, ArmKinematics
+from recovery_drake.systems.arm_plant import TIP_FRAME_NAME, MakeArmPlant, link_lengths_from_plant
 
 KINEMATICS = ArmKinematics()
 

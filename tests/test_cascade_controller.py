@@ -5,12 +5,14 @@ import pytest
 from pydrake.systems.framework import DiagramBuilder, InputPortSelection, OutputPortSelection
 from pydrake.systems.primitives import ConstantVectorSource, Linearize
 
-from recovery_drake.cascade_controller import CascadeController, cascade_control_law
-from recovery_drake.quadrotor import Quadrotor
+from recovery_drake.model.cascade_law import cascade_control_law
 from recovery_drake.scenario import CascadeGains
+from recovery_drake.systems.cascade_controller import CascadeController, cascade_parameter_vector
+from recovery_drake.systems.quadrotor import Quadrotor
 
 G, M = 9.81, 1.64
 GAINS = CascadeGains()
+PARAMETERS = cascade_parameter_vector(GAINS, M)
 RALLY = np.array([0.5, 0.5, 0.5, 0, 0, 0])
 
 
@@ -21,7 +23,7 @@ def _hover_state():
 
 
 def test_hover_is_an_equilibrium():
-    u = cascade_control_law(_hover_state(), RALLY, GAINS, M, 1.0)
+    u = cascade_control_law(_hover_state(), RALLY, PARAMETERS, 1.0)
     np.testing.assert_allclose(u, [M * G, 0, 0, 0], atol=1e-12)
 
 
@@ -30,7 +32,7 @@ def test_eq13_makes_vertical_acceleration_u_z():
     x = _hover_state()
     x[0:2] = [0.3, -0.2]
     x[8], x[11] = 1.5, 0.4
-    u = cascade_control_law(x, RALLY, GAINS, M, 1.0)
+    u = cascade_control_law(x, RALLY, PARAMETERS, 1.0)
     u_z = GAINS.K_z[0] * (0.5 - 1.5) + GAINS.K_z[1] * (0 - 0.4)
     zddot = G - np.cos(0.3) * np.cos(-0.2) * u[0] / M
     assert zddot == pytest.approx(u_z)
@@ -46,7 +48,7 @@ def test_desired_attitude_realises_eq14(sign):
     phi_d = np.arcsin(-u_yd)
     theta_d = np.arcsin(u_xd / np.cos(phi_d))
     # At zero attitude and rates tau = K_tau * angle error: read the angles back.
-    u = cascade_control_law(x, RALLY, GAINS, M, sign)
+    u = cascade_control_law(x, RALLY, PARAMETERS, sign)
     assert u[1] / GAINS.K_tau_roll[0] == pytest.approx(phi_d)
     assert u[2] / GAINS.K_tau_pitch[0] == pytest.approx(theta_d)
     assert np.cos(phi_d) * np.sin(theta_d) == pytest.approx(u_xd)  # eq (14b), psi = 0
@@ -56,17 +58,17 @@ def test_desired_attitude_realises_eq14(sign):
 def test_guards_keep_the_law_finite():
     x = _hover_state()
     x[0] = 1.55  # nearly on its side: cos(phi) cos(theta) = 0.02 < 0.1
-    u = cascade_control_law(x, RALLY, GAINS, M, 1.0)
+    u = cascade_control_law(x, RALLY, PARAMETERS, 1.0)
     u_z = 0.0
     assert u[0] == pytest.approx(M * (G - u_z) / GAINS.min_cos_tilt)
     far = _hover_state()
     far[6] = 100.0  # huge horizontal error: asin argument clipped
-    u = cascade_control_law(far, RALLY, GAINS, M, 1.0)
+    u = cascade_control_law(far, RALLY, PARAMETERS, 1.0)
     assert np.all(np.isfinite(u))
     assert u[2] / GAINS.K_tau_pitch[0] == pytest.approx(-np.pi / 2)
     below = _hover_state()
     below[8] = -50.0  # far above the rally point: thrust is floored at zero
-    assert cascade_control_law(below, RALLY, GAINS, M, 1.0)[0] == 0.0
+    assert cascade_control_law(below, RALLY, PARAMETERS, 1.0)[0] == 0.0
 
 
 def _closed_loop_eigenvalues(plant_model, controller_model):

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from recovery_drake.cli import main
-from recovery_drake.scenario import ScenarioError, load_scenario, paper_scenario_path
-from recovery_drake.simulation import TRAJECTORY_COLUMNS
+from recovery_drake.scenario import LoadScenario, ScenarioError, paper_scenario_path
+from recovery_drake.systems.simulation import TRAJECTORY_COLUMNS
 
 EXPECTED_COLUMNS = (
     "t phi theta psi p q r x y z vx vy vz q1 q2 q3 w1 w2 w3 tip_x tip_y tip_z tau1 tau2 tau3"
@@ -196,21 +196,21 @@ def test_unwritable_output(tmp_path):
 
 
 def test_diverging_simulation_names_time_and_quantity(tmp_path):
-    # A 200 N side wind: the quadrotor tilts into it past the thrust guard.
+    # A 200 N side wind, 12 g: the quadrotor is blown away from the carrier.
     text = _paper_text().replace("wind_force_N: [0.0, 0.0, 0.0]", "wind_force_N: [200.0, 0.0, 0.0]")
     path = tmp_path / "unstable.yaml"
     path.write_text(text)
     out = tmp_path / "out"
     code, _, stderr = _run("simulate", "--scenario", str(path), "--output", str(out))
     assert code == 2 and "Traceback" not in stderr
-    assert "thrust guard at t = " in stderr and "cos(phi) cos(theta)" in stderr
+    assert "from the rally point at t = " in stderr and "flew away" in stderr
     assert not out.exists() or not any(out.iterdir())
 
 
 def test_nan_state_is_reported(paper_scenario):
     from pydrake.systems.analysis import Simulator
 
-    from recovery_drake.simulation import MakeSimulationDiagram, _DivergenceMonitor
+    from recovery_drake.systems.simulation import DivergenceMonitor, MakeSimulationDiagram
 
     diagram, _ = MakeSimulationDiagram(paper_scenario)
     simulator = Simulator(diagram)
@@ -219,7 +219,9 @@ def test_nan_state_is_reported(paper_scenario):
     state = paper_scenario.quadrotor_initial_state.to_vector()
     state[8] = np.nan
     quadrotor.GetMyMutableContextFromRoot(context).SetContinuousState(state)
-    status = _DivergenceMonitor(diagram, paper_scenario)(context)
+    status = DivergenceMonitor(
+        diagram, diagram.GetSubsystemByName("recovery_system"), paper_scenario
+    )(context)
     assert status.severity() == status.Severity.kFailed
     assert "quadrotor z = nan at t = 0.0000 s" in status.message()
 
@@ -228,7 +230,7 @@ def test_yaml_1_2_numbers_are_numbers(tmp_path):
     """1e-5 (a string to YAML 1.1 readers) is a number to Drake and to us."""
     path = tmp_path / "s.yaml"
     path.write_text("simulator_config:\n  accuracy: 1e-6\nquadrotor:\n  Jr_kg_m2: 9e-5\n")
-    scenario = load_scenario(str(path))
+    scenario = LoadScenario(filename=path)
     assert scenario.simulator_config.accuracy == 1e-6
     assert scenario.quadrotor.Jr_kg_m2 == 9e-5
 
@@ -237,10 +239,10 @@ def test_load_scenario_errors_are_scenario_errors(tmp_path):
     path = tmp_path / "s.yaml"
     path.write_text("duration_s: -3\n")
     with pytest.raises(ScenarioError, match="duration_s must be positive"):
-        load_scenario(str(path))
+        LoadScenario(filename=path)
     # A partial file keeps the paper's defaults for what it leaves out.
     path.write_text("duration_s: 2.0\n")
-    assert load_scenario(str(path)).rally_point_m == [0.5, 0.5, 0.5]
+    assert LoadScenario(filename=path).rally_point_m == [0.5, 0.5, 0.5]
 
 
 def test_interrupt_is_one_line(monkeypatch, capsys):
@@ -280,13 +282,15 @@ def test_summary_duration_is_the_simulated_time(tmp_path):
 def test_runaway_arm_is_reported(paper_scenario):
     from pydrake.systems.analysis import Simulator
 
-    from recovery_drake.simulation import MakeSimulationDiagram, _DivergenceMonitor
+    from recovery_drake.systems.simulation import DivergenceMonitor, MakeSimulationDiagram
 
     diagram, _ = MakeSimulationDiagram(paper_scenario)
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     plant = diagram.GetSubsystemByName("recovery_system").GetSubsystemByName("arm_plant")
     plant.SetVelocities(plant.GetMyMutableContextFromRoot(context), [0.0, 80.0, 0.0])
-    status = _DivergenceMonitor(diagram, paper_scenario)(context)
+    status = DivergenceMonitor(
+        diagram, diagram.GetSubsystemByName("recovery_system"), paper_scenario
+    )(context)
     assert status.severity() == status.Severity.kFailed
     assert "arm w2 = 80.0 rad/s" in status.message() and "diverged" in status.message()

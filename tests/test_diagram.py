@@ -8,8 +8,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from recovery_drake.arm_model import MakeArmPlant
-from recovery_drake.recovery_diagram import (
+from recovery_drake.systems.arm_plant import MakeArmPlant
+from recovery_drake.systems.diagrams import (
     DIAGRAM_NAME,
     EXPORTED_OUTPUTS,
     MakeRecoveryDiagram,
@@ -143,7 +143,7 @@ def test_gravity_compensation_holds_the_arm_still():
 def test_exported_inputs_replace_the_constant_sources(diagram, paper_scenario):
     """export_inputs=True: the same dynamics, driven through desired_state and
     external_force; a different target or wind changes them."""
-    from recovery_drake.recovery_diagram import EXPORTED_INPUTS, scenario_desired_state
+    from recovery_drake.systems.diagrams import EXPORTED_INPUTS, scenario_desired_state
 
     driven = MakeRecoveryDiagram(paper_scenario, export_inputs=True)
     assert not driven.HasSubsystemNamed("rally_point") and not driven.HasSubsystemNamed("wind")

@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from recovery_drake.arm_kinematics import ArmKinematics
-from recovery_drake.outputs import graphviz_string
-from recovery_drake.recovery_diagram import (
+from recovery_drake.model.arm_kinematics import ArmKinematics
+from recovery_drake.report.files import graphviz_string
+from recovery_drake.systems.diagrams import (
     ARM_CONTROL_DIAGRAM_NAME,
     ARM_CONTROL_OUTPUTS,
     QUADROTOR_CONTROL_DIAGRAM_NAME,
@@ -32,7 +32,7 @@ from recovery_drake.recovery_diagram import (
 
 DIAGRAMS = Path(__file__).resolve().parent.parent / "diagrams"
 REQUIRED = ("recovery_system", "quadrotor_control", "arm_control")
-SCRIPTS = sorted(path.stem for path in DIAGRAMS.glob("*.py"))
+SCRIPTS = sorted(path.stem for path in DIAGRAMS.glob("*.py") if not path.stem.startswith("_"))
 
 
 def test_every_named_diagram_has_a_script_and_a_committed_svg():

@@ -3,7 +3,7 @@
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
 
-from recovery_drake import frames
+from recovery_drake.model import frames
 
 
 def test_R_WN_is_the_enu_ned_rotation():
@@ -29,7 +29,7 @@ def test_point_conversions_round_trip():
 
 def test_paper_mount_numbers():
     """With the arm hanging (X_NA = I), the section-4 numbers make sense."""
-    from recovery_drake.arm_kinematics import ArmKinematics
+    from recovery_drake.model.arm_kinematics import ArmKinematics
 
     kinematics = ArmKinematics()
     X_NA = RigidTransform()

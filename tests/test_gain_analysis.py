@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from pydrake.systems.controllers import LinearQuadraticRegulator
 
-from recovery_drake import gain_analysis as ga
-from recovery_drake import linearization as lin
+from recovery_drake.analysis import gain_analysis as ga
+from recovery_drake.analysis import linearization as lin
 
 
 @pytest.fixture(scope="module")

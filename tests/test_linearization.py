@@ -9,10 +9,10 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import LeafSystem, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from recovery_drake import linearization as lin
-from recovery_drake.recovery_diagram import MakeRecoveryDiagram
+from recovery_drake.analysis import linearization as lin
 from recovery_drake.scenario import QuadrotorParameters
-from recovery_drake.simulation import run_scenario
+from recovery_drake.systems.diagrams import MakeRecoveryDiagram
+from recovery_drake.systems.simulation import run_scenario
 
 # A mild wind that the quadrotor can hold against inside the arm's reach.
 MILD_WIND_N = [0.3, -0.2, 0.5]
@@ -61,14 +61,14 @@ def test_paper_hover_is_the_rally_point_with_thrust_mg(paper_scenario, quadrotor
 
 
 def test_arm_equilibrium_puts_the_tip_on_the_hover_point(paper_scenario, quadrotor_point):
-    from recovery_drake.arm_model import MakeArmPlant
+    from recovery_drake.systems.arm_plant import MakeArmPlant
 
     point = lin.arm_equilibrium(paper_scenario, quadrotor_point.position)
     plant = MakeArmPlant(paper_scenario.arm_mount.GetDeterministicValue())
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, point.positions)
     tip = plant.GetFrameByName("tip").CalcPoseInWorld(context).translation()
-    from recovery_drake.frames import p_WQ_from_p_NQ
+    from recovery_drake.model.frames import p_WQ_from_p_NQ
 
     np.testing.assert_allclose(tip, p_WQ_from_p_NQ(quadrotor_point.position), atol=1e-12)
     # The torque there is the gravity compensation: it cancels the plant's gravity.

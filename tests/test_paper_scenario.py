@@ -6,7 +6,8 @@ import math
 
 import numpy as np
 
-from recovery_drake.simulation import run_scenario, settle_time
+from recovery_drake.report.summary import settle_time
+from recovery_drake.systems.simulation import run_scenario
 
 
 def _distance_to_rally(run):
@@ -43,7 +44,7 @@ def test_tip_reaches_the_centre_of_mass(paper_run, paper_summary):
 
 def test_entry_time_is_the_reach_crossing(paper_run):
     """The witness time agrees with the logged distance crossing the reach."""
-    from recovery_drake.arm_kinematics import ArmKinematics
+    from recovery_drake.model.arm_kinematics import ArmKinematics
 
     kinematics = ArmKinematics()
     distance = np.linalg.norm(paper_run.quadrotor_state[:, 6:9] - kinematics.p_AS(), axis=1)

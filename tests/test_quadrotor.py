@@ -6,8 +6,9 @@ from pydrake.autodiffutils import AutoDiffXd
 from pydrake.symbolic import Expression, Variable
 from pydrake.systems.primitives import Linearize
 
-from recovery_drake.quadrotor import STATE_SIZE, Quadrotor, Quadrotor_
+from recovery_drake.model.state import QUADROTOR_STATE_SIZE as STATE_SIZE
 from recovery_drake.scenario import QuadrotorParameters
+from recovery_drake.systems.quadrotor import Quadrotor, Quadrotor_
 
 G = 9.81
 
@@ -69,7 +70,7 @@ def test_derivatives_match_appendix1(model, sign):
 
 def test_rigid_body_model_is_newtons_law():
     """rigid_body: acceleration = R_NB (0, 0, -F) / m + g z_N."""
-    from recovery_drake.frames import R_NB_from_euler
+    from recovery_drake.model.frames import R_NB_from_euler
 
     quadrotor = Quadrotor(horizontal_model="rigid_body")
     context = quadrotor.CreateDefaultContext()

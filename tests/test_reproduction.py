@@ -9,8 +9,8 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import pytest
 
-from recovery_drake import reproduction
-from recovery_drake.plotting import figure4_positions
+from recovery_drake.report import reproduction
+from recovery_drake.report.figures import figure4_positions
 
 
 def test_shipped_scenario_holds_every_section_4_1_number(paper_scenario):
@@ -44,7 +44,7 @@ def test_timeline_of_the_paper_run(paper_run):
 
 
 def test_timeline_of_a_short_run_says_what_did_not_happen(paper_scenario):
-    from recovery_drake.simulation import run_scenario
+    from recovery_drake.systems.simulation import run_scenario
 
     rows = reproduction.timeline_rows(run_scenario(paper_scenario, duration_s=1.0))
     ours = dict((event.split(" (")[0], value) for event, _, value in rows)

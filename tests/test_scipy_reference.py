@@ -1,17 +1,11 @@
 """The independent scipy model of benchmarks/ reproduces the Drake paper run."""
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from benchmarks import scipy_reference  # noqa: E402
-from recovery_drake import arm_closed_form  # noqa: E402
-from recovery_drake.scenario import load_scenario  # noqa: E402
-from recovery_drake.simulation import run_scenario  # noqa: E402
+from recovery_drake.scenario import LoadScenario
+from recovery_drake.systems.simulation import run_scenario
+from tests.oracles import arm_closed_form, scipy_reference
 
 STATE_TOLERANCE = 1e-3
 EVENT_TIME_TOLERANCE_S = 1e-3
@@ -19,7 +13,7 @@ EVENT_TIME_TOLERANCE_S = 1e-3
 
 @pytest.fixture(scope="module")
 def scenario():
-    return load_scenario("paper")
+    return LoadScenario(scenario_name="paper")
 
 
 @pytest.fixture(scope="module")

@@ -8,32 +8,33 @@ import pytest
 from pydrake.geometry import Cylinder, Role, SceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
-from recovery_drake import frames
-from recovery_drake.quadrotor_geometry import (
-    QUADROTOR_FRAME_NAME,
-    QuadrotorGeometry,
-    X_WB_from_state,
-    quadrotor_shapes,
-)
-from recovery_drake.recovery_diagram import (
+from recovery_drake.model import frames
+from recovery_drake.report.summary import summarize
+from recovery_drake.systems.diagrams import (
     QUERY_OBJECT_OUTPUT,
     MakeRecoveryDiagram,
     SetInitialConditions,
 )
-from recovery_drake.scene import (
-    CAPTURE_SPHERE_GEOMETRY_NAME,
-    CARRIER_GEOMETRY_NAME,
-    CARRIER_PLATE_SIZE_M,
-    RALLY_POINT_GEOMETRY_NAME,
-)
-from recovery_drake.simulation import run_scenario, summarize
-from recovery_drake.visualization import (
+from recovery_drake.systems.simulation import run_scenario
+from recovery_drake.visualization.meshcat import (
     CAMERA_FIELD_OF_VIEW_DEG,
     MakeMeshcat,
     PrepareMeshcatScene,
     camera_pose_in_world,
     scene_points_in_world,
     visualizer_publish_period,
+)
+from recovery_drake.visualization.quadrotor_geometry import (
+    QUADROTOR_FRAME_NAME,
+    QuadrotorGeometry,
+    X_WB_from_state,
+    quadrotor_shapes,
+)
+from recovery_drake.visualization.scene import (
+    CAPTURE_SPHERE_GEOMETRY_NAME,
+    CARRIER_GEOMETRY_NAME,
+    CARRIER_PLATE_SIZE_M,
+    RALLY_POINT_GEOMETRY_NAME,
 )
 
 # ---- the quadrotor's geometry ------------------------------------------------

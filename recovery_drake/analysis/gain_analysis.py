@@ -39,7 +39,7 @@ from pydrake.systems.controllers import LinearQuadraticRegulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import DiscreteTimeDelay, LinearSystem, LogVectorOutput
 
-from recovery_drake.linearization import (
+from recovery_drake.analysis.linearization import (
     ARM_INPUT_NAMES,
     ARM_STATE_NAMES,
     GAIN_SETS,

@@ -8,7 +8,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from recovery_drake.simulation import RunResult  # noqa: E402
+from recovery_drake.systems.simulation import RunResult  # noqa: E402
 
 _AXES = ("x (north)", "y (east)", "z (down)")
 

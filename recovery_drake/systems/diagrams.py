@@ -1,4 +1,11 @@
-"""The whole recovery system as one named Drake Diagram."""
+"""Every diagram factory of the recovery system, and the names of its parts.
+
+``MakeRecoveryDiagram`` (the whole system, Fig. 3), ``MakeQuadrotorControlDiagram``
+(the quadrotor loop alone) and ``MakeArmControlDiagram`` (the arm loop alone)
+share one builder function per part, so each part, eq (11)'s wiring included
+(``AddPdGravityController``), is written once.  Every subsystem name is a
+constant here; other modules look subsystems up by these constants.
+"""
 
 import numpy as np
 from pydrake.geometry import CollisionFilterDeclaration, SceneGraph
@@ -7,17 +14,31 @@ from pydrake.systems.controllers import JointStiffnessController
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from recovery_drake import frames
-from recovery_drake.arm_model import AddRecoveryArm, link_lengths_from_plant
-from recovery_drake.capture_monitor import CaptureMonitor
-from recovery_drake.cascade_controller import CascadeController
-from recovery_drake.ik_planner import IkPlanner
-from recovery_drake.quadrotor import Quadrotor
-from recovery_drake.quadrotor_geometry import QuadrotorGeometry
-from recovery_drake.scenario import Scenario
-from recovery_drake.scene import AddCaptureSphere, RegisterSceneGeometry
+from recovery_drake.model import frames
+from recovery_drake.scenario import ArmGains, Scenario, validate_scenario
+from recovery_drake.systems.arm_plant import (
+    TIP_FRAME_NAME,
+    AddRecoveryArm,
+    link_lengths_from_plant,
+)
+from recovery_drake.systems.capture_monitor import CaptureMonitor
+from recovery_drake.systems.cascade_controller import CascadeController
+from recovery_drake.systems.ik_planner import IkPlanner
+from recovery_drake.systems.quadrotor import Quadrotor
+from recovery_drake.visualization.quadrotor_geometry import QuadrotorGeometry
+from recovery_drake.visualization.scene import AddCaptureSphere, RegisterSceneGeometry
 
 DIAGRAM_NAME = "recovery_system"
+# Subsystem names, one definition each.
+QUADROTOR = "quadrotor"
+CASCADE_CONTROLLER = "cascade_controller"
+RALLY_POINT = "rally_point"
+WIND = "wind"
+ARM_PLANT = "arm_plant"
+IK_PLANNER = "ik_planner"
+PD_GRAVITY_CONTROLLER = "pd_gravity_controller"
+CAPTURE_MONITOR = "capture_monitor"
+SCENE_GRAPH = "scene_graph"
 # Exported output ports of the recovery diagram, and what each carries.
 EXPORTED_OUTPUTS = {
     "quadrotor_state": "quadrotor 12-state in N",
@@ -28,6 +49,8 @@ EXPORTED_OUTPUTS = {
     "joint_torque": "net actuation applied to the arm after effort limits",
     "tip_position": "arm tip p_NT in N",
     "tip_to_quadrotor_distance": "|p_NT - p_NQ|",
+    "scope_entry": "[entered, time_s]: the quadrotor's CoM entered the arm's reach (NaN before)",
+    "capture": "[captured, time_s]: the tip came within capture_radius_m (NaN before)",
 }
 
 
@@ -58,7 +81,7 @@ def _add_quadrotor_loop(builder: DiagramBuilder, scenario: Scenario, export_inpu
         (quadrotor, cascade controller).
     """
     quadrotor = builder.AddNamedSystem(
-        "quadrotor",
+        QUADROTOR,
         Quadrotor(
             parameters=scenario.quadrotor,
             horizontal_model=scenario.horizontal_model,
@@ -66,7 +89,7 @@ def _add_quadrotor_loop(builder: DiagramBuilder, scenario: Scenario, export_inpu
         ),
     )
     controller = builder.AddNamedSystem(
-        "cascade_controller",
+        CASCADE_CONTROLLER,
         CascadeController(
             gains=scenario.cascade_gains,
             mass_kg=scenario.quadrotor.mass_kg,
@@ -83,9 +106,9 @@ def _add_quadrotor_loop(builder: DiagramBuilder, scenario: Scenario, export_inpu
         builder.ExportInput(quadrotor.get_external_force_input_port(), "external_force")
         return quadrotor, controller
     rally_point = builder.AddNamedSystem(
-        "rally_point", ConstantVectorSource(scenario_desired_state(scenario))
+        RALLY_POINT, ConstantVectorSource(scenario_desired_state(scenario))
     )
-    wind = builder.AddNamedSystem("wind", ConstantVectorSource(np.array(scenario.wind_force_N)))
+    wind = builder.AddNamedSystem(WIND, ConstantVectorSource(np.array(scenario.wind_force_N)))
     builder.Connect(rally_point.get_output_port(), controller.get_desired_state_input_port())
     builder.Connect(wind.get_output_port(), quadrotor.get_external_force_input_port())
     return quadrotor, controller
@@ -105,12 +128,12 @@ def _add_arm_plant(builder: DiagramBuilder, scenario: Scenario, scene_graph=None
     forces, so the dynamics are those of the plant without a SceneGraph.
     """
     X_NA = scenario.arm_mount.GetDeterministicValue()
-    plant = builder.AddNamedSystem("arm_plant", MultibodyPlant(time_step=0.0))
+    plant = builder.AddNamedSystem(ARM_PLANT, MultibodyPlant(time_step=0.0))
     if scene_graph is not None:
         plant.RegisterAsSourceForSceneGraph(scene_graph)
     instance = AddRecoveryArm(plant, frames.X_WA_from_mount(X_NA))
     if scene_graph is not None:
-        AddCaptureSphere(plant, scenario.capture_radius_m)
+        AddCaptureSphere(plant, plant.GetFrameByName(TIP_FRAME_NAME), scenario.capture_radius_m)
     plant.mutable_gravity_field().set_gravity_vector(frames.gravity_in_world())
     plant.Finalize()
     plant.SetDefaultPositions(np.array(scenario.arm_initial_positions_rad))
@@ -127,6 +150,32 @@ def _add_arm_plant(builder: DiagramBuilder, scenario: Scenario, scene_graph=None
     return plant
 
 
+def AddPdGravityController(builder: DiagramBuilder, plant: MultibodyPlant, gains: ArmGains):
+    """Adds eq (11) around the arm plant: the one place it is wired.
+
+    ``tau = Kp (q_d - q) + Kd (w_d - w) + tau_com``, with ``tau_com`` the
+    plant's own gravity compensation: Drake's JointStiffnessController is
+    exactly this law (its tau_g is the plant's gravity generalized force;
+    eq 12 equals it for the upright mount and is its negative for the hanging
+    one, tests/test_arm_dynamics.py).  Its estimated state is the plant's
+    state and its actuation drives the plant; its ``desired_state`` input is
+    left for the caller (the IK planner, or a constant in the analysis).
+
+    Drake's JointStiffnessController holds Kp and Kd as constants of the
+    system, not as Context parameters, so a change of arm gains rebuilds it.
+
+    Returns:
+        The JointStiffnessController, named ``pd_gravity_controller``.
+    """
+    pd_gravity = builder.AddNamedSystem(
+        PD_GRAVITY_CONTROLLER,
+        JointStiffnessController(plant, np.array(gains.kp, float), np.array(gains.kd, float)),
+    )
+    builder.Connect(plant.get_state_output_port(), pd_gravity.get_input_port_estimated_state())
+    builder.Connect(pd_gravity.get_output_port_actuation(), plant.get_actuation_input_port())
+    return pd_gravity
+
+
 def _add_arm_control(builder: DiagramBuilder, scenario: Scenario, plant: MultibodyPlant):
     """Adds the IK planner and the PD + gravity controller around the arm plant.
 
@@ -135,7 +184,7 @@ def _add_arm_control(builder: DiagramBuilder, scenario: Scenario, plant: Multibo
         input is left for the caller to connect.
     """
     planner = builder.AddNamedSystem(
-        "ik_planner",
+        IK_PLANNER,
         IkPlanner(
             X_NA=scenario.arm_mount.GetDeterministicValue(),
             hold_positions=scenario.arm_initial_positions_rad,
@@ -144,21 +193,11 @@ def _add_arm_control(builder: DiagramBuilder, scenario: Scenario, plant: Multibo
             link_lengths_m=link_lengths_from_plant(plant),
         ),
     )
-    # eq (11): tau = Kp (q_d - q) + Kd (w_d - w) + tau_com, with tau_com the
-    # plant's own gravity compensation.  JointStiffnessController is exactly
-    # this law (its tau_g is the plant's gravity generalized force).
-    pd_gravity = builder.AddNamedSystem(
-        "pd_gravity_controller",
-        JointStiffnessController(
-            plant, np.array(scenario.arm_gains.kp), np.array(scenario.arm_gains.kd)
-        ),
-    )
+    pd_gravity = AddPdGravityController(builder, plant, scenario.arm_gains)
     builder.Connect(plant.get_state_output_port(), planner.get_arm_state_input_port())
     builder.Connect(
         planner.get_desired_state_output_port(), pd_gravity.get_input_port_desired_state()
     )
-    builder.Connect(plant.get_state_output_port(), pd_gravity.get_input_port_estimated_state())
-    builder.Connect(pd_gravity.get_output_port_actuation(), plant.get_actuation_input_port())
     return planner, pd_gravity
 
 
@@ -195,15 +234,16 @@ def MakeRecoveryDiagram(
         the quadrotor and the arm at the scenario's initial positions; call
         SetInitialConditions for the full initial state.
     """
+    validate_scenario(scenario)
     builder = DiagramBuilder()
     X_NA = scenario.arm_mount.GetDeterministicValue()
-    scene = builder.AddNamedSystem("scene_graph", SceneGraph()) if scene_graph else None
+    scene = builder.AddNamedSystem(SCENE_GRAPH, SceneGraph()) if scene_graph else None
 
     quadrotor, controller = _add_quadrotor_loop(builder, scenario, export_inputs)
     plant = _add_arm_plant(builder, scenario, scene_graph=scene)
     planner, pd_gravity = _add_arm_control(builder, scenario, plant)
     monitor = builder.AddNamedSystem(
-        "capture_monitor",
+        CAPTURE_MONITOR,
         CaptureMonitor(
             X_NA=X_NA,
             capture_radius_m=scenario.capture_radius_m,
@@ -223,6 +263,8 @@ def MakeRecoveryDiagram(
         "joint_torque": plant.get_net_actuation_output_port(),
         "tip_position": monitor.get_tip_position_output_port(),
         "tip_to_quadrotor_distance": monitor.get_tip_to_quadrotor_distance_output_port(),
+        "scope_entry": planner.get_scope_entry_output_port(),
+        "capture": monitor.get_capture_output_port(),
     }
     if scene is not None:
         QuadrotorGeometry.AddToBuilder(
@@ -251,6 +293,7 @@ def MakeQuadrotorControlDiagram(scenario: Scenario) -> Diagram:
         The Diagram, named ``quadrotor_control``; its default context starts
         at the scenario's initial quadrotor state.
     """
+    validate_scenario(scenario)
     builder = DiagramBuilder()
     quadrotor, controller = _add_quadrotor_loop(builder, scenario)
     builder.ExportOutput(quadrotor.get_state_output_port(), "quadrotor_state")
@@ -276,6 +319,7 @@ def MakeArmControlDiagram(scenario: Scenario) -> Diagram:
         The Diagram, named ``arm_control``; its default context starts the
         arm at the scenario's initial joint angles.
     """
+    validate_scenario(scenario)
     builder = DiagramBuilder()
     plant = _add_arm_plant(builder, scenario)
     planner, pd_gravity = _add_arm_control(builder, scenario, plant)
@@ -297,11 +341,11 @@ def SetInitialConditions(diagram: Diagram, context: Context, scenario: Scenario)
         context: that diagram's context (a root or a subsystem context).
         scenario: the scenario.
     """
-    quadrotor = diagram.GetSubsystemByName("quadrotor")
+    quadrotor = diagram.GetSubsystemByName(QUADROTOR)
     diagram.GetMutableSubsystemContext(quadrotor, context).SetContinuousState(
         scenario.quadrotor_initial_state.to_vector()
     )
-    plant = diagram.GetSubsystemByName("arm_plant")
+    plant = diagram.GetSubsystemByName(ARM_PLANT)
     plant_context = diagram.GetMutableSubsystemContext(plant, context)
     plant.SetPositions(plant_context, np.array(scenario.arm_initial_positions_rad))
     plant.SetVelocities(plant_context, np.array(scenario.arm_initial_velocities_rad_per_s))

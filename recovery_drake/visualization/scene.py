@@ -29,8 +29,7 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 
-from recovery_drake import frames
-from recovery_drake.arm_model import TIP_FRAME_NAME
+from recovery_drake.model import frames
 from recovery_drake.scenario import Scenario
 
 SCENE_SOURCE_NAME = "recovery_scene"
@@ -89,16 +88,20 @@ def RegisterSceneGeometry(scene_graph: SceneGraph, scenario: Scenario):
     return source_id
 
 
-def AddCaptureSphere(plant: MultibodyPlant, capture_radius_m: float):
+def AddCaptureSphere(plant: MultibodyPlant, tip, capture_radius_m: float):
     """Adds the capture ball (assumption 8) on the arm tip, as visual geometry.
 
     Call on an unfinalized plant that is registered as a SceneGraph source and
-    already holds the arm (arm_model.AddRecoveryArm).
+    already holds the arm (systems/arm_plant.AddRecoveryArm).
+
+    Args:
+        plant: the plant.
+        tip: the tip frame T (a FixedOffsetFrame on link 3).
+        capture_radius_m: the ball's radius.
 
     Returns:
         The GeometryId.
     """
-    tip = plant.GetFrameByName(TIP_FRAME_NAME)
     return plant.RegisterVisualGeometry(
         tip.body(),
         tip.GetFixedPoseInBodyFrame(),

@@ -7,9 +7,17 @@ from pydrake.systems.framework import (
 )
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from recovery_drake import frames
-from recovery_drake.arm_kinematics import ArmKinematics
-from recovery_drake.event_latch import EventLatch
+from recovery_drake.model import frames
+from recovery_drake.model.arm_kinematics import ArmKinematics
+from recovery_drake.model.state import (
+    ARM_STATE_SIZE,
+    JOINT_ANGLES,
+    POSITION,
+    QUADROTOR_STATE_SIZE,
+    TipPosition,
+    size,
+)
+from recovery_drake.systems.event_latch import EventLatch
 
 
 @TemplateSystem.define("CaptureMonitor_")
@@ -26,6 +34,7 @@ def CaptureMonitor_(T):
             output_ports:
             - tip_position
             - tip_to_quadrotor_distance
+            - capture
 
         ``tip_position`` is p_NT, the tip in the carrier's NED frame N.  A
         witness function on ``|p_NT - p_NQ| - capture_radius`` stops the
@@ -46,14 +55,20 @@ def CaptureMonitor_(T):
             self._capture_radius = float(capture_radius_m)
             self._link_lengths = link_lengths_m
             self._kinematics = ArmKinematics(link_lengths_m) if link_lengths_m else ArmKinematics()
-            self._quadrotor_state_port = self.DeclareVectorInputPort("quadrotor_state", 12)
-            self._arm_state_port = self.DeclareVectorInputPort("arm_state", 6)
+            self._quadrotor_state_port = self.DeclareVectorInputPort(
+                "quadrotor_state", QUADROTOR_STATE_SIZE
+            )
+            self._arm_state_port = self.DeclareVectorInputPort("arm_state", ARM_STATE_SIZE)
             self._capture = EventLatch(
-                self, T, "arm tip within the capture radius", self._distance_outside_capture
+                self,
+                T,
+                "arm tip within the capture radius",
+                self._distance_outside_capture,
+                output_port_name="capture",
             )
             self._tip_port = self.DeclareVectorOutputPort(
                 "tip_position",
-                3,
+                size(TipPosition),
                 self._calc_tip_position,
                 {self.all_input_ports_ticket()},
             )
@@ -89,6 +104,10 @@ def CaptureMonitor_(T):
         def get_tip_to_quadrotor_distance_output_port(self):
             return self._distance_port
 
+        def get_capture_output_port(self):
+            """``[captured, capture_time_s]`` (EventState; time NaN before)."""
+            return self._capture.output_port
+
         def capture(self, context):
             """Returns (captured, capture_time_s) from a context of this system."""
             return self._capture.read(context)
@@ -97,11 +116,11 @@ def CaptureMonitor_(T):
             return self._capture.witness_functions(context)
 
         def _p_NT(self, context):
-            q = self._arm_state_port.Eval(context)[:3]
+            q = self._arm_state_port.Eval(context)[JOINT_ANGLES]
             return self._mount.p_NQ(self._kinematics.forward(q))
 
         def _distance(self, context):
-            offset = self._p_NT(context) - self._quadrotor_state_port.Eval(context)[6:9]
+            offset = self._p_NT(context) - self._quadrotor_state_port.Eval(context)[POSITION]
             return drake_math.sqrt(offset.dot(offset))
 
         def _calc_tip_position(self, context, output):

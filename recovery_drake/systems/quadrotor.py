@@ -4,32 +4,14 @@ import numpy as np
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from recovery_drake.frames import GRAVITY_M_PER_S2
-from recovery_drake.quadrotor_dynamics import (
+from recovery_drake.model.frames import GRAVITY_M_PER_S2
+from recovery_drake.model.quadrotor_dynamics import (
     HORIZONTAL_SIGN,
+    QuadrotorConstants,
     quadrotor_state_derivative,
 )
+from recovery_drake.model.state import QUADROTOR_INPUT_SIZE, QUADROTOR_STATE_SIZE, Vector3
 from recovery_drake.scenario import QuadrotorParameters
-
-STATE_NAMES = (
-    "phi",
-    "theta",
-    "psi",
-    "p",
-    "q",
-    "r",
-    "x",
-    "y",
-    "z",
-    "vx",
-    "vy",
-    "vz",
-)
-STATE_SIZE = 12
-INPUT_SIZE = 4
-
-# Order of the declared numeric parameter vector.
-PARAMETER_NAMES = ("mass", "Ixx", "Iyy", "Izz", "Jr", "gravity")
 
 
 @TemplateSystem.define("Quadrotor_")
@@ -51,7 +33,7 @@ def Quadrotor_(T):
         wind), zero when left unconnected; ``state`` the 12-state
         ``[phi theta psi p q r x y z xdot ydot zdot]``.
 
-        The physical constants are a numeric parameter (``PARAMETER_NAMES``),
+        The physical constants are a numeric parameter (``QuadrotorConstants``),
         so a Context can change them without rebuilding the system.  See
         quadrotor_dynamics for the horizontal sign and the rotor speed.
         """
@@ -75,7 +57,7 @@ def Quadrotor_(T):
             self._horizontal_model = horizontal_model
             self._horizontal_sign = HORIZONTAL_SIGN[horizontal_model]
             if default_state is None:
-                default_state = np.zeros(STATE_SIZE)
+                default_state = np.zeros(QUADROTOR_STATE_SIZE)
             self._default_state = np.array(default_state, dtype=float)
             self._parameter_index = self.DeclareNumericParameter(
                 BasicVector_[T](
@@ -89,8 +71,12 @@ def Quadrotor_(T):
                     ]
                 )
             )
-            self._control_port = self.DeclareVectorInputPort("thrust_and_torques", INPUT_SIZE)
-            self._external_force_port = self.DeclareVectorInputPort("external_force", 3)
+            self._control_port = self.DeclareVectorInputPort(
+                "thrust_and_torques", QUADROTOR_INPUT_SIZE
+            )
+            self._external_force_port = self.DeclareVectorInputPort(
+                "external_force", len(Vector3.get_fields())
+            )
             state_index = self.DeclareContinuousState(BasicVector_[T](self._default_state))
             self._state_port = self.DeclareStateOutputPort("state", state_index)
 
@@ -126,19 +112,19 @@ def Quadrotor_(T):
                 f_N = self._external_force_port.Eval(context)
             else:
                 f_N = np.zeros(3)
-            mass, Ixx, Iyy, Izz, Jr, gravity = context.get_numeric_parameter(
-                int(self._parameter_index)
-            ).CopyToVector()
+            c = QuadrotorConstants(
+                context.get_numeric_parameter(int(self._parameter_index)).CopyToVector()
+            )
             xdot = quadrotor_state_derivative(
                 x,
                 u,
                 f_N,
-                mass=mass,
-                Ixx=Ixx,
-                Iyy=Iyy,
-                Izz=Izz,
-                Jr=Jr,
-                gravity=gravity,
+                mass=c.mass,
+                Ixx=c.Ixx,
+                Iyy=c.Iyy,
+                Izz=c.Izz,
+                Jr=c.Jr,
+                gravity=c.gravity,
                 horizontal_sign=self._horizontal_sign,
             )
             derivatives.get_mutable_vector().SetFromVector(xdot)

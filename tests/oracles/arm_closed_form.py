@@ -77,8 +77,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from recovery_drake import frames
-from recovery_drake.arm_kinematics import ARM_LINK_LENGTHS_M
+from recovery_drake.model import frames
+from recovery_drake.model.arm_kinematics import ARM_LINK_LENGTHS_M
 
 # gravity_sign of the two mounts of frames.py: +1 upright (gravity along -z_A,
 # eq 12 is G), -1 hanging (gravity along +z_A, G = -eq 12).

@@ -9,12 +9,18 @@ from pydrake.systems.framework import (
 )
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from recovery_drake import frames
-from recovery_drake.arm_kinematics import ELBOW_SIGN, ArmKinematics
-from recovery_drake.event_latch import EventLatch
-from recovery_drake.scalar_math import select
-
-VELOCITY_REFERENCES = ("zero", "jacobian")
+from recovery_drake.model import frames
+from recovery_drake.model.arm_kinematics import ELBOW_SIGN, JOINT_VELOCITY_REFERENCES, ArmKinematics
+from recovery_drake.model.scalar import select
+from recovery_drake.model.state import (
+    ARM_JOINT_COUNT,
+    ARM_STATE_SIZE,
+    POSITION,
+    QUADROTOR_STATE_SIZE,
+    VELOCITY,
+    ArmState,
+)
+from recovery_drake.systems.event_latch import EventLatch
 
 
 @TemplateSystem.define("IkPlanner_")
@@ -30,6 +36,7 @@ def IkPlanner_(T):
             - arm_state
             output_ports:
             - desired_state
+            - scope_entry
 
         Until the quadrotor's centre of mass enters the arm's reach (the ball
         of radius ``l2 + l3`` about the shoulder S) the planner holds the
@@ -57,24 +64,32 @@ def IkPlanner_(T):
             LeafSystem_[T].__init__(self, converter)
             if elbow_branch not in ELBOW_SIGN:
                 raise ValueError(f"elbow_branch must be one of {sorted(ELBOW_SIGN)}")
-            if joint_velocity_reference not in VELOCITY_REFERENCES:
-                raise ValueError(f"joint_velocity_reference must be one of {VELOCITY_REFERENCES}")
+            if joint_velocity_reference not in JOINT_VELOCITY_REFERENCES:
+                raise ValueError(
+                    f"joint_velocity_reference must be one of {JOINT_VELOCITY_REFERENCES}"
+                )
             self._mount = frames.ArmMount(X_NA)
             self._hold_positions = np.array(hold_positions, dtype=float)
-            self._hold_state = np.concatenate([self._hold_positions, np.zeros(3)])
+            self._hold_state = np.concatenate([self._hold_positions, np.zeros(ARM_JOINT_COUNT)])
             self._elbow_branch = elbow_branch
             self._elbow_sign = ELBOW_SIGN[elbow_branch]
             self._velocity_reference = joint_velocity_reference
             self._link_lengths = link_lengths_m
             self._kinematics = ArmKinematics(link_lengths_m) if link_lengths_m else ArmKinematics()
-            self._quadrotor_state_port = self.DeclareVectorInputPort("quadrotor_state", 12)
-            self._arm_state_port = self.DeclareVectorInputPort("arm_state", 6)
+            self._quadrotor_state_port = self.DeclareVectorInputPort(
+                "quadrotor_state", QUADROTOR_STATE_SIZE
+            )
+            self._arm_state_port = self.DeclareVectorInputPort("arm_state", ARM_STATE_SIZE)
             self._engagement = EventLatch(
-                self, T, "quadrotor enters the arm's reach", self._distance_outside_reach
+                self,
+                T,
+                "quadrotor enters the arm's reach",
+                self._distance_outside_reach,
+                output_port_name="scope_entry",
             )
             self._desired_state_port = self.DeclareVectorOutputPort(
                 "desired_state",
-                6,
+                ARM_STATE_SIZE,
                 self._calc_desired_state,
                 {self.xd_ticket(), self.all_input_ports_ticket()},
             )
@@ -103,6 +118,10 @@ def IkPlanner_(T):
         def get_desired_state_output_port(self):
             return self._desired_state_port
 
+        def get_scope_entry_output_port(self):
+            """``[engaged, scope_entry_time_s]`` (EventState; time NaN before)."""
+            return self._engagement.output_port
+
         def engagement(self, context):
             """Returns (engaged, scope_entry_time_s) from a context of this system."""
             return self._engagement.read(context)
@@ -112,7 +131,7 @@ def IkPlanner_(T):
 
         def _p_A_quadrotor(self, context):
             x = self._quadrotor_state_port.Eval(context)
-            return self._mount.p_AQ(x[6:9])
+            return self._mount.p_AQ(x[POSITION])
 
         def _distance_outside_reach(self, context):
             offset = self._p_A_quadrotor(context) - self._kinematics.p_AS()
@@ -127,13 +146,13 @@ def IkPlanner_(T):
                 return
             kinematics = self._kinematics
             target = kinematics.nearest_reachable(self._p_A_quadrotor(context))
-            q1_now = self._arm_state_port.Eval(context)[0]
+            q1_now = ArmState(self._arm_state_port.Eval(context)).q1
             q_d = kinematics.inverse(target, self._elbow_sign, q1_now)
             if self._velocity_reference == "jacobian":
                 x = self._quadrotor_state_port.Eval(context)
-                v_d = kinematics.joint_velocities(q_d, self._mount.v_A(x[9:12]))
+                v_d = kinematics.joint_velocities(q_d, self._mount.v_A(x[VELOCITY]))
             else:
-                v_d = np.zeros(3) + 0.0 * q_d
+                v_d = np.zeros(ARM_JOINT_COUNT) + 0.0 * q_d
             desired = np.concatenate([q_d, v_d])
             if symbolic:
                 engaged = engaged_value > 0.5

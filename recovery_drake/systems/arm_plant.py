@@ -13,8 +13,8 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import FixedOffsetFrame
 
-from recovery_drake import frames
-from recovery_drake.arm_kinematics import ARM_LINK_LENGTHS_M
+from recovery_drake.model import frames
+from recovery_drake.model.arm_kinematics import ARM_LINK_LENGTHS_M
 
 ARM_URDF_URL = "package://recovery_drake/recovery_arm.urdf"
 ARM_MODEL_NAME = "recovery_arm"

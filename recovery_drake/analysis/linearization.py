@@ -50,18 +50,21 @@ from pydrake.systems.framework import (
 )
 from pydrake.systems.primitives import ConstantVectorSource, Linearize
 
-from recovery_drake import frames
-from recovery_drake.arm_kinematics import ELBOW_SIGN, ArmKinematics
-from recovery_drake.arm_model import MakeArmPlant, link_lengths_from_plant
-from recovery_drake.cascade_controller import CascadeController
-from recovery_drake.quadrotor import PARAMETER_NAMES, STATE_NAMES, Quadrotor
-from recovery_drake.recovery_diagram import MakeQuadrotorControlDiagram, scenario_desired_state
+from recovery_drake.model import frames
+from recovery_drake.model.arm_kinematics import ELBOW_SIGN, ArmKinematics
+from recovery_drake.model.quadrotor_dynamics import QuadrotorConstants
+from recovery_drake.model.state import ArmState, JointTorque, QuadrotorInput, QuadrotorState
 from recovery_drake.scenario import ArmGains, CascadeGains, Scenario
+from recovery_drake.systems.arm_plant import MakeArmPlant, link_lengths_from_plant
+from recovery_drake.systems.cascade_controller import CascadeController
+from recovery_drake.systems.diagrams import MakeQuadrotorControlDiagram, scenario_desired_state
+from recovery_drake.systems.quadrotor import Quadrotor
 
-QUADROTOR_STATE_NAMES = STATE_NAMES
-QUADROTOR_INPUT_NAMES = ("F", "tau_x", "tau_y", "tau_z")
-ARM_STATE_NAMES = ("q1", "q2", "q3", "w1", "w2", "w3")
-ARM_INPUT_NAMES = ("tau1", "tau2", "tau3")
+QUADROTOR_STATE_NAMES = QuadrotorState.get_fields()
+QUADROTOR_INPUT_NAMES = QuadrotorInput.get_fields()
+ARM_STATE_NAMES = ArmState.get_fields()
+ARM_INPUT_NAMES = JointTorque.get_fields()
+PARAMETER_NAMES = QuadrotorConstants.get_fields()
 # How the symbolic linearisation names the Quadrotor's numeric parameters.
 PARAMETER_SYMBOLS = {"mass": "m", "gravity": "g"}
 

@@ -327,11 +327,11 @@ def filmstrip(
 
 
 def main(argv=None) -> int:
-    """``python -m recovery_drake.screenshot PAGE.html SHOT.png [--time SECONDS ...]``."""
+    """``python -m tools.screenshot PAGE.html SHOT.png [--time SECONDS ...]``."""
     import argparse
 
     parser = argparse.ArgumentParser(
-        prog="python -m recovery_drake.screenshot",
+        prog="python -m tools.screenshot",
         description=(
             "Screenshot a saved Meshcat page (e.g. an --animation file) with headless "
             "Chromium; several --time options tile those instants of its recording."

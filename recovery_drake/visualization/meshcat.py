@@ -24,8 +24,8 @@ from pydrake.geometry import (
 )
 from pydrake.systems.framework import DiagramBuilder, OutputPort
 
-from recovery_drake import frames
-from recovery_drake.arm_kinematics import ARM_LINK_LENGTHS_M
+from recovery_drake.model import frames
+from recovery_drake.model.arm_kinematics import ARM_LINK_LENGTHS_M
 from recovery_drake.scenario import Scenario
 
 MESHCAT_HOST = "localhost"

@@ -30,12 +30,14 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from recovery_drake import arm_closed_form, frames
-from recovery_drake.arm_kinematics import ELBOW_SIGN, ArmKinematics
-from recovery_drake.arm_model import ARM_JOINT_NAMES, models_directory
-from recovery_drake.cascade_controller import cascade_control_law
-from recovery_drake.quadrotor_dynamics import HORIZONTAL_SIGN, quadrotor_state_derivative
+from recovery_drake.model import frames
+from recovery_drake.model.arm_kinematics import ELBOW_SIGN, ArmKinematics
+from recovery_drake.model.cascade_law import cascade_control_law
+from recovery_drake.model.quadrotor_dynamics import HORIZONTAL_SIGN, quadrotor_state_derivative
 from recovery_drake.scenario import Scenario
+from recovery_drake.systems.arm_plant import ARM_JOINT_NAMES, models_directory
+from recovery_drake.systems.cascade_controller import cascade_parameter_vector
+from tests.oracles import arm_closed_form
 
 QUADROTOR = slice(0, 12)
 POSITIONS = slice(12, 15)
@@ -106,6 +108,9 @@ class ClosedLoopModel:
         ).astype(float)
         self.wind = np.array(scenario.wind_force_N, dtype=float)
         self.horizontal_sign = HORIZONTAL_SIGN[scenario.horizontal_model]
+        self.cascade_parameters = cascade_parameter_vector(
+            scenario.cascade_gains, scenario.quadrotor.mass_kg
+        )
         quadrotor = scenario.quadrotor
         self.quadrotor_constants = dict(
             mass=quadrotor.mass_kg,
@@ -156,8 +161,7 @@ class ClosedLoopModel:
         u = cascade_control_law(
             x,
             self.x_desired,
-            self.scenario.cascade_gains,
-            self.scenario.quadrotor.mass_kg,
+            self.cascade_parameters,
             self.horizontal_sign,
         )
         xdot = quadrotor_state_derivative(x, u, self.wind, **self.quadrotor_constants)

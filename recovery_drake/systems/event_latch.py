@@ -18,8 +18,10 @@ from pydrake.systems.framework import (
     WitnessFunctionDirection,
 )
 
-FIRED_INDEX = 0
-TIME_INDEX = 1
+from recovery_drake.model.state import EventState
+
+FIRED_INDEX = EventState.get_fields().index("fired")
+TIME_INDEX = EventState.get_fields().index("time")
 
 
 class EventLatch:
@@ -30,11 +32,19 @@ class EventLatch:
         T: the system's scalar type.
         description: what the event is, for Drake's witness logs.
         signed_distance: ``f(context) -> T``, positive before the event.
+        output_port_name: the name of the ``[fired, time]`` output port.
     """
 
-    def __init__(self, system, T, description: str, signed_distance: Callable):
+    def __init__(
+        self, system, T, description: str, signed_distance: Callable, output_port_name: str
+    ):
         self._signed_distance = signed_distance
-        self._index = system.DeclareDiscreteState(BasicVector_[T]([0.0, np.nan]))
+        initial = EventState.Zero()
+        initial.time = np.nan
+        self._index = system.DeclareDiscreteState(BasicVector_[T](np.array(initial[:], float)))
+        # [fired, time] (EventState) on an output port: it depends on the
+        # discrete state alone, so Drake caches it between events.
+        self._output_port = system.DeclareStateOutputPort(output_port_name, self._index)
         self._witness = system.MakeWitnessFunction(
             description,
             WitnessFunctionDirection.kPositiveThenNonPositive,
@@ -46,6 +56,11 @@ class EventLatch:
     @property
     def state_index(self):
         return self._index
+
+    @property
+    def output_port(self):
+        """The ``[fired, time]`` output port (EventState layout)."""
+        return self._output_port
 
     def fired_value(self, context):
         """The ``fired`` flag as the context's scalar type (1 once fired, else 0)."""

@@ -19,9 +19,9 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from recovery_drake import gain_analysis as gains_module
-from recovery_drake import linearization
-from recovery_drake.gain_analysis import (
+from recovery_drake.analysis import gain_analysis as gains_module
+from recovery_drake.analysis import linearization
+from recovery_drake.analysis.gain_analysis import (
     ARM_LOOP_STATES,
     GAIN_SET_LOOPS,
     QUADROTOR_LOOP_STATES,
@@ -30,7 +30,7 @@ from recovery_drake.gain_analysis import (
     LqrCheck,
     Margins,
 )
-from recovery_drake.linearization import (
+from recovery_drake.analysis.linearization import (
     ARM_STATE_NAMES,
     GAIN_SETS,
     QUADROTOR_INPUT_NAMES,
@@ -679,7 +679,7 @@ def write_analysis(analysis: StabilityAnalysis, output_dir: Path) -> dict:
     Returns:
         The JSON dictionary.
     """
-    from recovery_drake.outputs import staged_output
+    from recovery_drake.report.files import staged_output
 
     content = analysis_json(analysis)
     with staged_output(Path(output_dir)) as staging:

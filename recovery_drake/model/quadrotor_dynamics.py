@@ -33,8 +33,14 @@ Rotor speed:
 
 import numpy as np
 import pydrake.math as drake_math
+from pydrake.common.containers import namedview
 
+from recovery_drake.model.state import QuadrotorInput, QuadrotorState
+
+# The choices of the scenario's horizontal_model and the sign each gives.
 HORIZONTAL_SIGN = {"as_printed": 1.0, "rigid_body": -1.0}
+# The Quadrotor's numeric parameter vector (section 4.1's m, I, Jr and gravity).
+QuadrotorConstants = namedview("QuadrotorConstants", ("mass", "Ixx", "Iyy", "Izz", "Jr", "gravity"))
 
 
 def quadrotor_state_derivative(
@@ -67,9 +73,11 @@ def quadrotor_state_derivative(
     Returns:
         A length-12 numpy array of the scalar type of ``x``.
     """
-    phi, theta, psi = x[0], x[1], x[2]
-    p, q, r = x[3], x[4], x[5]
-    F, tau_x, tau_y, tau_z = u[0], u[1], u[2], u[3]
+    s = QuadrotorState(x)
+    phi, theta, psi = s.phi, s.theta, s.psi
+    p, q, r = s.p, s.q, s.r
+    inputs = QuadrotorInput(u)
+    F, tau_x, tau_y, tau_z = inputs.F, inputs.tau_x, inputs.tau_y, inputs.tau_z
     s_phi, c_phi = drake_math.sin(phi), drake_math.cos(phi)
     s_theta, c_theta = drake_math.sin(theta), drake_math.cos(theta)
     s_psi, c_psi = drake_math.sin(psi), drake_math.cos(psi)
@@ -94,9 +102,9 @@ def quadrotor_state_derivative(
             p_dot,
             q_dot,
             r_dot,
-            x[9],
-            x[10],
-            x[11],
+            s.vx,
+            s.vy,
+            s.vz,
             a_x + f_N_external[0] / mass,
             a_y + f_N_external[1] / mass,
             a_z + f_N_external[2] / mass,

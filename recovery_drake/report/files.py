@@ -16,7 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from recovery_drake.simulation import TRAJECTORY_COLUMNS, RunResult, summarize
+from recovery_drake.report.summary import summarize
+from recovery_drake.systems.simulation import TRAJECTORY_COLUMNS, RunResult
 
 ANIMATION_SUFFIX = ".html"
 
@@ -204,7 +205,7 @@ def write_run(result: RunResult, output_dir: Path) -> dict:
     """
     import matplotlib.pyplot as plt
 
-    from recovery_drake.plotting import figure4_positions, figure5_angles
+    from recovery_drake.report.figures import figure4_positions, figure5_angles
 
     summary = summarize(result)
     with staged_output(output_dir) as staging:
@@ -219,32 +220,3 @@ def write_run(result: RunResult, output_dir: Path) -> dict:
             plt.close(figure)
         write_diagram_files(result.diagram.GetSubsystemByName("recovery_system"), staging)
     return summary
-
-
-def run_diagram_script(
-    name: str, make_diagram, simulate, description: str, folder: Path, argv=None
-) -> None:
-    """The command line shared by the scripts in diagrams/.
-
-    Builds the diagram, simulates it briefly (printing the one-line account
-    ``simulate`` returns), and writes ``name.svg`` into ``--output`` (default
-    ``folder``, the script's own folder).
-
-    Args:
-        name: the diagram's name and the SVG's stem.
-        make_diagram: ``() -> Diagram``.
-        simulate: ``(Diagram) -> str``.
-        description: the script's --help text.
-        folder: the default output folder.
-        argv: the arguments (default: sys.argv[1:]).
-    """
-    import argparse
-
-    parser = argparse.ArgumentParser(description=description)
-    parser.add_argument("--output", type=Path, default=folder, help="folder for the SVG")
-    args = parser.parse_args(argv)
-    args.output.mkdir(parents=True, exist_ok=True)
-    diagram = make_diagram()
-    print(simulate(diagram))
-    for path in write_diagram_files(diagram, args.output, stem=name, keep_dot=False):
-        print(f"wrote {path}")

@@ -33,14 +33,18 @@ forward kinematics; the test suite checks FK(IK(p)) = p):
 import numpy as np
 import pydrake.math as drake_math
 
-from recovery_drake import frames
-from recovery_drake.scalar_math import clip, select
+from recovery_drake.model import frames
+from recovery_drake.model.scalar import clip, select
 
 # Link lengths l1, l2, l3 of recovery_arm.urdf (section 4.1); tests check these
 # against the joint offsets of the parsed plant.
 ARM_LINK_LENGTHS_M = (0.5, 0.5, 0.5)
 
+# The choices of the scenario's elbow_branch and the sign of q3 each gives.
 ELBOW_SIGN = {"positive": 1.0, "negative": -1.0}
+# The choices of the scenario's joint_velocity_reference: omega_d of eq (11)
+# zero, or the quadrotor's velocity mapped through the arm's Jacobian.
+JOINT_VELOCITY_REFERENCES = ("zero", "jacobian")
 
 # Below this horizontal distance from the base axis (m) q1 is kept, not solved.
 _AXIS_TOLERANCE_M = 1e-9

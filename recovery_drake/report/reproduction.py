@@ -13,9 +13,10 @@ import math
 
 import numpy as np
 
-from recovery_drake.arm_model import ARM_MODEL_NAME, MakeArmPlant, link_lengths_from_plant
+from recovery_drake.report.summary import summarize
 from recovery_drake.scenario import Scenario
-from recovery_drake.simulation import RunResult, summarize
+from recovery_drake.systems.arm_plant import ARM_MODEL_NAME, MakeArmPlant, link_lengths_from_plant
+from recovery_drake.systems.simulation import RunResult
 
 PAPER_CITATION = (
     "J. Jiang, H. Liu, B. Yuan, X. Wang, B. Liang, A New Concept of UAV Recovering System, 2019"

@@ -25,7 +25,7 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import DiagramBuilder, LeafSystem, OutputPort
 
-from recovery_drake.frames import X_WN, R_NB_from_euler
+from recovery_drake.model.frames import X_WN, R_NB_from_euler
 
 QUADROTOR_SOURCE_NAME = "quadrotor_geometry"
 QUADROTOR_FRAME_NAME = "quadrotor_body"

@@ -1,0 +1,63 @@
+"""The named layouts of every vector the recovery system passes around.
+
+One definition each, as Drake's ``namedview`` (pydrake.common.containers): a
+view gives ``x.z`` and ``x.phi`` instead of ``x[8]`` and ``x[0]``, on a vector
+of any scalar type (float, AutoDiffXd, Expression) and, for a log whose rows are
+the fields, on whole time series (``QuadrotorState(log.T).z``).  Port sizes,
+trajectory.csv's columns and the analysis's state names all come from here.
+
+Blocks of a layout (the quadrotor's position, say) are named slices made from
+the field names by ``field_slice``, so no slice is written by hand elsewhere.
+"""
+
+from pydrake.common.containers import namedview
+
+# Appendix 1 (eq 10): x = [phi theta psi p q r x y z xdot ydot zdot] in the
+# carrier's NED frame N: ZYX Euler angles (rad), body rates (rad/s), position (m)
+# and velocity (m/s) of the centre of mass.
+QuadrotorState = namedview(
+    "QuadrotorState", ("phi", "theta", "psi", "p", "q", "r", "x", "y", "z", "vx", "vy", "vz")
+)
+# Appendix 1's input u = [F tau_x tau_y tau_z]: thrust (N) and body torques (N m).
+QuadrotorInput = namedview("QuadrotorInput", ("F", "tau_x", "tau_y", "tau_z"))
+# The cascade controller's target (eqs 13a, 14a): position and velocity in N.
+QuadrotorTarget = namedview("QuadrotorTarget", ("x", "y", "z", "vx", "vy", "vz"))
+# The arm plant's state [q, v] (MultibodyPlant order): joint angles (rad), rates (rad/s).
+ArmState = namedview("ArmState", ("q1", "q2", "q3", "w1", "w2", "w3"))
+# The arm tip T in N (m) and the joint torques (N m).
+TipPosition = namedview("TipPosition", ("tip_x", "tip_y", "tip_z"))
+JointTorque = namedview("JointTorque", ("tau1", "tau2", "tau3"))
+# A once-only event latched in discrete state (systems/event_latch.py):
+# fired (0 or 1) and the time it fired (s, NaN before).
+EventState = namedview("EventState", ("fired", "time"))
+# A point or free vector in 3-D.
+Vector3 = namedview("Vector3", ("x", "y", "z"))
+
+
+def size(view) -> int:
+    """The number of fields of a namedview class."""
+    return len(view.get_fields())
+
+
+def field_slice(view, first: str, last: str) -> slice:
+    """The slice of a namedview's fields from ``first`` to ``last`` inclusive."""
+    fields = view.get_fields()
+    return slice(fields.index(first), fields.index(last) + 1)
+
+
+QUADROTOR_STATE_SIZE = size(QuadrotorState)
+QUADROTOR_INPUT_SIZE = size(QuadrotorInput)
+QUADROTOR_TARGET_SIZE = size(QuadrotorTarget)
+ARM_STATE_SIZE = size(ArmState)
+ARM_JOINT_COUNT = size(JointTorque)
+
+# Blocks of the quadrotor state.
+EULER_ANGLES = field_slice(QuadrotorState, "phi", "psi")
+BODY_RATES = field_slice(QuadrotorState, "p", "r")
+POSITION = field_slice(QuadrotorState, "x", "z")
+VELOCITY = field_slice(QuadrotorState, "vx", "vz")
+# Blocks of the arm state and of the target.
+JOINT_ANGLES = field_slice(ArmState, "q1", "q3")
+JOINT_RATES = field_slice(ArmState, "w1", "w3")
+TARGET_POSITION = field_slice(QuadrotorTarget, "x", "z")
+TARGET_VELOCITY = field_slice(QuadrotorTarget, "vx", "vz")
