@@ -13,6 +13,7 @@ import numpy as np
 from _script import run_diagram_script
 from pydrake.systems.analysis import Simulator
 
+from recovery_drake.model.state import POSITION
 from recovery_drake.scenario import LoadScenario
 from recovery_drake.systems.diagrams import MakeQuadrotorControlDiagram
 
@@ -31,7 +32,7 @@ def simulate(diagram, duration_s: float = 5.0) -> str:
     simulator = Simulator(diagram)
     simulator.AdvanceTo(duration_s)
     x = diagram.GetOutputPort("quadrotor_state").Eval(simulator.get_context())
-    error = np.linalg.norm(x[6:9] - np.array(scenario.rally_point_m))
+    error = np.linalg.norm(x[POSITION] - np.array(scenario.rally_point_m))
     return f"simulated {duration_s} s: quadrotor {error:.3f} m from the rally point"
 
 

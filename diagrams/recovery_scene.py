@@ -17,6 +17,7 @@ from _script import run_diagram_script
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
+from recovery_drake.model.state import QuadrotorState
 from recovery_drake.scenario import LoadScenario
 from recovery_drake.systems.diagrams import (
     QUERY_OBJECT_OUTPUT,
@@ -58,10 +59,12 @@ def simulate(diagram, duration_s: float = 1.0) -> str:
     context.SetAccuracy(scenario.simulator_config.accuracy)
     SetInitialConditions(diagram, diagram.GetMyMutableContextFromRoot(context), scenario)
     simulator.AdvanceTo(duration_s)
-    x = diagram.GetOutputPort("quadrotor_state").Eval(diagram.GetMyContextFromRoot(context))
+    x = QuadrotorState(
+        diagram.GetOutputPort("quadrotor_state").Eval(diagram.GetMyContextFromRoot(context))
+    )
     return (
         f"simulated {duration_s} s, drawn in Meshcat at {meshcat.web_url()}: "
-        f"quadrotor at ({x[6]:.3f}, {x[7]:.3f}, {x[8]:.3f}) m in N"
+        f"quadrotor at ({x.x:.3f}, {x.y:.3f}, {x.z:.3f}) m in N"
     )
 
 

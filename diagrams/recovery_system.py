@@ -10,10 +10,11 @@ Run: ``.venv/bin/python diagrams/recovery_system.py [--output DIR]``.
 from pathlib import Path
 
 from _script import run_diagram_script
-from pydrake.systems.analysis import Simulator
 
+from recovery_drake.model.state import QuadrotorState
 from recovery_drake.scenario import LoadScenario
-from recovery_drake.systems.diagrams import MakeRecoveryDiagram, SetInitialConditions
+from recovery_drake.systems.diagrams import MakeRecoveryDiagram
+from recovery_drake.systems.simulation import MakeSimulator
 
 NAME = "recovery_system"
 HERE = Path(__file__).resolve().parent
@@ -27,13 +28,11 @@ def make_diagram():
 def simulate(diagram, duration_s: float = 1.0) -> str:
     """Simulates the diagram briefly; returns a one-line account."""
     scenario = LoadScenario(scenario_name="paper")
-    simulator = Simulator(diagram)
-    context = simulator.get_mutable_context()
-    context.SetAccuracy(scenario.simulator_config.accuracy)
-    SetInitialConditions(diagram, context, scenario)
+    simulator = MakeSimulator(diagram, scenario)
     simulator.AdvanceTo(duration_s)
-    x = diagram.GetOutputPort("quadrotor_state").Eval(context)
-    return f"simulated {duration_s} s: quadrotor at ({x[6]:.3f}, {x[7]:.3f}, {x[8]:.3f}) m in N"
+    context = simulator.get_context()
+    x = QuadrotorState(diagram.GetOutputPort("quadrotor_state").Eval(context))
+    return f"simulated {duration_s} s: quadrotor at ({x.x:.3f}, {x.y:.3f}, {x.z:.3f}) m in N"
 
 
 def main(argv=None) -> None:

@@ -316,30 +316,47 @@ def _is_number(value) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
-def _check_node(value, schema, dotted: str, where: str) -> None:
-    """Checks one YAML value against a field type, naming the field on error."""
+def _is_python_number(value) -> bool:
+    return not isinstance(value, bool) and isinstance(value, (int, float, np.floating, np.integer))
+
+
+def _check_node(value, schema, dotted: str, where: str, *, from_yaml: bool = True) -> None:
+    """Checks one value against a field type, naming the field on error.
+
+    ``from_yaml``: the value is a parsed YAML node (dataclasses are mappings,
+    numbers may be YAML 1.2 strings); else a value set in Python.
+    """
     origin = typing.get_origin(schema)
     if schema is float:
-        if not _is_number(value):
+        if not (_is_number(value) if from_yaml else _is_python_number(value)):
             raise ScenarioError(f"{where}: {dotted} must be a number, got {value!r}")
     elif schema is str:
         if not isinstance(value, str):
             raise ScenarioError(f"{where}: {dotted} must be a string, got {value!r}")
     elif origin is list:
         (item_type,) = typing.get_args(schema)
-        if not isinstance(value, list):
+        if not isinstance(value, list if from_yaml else (list, tuple, np.ndarray)):
             raise ScenarioError(f"{where}: {dotted} must be a list, got {value!r}")
         for i, item in enumerate(value):
-            _check_node(item, item_type, f"{dotted}[{i}]", where)
+            _check_node(item, item_type, f"{dotted}[{i}]", where, from_yaml=from_yaml)
     elif dataclasses.is_dataclass(schema):
-        if not isinstance(value, dict):
-            raise ScenarioError(f"{where}: {dotted} must be a mapping of keys, got {value!r}")
         hints = typing.get_type_hints(schema)
-        for key, item in value.items():
-            if key in hints:
-                _check_node(item, hints[key], f"{dotted}.{key}", where)
-    elif not isinstance(value, dict):  # Drake's own structs: Transform, SimulatorConfig.
+        if from_yaml:
+            if not isinstance(value, dict):
+                raise ScenarioError(f"{where}: {dotted} must be a mapping of keys, got {value!r}")
+            items = [(key, item) for key, item in value.items() if key in hints]
+        else:
+            if not isinstance(value, schema):
+                raise ScenarioError(
+                    f"{where}: {dotted} must be a {schema.__name__}, got {type(value).__name__}"
+                )
+            items = [(key, getattr(value, key)) for key in hints]
+        for key, item in items:
+            _check_node(item, hints[key], f"{dotted}.{key}", where, from_yaml=from_yaml)
+    elif from_yaml and not isinstance(value, dict):  # Drake's structs: Transform, SimulatorConfig.
         raise ScenarioError(f"{where}: {dotted} must be a mapping of keys, got {value!r}")
+    elif not from_yaml and isinstance(schema, type) and not isinstance(value, schema):
+        raise ScenarioError(f"{where}: {dotted} must be a {schema.__name__}, got {value!r}")
 
 
 def _check_yaml_types(text: str, where: str) -> None:
@@ -381,38 +398,16 @@ def _all_numbers(value, prefix: str):
         yield prefix[:-1], float(value)
 
 
-def _check_python_types(value, schema, dotted: str, where: str) -> None:
-    """Checks a field set in Python against its type, naming the field on error."""
-    origin = typing.get_origin(schema)
-    if schema is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-            raise ScenarioError(f"{where}: {dotted} must be a number, got {value!r}")
-    elif schema is str:
-        if not isinstance(value, str):
-            raise ScenarioError(f"{where}: {dotted} must be a string, got {value!r}")
-    elif origin is list:
-        (item_type,) = typing.get_args(schema)
-        if not isinstance(value, (list, tuple, np.ndarray)):
-            raise ScenarioError(f"{where}: {dotted} must be a list, got {value!r}")
-        for i, item in enumerate(value):
-            _check_python_types(item, item_type, f"{dotted}[{i}]", where)
-    elif dataclasses.is_dataclass(schema):
-        if not isinstance(value, schema):
-            raise ScenarioError(
-                f"{where}: {dotted} must be a {schema.__name__}, got {type(value).__name__}"
-            )
-        for name, hint in typing.get_type_hints(schema).items():
-            _check_python_types(getattr(value, name), hint, f"{dotted}.{name}", where)
-    elif isinstance(schema, type) and not isinstance(value, schema):
-        raise ScenarioError(f"{where}: {dotted} must be a {schema.__name__}, got {value!r}")
-
-
 def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
     """Checks that a scenario is physically meaningful.
 
     Raises:
         ScenarioError: naming ``where`` and the offending field.
     """
+    if not isinstance(scenario, Scenario):
+        raise ScenarioError(f"{where}: expected a Scenario, got {type(scenario).__name__}")
+    for name, hint in typing.get_type_hints(Scenario).items():
+        _check_node(getattr(scenario, name), hint, name, where, from_yaml=False)
     for name, number in _all_numbers(scenario, ""):
         if not math.isfinite(number):
             raise ScenarioError(f"{where}: {name} must be a finite number, got {number}")

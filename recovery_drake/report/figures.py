@@ -8,6 +8,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from recovery_drake.model.state import EULER_ANGLES, JOINT_ANGLES, POSITION  # noqa: E402
 from recovery_drake.systems.simulation import RunResult  # noqa: E402
 
 _AXES = ("x (north)", "y (east)", "z (down)")
@@ -29,7 +30,7 @@ def figure4_positions(result: RunResult):
     figure, axes = plt.subplots(3, 1, sharex=True, figsize=(8, 8), constrained_layout=True)
     rally = result.scenario.rally_point_m
     for i, ax in enumerate(axes):
-        ax.plot(result.times, result.quadrotor_state[:, 6 + i], label="quadrotor CoM")
+        ax.plot(result.times, result.quadrotor_state[:, POSITION][:, i], label="quadrotor CoM")
         ax.plot(result.times, result.tip_position[:, i], label="arm tip")
         ax.axhline(rally[i], color="k", linewidth=0.8, linestyle="-.", label="rally point")
         _mark_events(ax, result)
@@ -45,9 +46,15 @@ def figure5_angles(result: RunResult):
     """Fig. 5: quadrotor Euler angles and arm joint angles vs time."""
     figure, axes = plt.subplots(2, 1, sharex=True, figsize=(8, 6.5), constrained_layout=True)
     for i, name in enumerate(("roll phi", "pitch theta", "yaw psi")):
-        axes[0].plot(result.times, np.degrees(result.quadrotor_state[:, i]), label=name)
+        axes[0].plot(
+            result.times, np.degrees(result.quadrotor_state[:, EULER_ANGLES][:, i]), label=name
+        )
     for i in range(3):
-        axes[1].plot(result.times, np.degrees(result.arm_state[:, i]), label=f"joint q{i + 1}")
+        axes[1].plot(
+            result.times,
+            np.degrees(result.arm_state[:, JOINT_ANGLES][:, i]),
+            label=f"joint q{i + 1}",
+        )
     for ax, title in zip(axes, ("quadrotor attitude", "arm joints"), strict=True):
         _mark_events(ax, result)
         ax.set_ylabel("angle [deg]")

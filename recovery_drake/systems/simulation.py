@@ -207,21 +207,18 @@ class DivergenceMonitor:
                 f"quadrotor pitch theta = {s.theta:.4f} rad at t = {time:.4f} s reached the "
                 "Euler-angle singularity (+-90 deg), where Appendix 1 is undefined"
             )
-        for name in ("p", "q", "r"):
-            value = getattr(s, name)
-            if abs(value) > MAX_BODY_RATE_RAD_PER_S:
-                return self._fail(
-                    f"quadrotor body rate {name} = {value:.1f} rad/s at t = {time:.4f} s exceeds "
-                    f"{MAX_BODY_RATE_RAD_PER_S:g} rad/s: the attitude diverged"
-                )
         joints = ArmState(arm)
-        for name in ("w1", "w2", "w3"):
-            value = getattr(joints, name)
-            if abs(value) > MAX_JOINT_RATE_RAD_PER_S:
-                return self._fail(
-                    f"arm {name} = {value:.1f} rad/s at t = {time:.4f} s exceeds "
-                    f"{MAX_JOINT_RATE_RAD_PER_S:g} rad/s: the arm diverged"
-                )
+        for view, names, limit, what, loop in (
+            (s, ("p", "q", "r"), MAX_BODY_RATE_RAD_PER_S, "quadrotor body rate", "attitude"),
+            (joints, ("w1", "w2", "w3"), MAX_JOINT_RATE_RAD_PER_S, "arm", "arm"),
+        ):
+            for name in names:
+                value = getattr(view, name)
+                if abs(value) > limit:
+                    return self._fail(
+                        f"{what} {name} = {value:.1f} rad/s at t = {time:.4f} s exceeds "
+                        f"{limit:g} rad/s: the {loop} diverged"
+                    )
         distance = math.dist((s.x, s.y, s.z), self._rally_point)
         if distance > self._max_distance:
             return self._fail(

@@ -26,6 +26,7 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import DiagramBuilder, LeafSystem, OutputPort
 
 from recovery_drake.model.frames import X_WN, R_NB_from_euler
+from recovery_drake.model.state import QUADROTOR_STATE_SIZE, QuadrotorState
 
 QUADROTOR_SOURCE_NAME = "quadrotor_geometry"
 QUADROTOR_FRAME_NAME = "quadrotor_body"
@@ -85,7 +86,8 @@ def quadrotor_shapes(arm_length_m: float) -> list:
 
 def X_WB_from_state(x) -> RigidTransform:
     """The body pose in W from the 12-state (Euler angles and position in N)."""
-    X_NB = RigidTransform(R_NB_from_euler(x[0], x[1], x[2]), np.asarray(x[6:9], dtype=float))
+    s = QuadrotorState(x)
+    X_NB = RigidTransform(R_NB_from_euler(s.phi, s.theta, s.psi), np.array([s.x, s.y, s.z], float))
     return X_WN.multiply(X_NB)
 
 
@@ -127,7 +129,7 @@ class QuadrotorGeometry(LeafSystem):
             self._geometry_ids.append(
                 scene_graph.RegisterGeometry(self._source_id, self._frame_id, instance)
             )
-        self._state_port = self.DeclareVectorInputPort("quadrotor_state", 12)
+        self._state_port = self.DeclareVectorInputPort("quadrotor_state", QUADROTOR_STATE_SIZE)
         self._pose_port = self.DeclareAbstractOutputPort(
             "geometry_pose",
             lambda: AbstractValue.Make(FramePoseVector()),

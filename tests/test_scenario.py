@@ -1,0 +1,109 @@
+"""LoadScenario, one source of the paper's numbers, validation in Python, pickling."""
+
+import dataclasses
+import pickle
+from concurrent.futures import ProcessPoolExecutor
+
+import pytest
+from pydrake.common.schema import Transform
+
+from recovery_drake import LoadScenario, Scenario, ScenarioError, run_scenario, scenario_to_yaml
+from recovery_drake.scenario import paper_scenario_path, shipped_scenario_names
+
+
+def test_paper_yaml_equals_the_dataclass_defaults():
+    """The paper's numbers are written twice (defaults, paper.yaml): held equal."""
+    paper, defaults = LoadScenario(scenario_name="paper"), Scenario()
+    # The mount's rotation is spelt as Rpy in the file and as a matrix by default.
+    assert paper.arm_mount.GetDeterministicValue().IsExactlyEqualTo(
+        defaults.arm_mount.GetDeterministicValue()
+    )
+    same_mount = Transform()
+    assert scenario_to_yaml(dataclasses.replace(paper, arm_mount=same_mount)) == scenario_to_yaml(
+        dataclasses.replace(defaults, arm_mount=same_mount)
+    )
+
+
+def test_paper_yaml_sets_every_field():
+    """paper.yaml spells out every top-level field, so it documents the run alone."""
+    text = paper_scenario_path().read_text()
+    for field in dataclasses.fields(Scenario):
+        assert f"\n{field.name}:" in "\n" + text, field.name
+
+
+def test_paper_is_a_named_shipped_scenario():
+    assert "paper" in shipped_scenario_names()
+    with pytest.raises(ScenarioError, match="scenario_name must be one of"):
+        LoadScenario(scenario_name="no_such_scenario")
+
+
+def test_layers_override_in_order(tmp_path):
+    path = tmp_path / "short.yaml"
+    path.write_text("duration_s: 3.0\ncapture_radius_m: 0.1\n")
+    scenario = LoadScenario(scenario_name="paper", filename=path, data="duration_s: 2.0")
+    assert scenario.duration_s == 2.0  # data over file
+    assert scenario.capture_radius_m == 0.1  # file over the shipped scenario
+    assert scenario.rally_point_m == [0.5, 0.5, 0.5]  # left to the paper
+
+
+def test_defaults_are_a_layer_and_are_not_modified():
+    base = LoadScenario(data="duration_s: 4.0")
+    scenario = LoadScenario(defaults=base, data="log_period_s: 0.02")
+    assert (scenario.duration_s, scenario.log_period_s) == (4.0, 0.02)
+    assert base.log_period_s == 0.01
+
+
+def test_inline_data_errors_name_the_field():
+    with pytest.raises(ScenarioError, match=r"scenario data: .*capture_radius_m must be positive"):
+        LoadScenario(data="capture_radius_m: -1")
+    with pytest.raises(ScenarioError, match=r"scenario data: rally_point_m\[1\] must be a number"):
+        LoadScenario(data="rally_point_m: [0.5, x, 0.5]")
+
+
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (lambda s: setattr(s, "capture_radius_m", -1.0), "capture_radius_m must be positive"),
+        (lambda s: setattr(s, "capture_radius_m", "5 cm"), "capture_radius_m must be a number"),
+        (lambda s: setattr(s.quadrotor, "mass_kg", 0.0), "quadrotor.mass_kg must be positive"),
+        (lambda s: setattr(s, "rally_point_m", [0.5, 0.5]), "rally_point_m must have 3 numbers"),
+        (lambda s: setattr(s, "elbow_branch", "up"), "elbow_branch must be one of"),
+        (lambda s: setattr(s, "quadrotor", None), "quadrotor must be a QuadrotorParameters"),
+        (lambda s: setattr(s, "rally_point_m", [9.0, 0.0, 0.5]), "out of the arm's reach"),
+    ],
+)
+def test_a_scenario_edited_in_python_is_validated_before_it_runs(edit, message):
+    scenario = LoadScenario(scenario_name="paper")
+    edit(scenario)
+    with pytest.raises(ScenarioError, match=message):
+        run_scenario(scenario, duration_s=0.1)
+
+
+def test_a_scenario_pickles_exactly():
+    scenario = LoadScenario(
+        scenario_name="paper", data="duration_s: 0.1\nwind_force_N: [0.1, 0, 0]"
+    )
+    scenario.rally_point_m = [0.5, 0.4999999999999999, 0.5]  # not a round number
+    copy = pickle.loads(pickle.dumps(scenario))
+    assert isinstance(copy, Scenario)
+    assert scenario_to_yaml(copy) == scenario_to_yaml(scenario)
+    assert copy.rally_point_m == scenario.rally_point_m
+    assert copy.arm_mount.GetDeterministicValue().IsExactlyEqualTo(
+        scenario.arm_mount.GetDeterministicValue()
+    )
+
+
+def _final_position(scenario: Scenario) -> list:
+    return list(run_scenario(scenario).quadrotor_state[-1, 6:9])
+
+
+def test_scenarios_run_in_a_process_pool_as_in_process():
+    scenarios = [
+        LoadScenario(scenario_name="paper", data=f"duration_s: 0.5\nwind_force_N: [{f}, 0, 0]")
+        for f in (0.0, 1.0)
+    ]
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        remote = list(pool.map(_final_position, scenarios))
+    local = [_final_position(s) for s in scenarios]
+    assert remote == local  # bit for bit
+    assert remote[0] != remote[1]

@@ -1,0 +1,115 @@
+"""MakeSimulator, the event output ports, the divergence monitor and settling under wind."""
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+
+from recovery_drake import (
+    LoadScenario,
+    MakeRecoveryDiagram,
+    MakeSimulator,
+    SimulationDiverged,
+    run_scenario,
+)
+from recovery_drake.model.state import EventState, QuadrotorState
+from recovery_drake.report.summary import summarize
+from recovery_drake.systems.simulation import advance, event_times
+
+
+def test_a_plain_simulator_needs_the_accuracy_that_make_simulator_sets():
+    scenario = LoadScenario(scenario_name="paper")
+    diagram = MakeRecoveryDiagram(scenario)
+    plain = Simulator(diagram)
+    with pytest.raises(RuntimeError, match="accuracy"):
+        plain.AdvanceTo(4.0)  # the scope-entry witness fires at 3.25 s
+    simulator = MakeSimulator(diagram, scenario)
+    simulator.AdvanceTo(4.0)
+    x = QuadrotorState(diagram.GetOutputPort("quadrotor_state").Eval(simulator.get_context()))
+    start = scenario.quadrotor_initial_state.position_m
+    assert math.dist((x.x, x.y, x.z), start) > 1.0  # it flew from the start
+
+
+def test_event_ports_give_the_run_scope_entry_and_capture(paper_run, paper_scenario):
+    diagram = MakeRecoveryDiagram(paper_scenario)
+    simulator = MakeSimulator(diagram, paper_scenario)
+    context = simulator.get_context()
+    assert EventState(diagram.GetOutputPort("capture").Eval(context)).fired == 0.0
+    advance(simulator, 6.0)
+    entry = EventState(diagram.GetOutputPort("scope_entry").Eval(context))
+    capture = EventState(diagram.GetOutputPort("capture").Eval(context))
+    assert entry.fired == 1.0 and capture.fired == 1.0
+    # The logged run steps also at its sample times, so its witnesses isolate
+    # the same crossings to within the accuracy, not bit for bit.
+    accuracy = paper_scenario.simulator_config.accuracy
+    assert entry.time == pytest.approx(paper_run.scope_entry_time_s, abs=accuracy)
+    assert capture.time == pytest.approx(paper_run.capture_time_s, abs=accuracy)
+    assert event_times(diagram, context) == (entry.time, capture.time)
+
+
+def test_before_the_events_their_times_are_nan(paper_scenario):
+    diagram = MakeRecoveryDiagram(paper_scenario)
+    simulator = MakeSimulator(diagram, paper_scenario)
+    advance(simulator, 1.0)
+    entry, capture = event_times(diagram, simulator.get_context())
+    assert math.isnan(entry) and math.isnan(capture)
+
+
+def test_a_run_that_starts_steeply_tilted_recovers_and_is_caught():
+    """Past the thrust guard at t = 0 (cos phi cos theta = 0.026 < 0.1) is no divergence."""
+    scenario = LoadScenario(
+        scenario_name="paper", data="quadrotor_initial_state: {euler_angles_rad: [1.5, 1.2, 0]}"
+    )
+    assert math.cos(1.5) * math.cos(1.2) < scenario.cascade_gains.min_cos_tilt
+    summary = summarize(run_scenario(scenario))
+    assert summary["capture_time_s"] is not None
+    assert summary["final_tip_error_m"] < 1e-3
+
+
+def test_a_run_that_flies_away_is_stopped_with_the_time():
+    scenario = LoadScenario(scenario_name="paper", data="wind_force_N: [200.0, 0.0, 0.0]")
+    with pytest.raises(SimulationDiverged, match=r"at t = \d+\.\d+ s.*flew away"):
+        run_scenario(scenario)
+
+
+def test_settling_under_a_constant_wind_is_measured_against_the_offset_hover():
+    scenario = LoadScenario(scenario_name="paper", data="wind_force_N: [0.5, 0.0, 0.0]")
+    result = run_scenario(scenario)
+    summary = summarize(result)
+    # The paper's controller has no integral action: the hover is offset.
+    assert summary["final_quad_error_m"] > 0.1
+    assert summary["hover_offset_m"] == pytest.approx(summary["final_quad_error_m"], abs=1e-3)
+    assert summary["quad_settle_time_s"] is not None
+    settle = summary["quad_settle_time_s"]
+    after = result.times >= settle
+    offset = result.quadrotor_state[after, 6:9] - np.array(summary["settle_reference_m"])
+    assert np.linalg.norm(offset, axis=1).max() < scenario.settle_tolerance_m
+    # ... and it had not settled a moment before.
+    before = np.flatnonzero(result.times < settle)[-1]
+    offset = result.quadrotor_state[before, 6:9] - np.array(summary["settle_reference_m"])
+    assert np.linalg.norm(offset) >= scenario.settle_tolerance_m
+
+
+def test_without_wind_the_settle_reference_is_the_rally_point(paper_summary, paper_scenario):
+    assert paper_summary["settle_reference_m"] == pytest.approx(paper_scenario.rally_point_m)
+    assert paper_summary["hover_offset_m"] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_the_controller_gains_live_in_the_context(paper_scenario):
+    """A sweep edits a Context: a tenfold K_xy in one context changes only that run."""
+    diagram = MakeRecoveryDiagram(paper_scenario)
+    controller = diagram.GetSubsystemByName("cascade_controller")
+
+    def x_after(scale):
+        simulator = MakeSimulator(diagram, paper_scenario)
+        context = controller.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+        controller.SetGains(context, "K_xy", [scale * k for k in paper_scenario.cascade_gains.K_xy])
+        advance(simulator, 1.0)
+        return QuadrotorState(
+            diagram.GetOutputPort("quadrotor_state").Eval(simulator.get_context())
+        )
+
+    default, stiff, again = x_after(1.0), x_after(3.0), x_after(1.0)
+    assert abs(stiff.x - default.x) > 0.01
+    assert np.array_equal(np.asarray(default), np.asarray(again))
