@@ -1,4 +1,5 @@
-"""Operating points and linearisations (recovery_drake.linearization)."""
+"""Operating points, linearisations and the symbolic form (analysis/operating_point.py,
+analysis/linear_models.py, analysis/linearize.py, analysis/symbolic.py)."""
 
 import dataclasses
 
@@ -9,9 +10,28 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import LeafSystem, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from recovery_drake.analysis import linearization as lin
+from recovery_drake.analysis import linear_models
+from recovery_drake.analysis.linearize import AnalysisError, linearize
+from recovery_drake.analysis.operating_point import (
+    DESIRED_JOINT_STATE,
+    MakeArmClosedLoop,
+    arm_equilibrium,
+    find_quadrotor_equilibrium,
+)
+from recovery_drake.analysis.symbolic import (
+    formula_text,
+    simplify,
+    symbolic_hover_linearization,
+)
 from recovery_drake.scenario import QuadrotorParameters
-from recovery_drake.systems.diagrams import MakeRecoveryDiagram
+from recovery_drake.systems.diagrams import (
+    ARM_PLANT,
+    IK_PLANNER,
+    PD_GRAVITY_CONTROLLER,
+    QUADROTOR,
+    MakeQuadrotorControlDiagram,
+    MakeRecoveryDiagram,
+)
 from recovery_drake.systems.simulation import run_scenario
 
 # A mild wind that the quadrotor can hold against inside the arm's reach.
@@ -20,12 +40,12 @@ MILD_WIND_N = [0.3, -0.2, 0.5]
 
 @pytest.fixture(scope="module")
 def quadrotor_point(paper_scenario):
-    return lin.find_quadrotor_equilibrium(paper_scenario)
+    return find_quadrotor_equilibrium(paper_scenario)
 
 
 @pytest.fixture(scope="module")
 def arm_point(paper_scenario, quadrotor_point):
-    return lin.arm_equilibrium(paper_scenario, quadrotor_point.position)
+    return arm_equilibrium(paper_scenario, quadrotor_point.position)
 
 
 def _central_difference_jacobian(function, x, step=1e-6):
@@ -63,7 +83,7 @@ def test_paper_hover_is_the_rally_point_with_thrust_mg(paper_scenario, quadrotor
 def test_arm_equilibrium_puts_the_tip_on_the_hover_point(paper_scenario, quadrotor_point):
     from recovery_drake.systems.arm_plant import MakeArmPlant
 
-    point = lin.arm_equilibrium(paper_scenario, quadrotor_point.position)
+    point = arm_equilibrium(paper_scenario, quadrotor_point.position)
     plant = MakeArmPlant(paper_scenario.arm_mount.GetDeterministicValue())
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, point.positions)
@@ -80,13 +100,13 @@ def test_arm_equilibrium_puts_the_tip_on_the_hover_point(paper_scenario, quadrot
 def test_windy_hover_is_where_a_run_converges(paper_scenario):
     """With wind and no integral action the hover is offset; a simulation ends there."""
     windy = dataclasses.replace(paper_scenario, wind_force_N=MILD_WIND_N, duration_s=20.0)
-    point = lin.find_quadrotor_equilibrium(windy)
+    point = find_quadrotor_equilibrium(windy)
     assert np.linalg.norm(point.offset_from_rally_point()) > 0.05
     assert abs(point.state[1]) > 1e-3  # tilted into the wind
     result = run_scenario(windy)
     np.testing.assert_allclose(result.quadrotor_state[-1], point.state, atol=1e-5)
     # The closed loop linearised there is stable (Linearize's own equilibrium check passes).
-    closed = lin.quadrotor_closed_loop(windy, point)
+    closed = linear_models.quadrotor_closed_loop(windy, point)
     assert np.max(closed.eigenvalues().real) < 0
 
 
@@ -96,13 +116,13 @@ def test_windy_hover_is_where_a_run_converges(paper_scenario):
 @pytest.mark.parametrize("model", ["as_printed", "rigid_body"])
 def test_symbolic_formulas_match_linearize(paper_scenario, model):
     scenario = dataclasses.replace(paper_scenario, horizontal_model=model)
-    symbolic = lin.symbolic_hover_linearization(scenario)
+    symbolic = symbolic_hover_linearization(scenario)
     rng = np.random.default_rng(7)
     for _ in range(3):
         mass, Ixx, Iyy, Izz = rng.uniform(0.5, 3.0), *rng.uniform(0.01, 0.2, size=3)
         parameters = QuadrotorParameters(mass_kg=mass, Ixx_kg_m2=Ixx, Iyy_kg_m2=Iyy, Izz_kg_m2=Izz)
         varied = dataclasses.replace(scenario, quadrotor=parameters)
-        numeric = lin.quadrotor_open_loop(varied, lin.find_quadrotor_equilibrium(varied))
+        numeric = linear_models.quadrotor_open_loop(varied, find_quadrotor_equilibrium(varied))
         A, B = symbolic.evaluate(
             {"mass": mass, "Ixx": Ixx, "Iyy": Iyy, "Izz": Izz, "Jr": 9e-5, "gravity": 9.81}
         )
@@ -125,45 +145,61 @@ def test_formula_text():
     from pydrake.symbolic import Variable
 
     m, g, I = Variable("m"), Variable("g"), Variable("Ixx")
-    assert lin.formula_text(lin.simplify(-(m * g) / m**2)) == "-g/m"
-    assert lin.formula_text(lin.simplify(2 * g * m**2 / I)) == "2 m^2 g/Ixx"
-    assert lin.formula_text(lin.simplify(I / I**2)) == "1/Ixx"
+    assert formula_text(simplify(-(m * g) / m**2)) == "-g/m"
+    assert formula_text(simplify(2 * g * m**2 / I)) == "2 m^2 g/Ixx"
+    assert formula_text(simplify(I / I**2)) == "1/Ixx"
 
 
 # ---- closed loops -----------------------------------------------------------
 
 
 def test_closed_loop_is_plant_plus_controller(paper_scenario, quadrotor_point, arm_point):
-    open_loop = lin.quadrotor_open_loop(paper_scenario, quadrotor_point)
-    D = lin.cascade_controller_jacobian(paper_scenario, quadrotor_point)
-    closed = lin.quadrotor_closed_loop(paper_scenario, quadrotor_point)
+    open_loop = linear_models.quadrotor_open_loop(paper_scenario, quadrotor_point)
+    D = linear_models.cascade_controller_jacobian(paper_scenario, quadrotor_point)
+    closed = linear_models.quadrotor_closed_loop(paper_scenario, quadrotor_point)
     np.testing.assert_allclose(closed.A, open_loop.A + open_loop.B @ D, atol=1e-12)
-    arm_open = lin.arm_open_loop(paper_scenario, arm_point)
-    arm_D = lin.arm_controller_jacobian(paper_scenario, arm_point)
-    arm_closed = lin.arm_closed_loop(paper_scenario, arm_point)
+    arm_open = linear_models.arm_open_loop(paper_scenario, arm_point)
+    arm_D = linear_models.arm_controller_jacobian(paper_scenario, arm_point)
+    arm_closed = linear_models.arm_closed_loop(paper_scenario, arm_point)
     np.testing.assert_allclose(arm_closed.A, arm_open.A + arm_open.B @ arm_D, atol=1e-9)
 
 
+def test_arm_closed_loop_is_the_systems_layer_eq_11(paper_scenario, arm_point):
+    """MakeArmClosedLoop wires eq (11) with AddPdGravityController: its controller
+    is the recovery diagram's, and holds the tip at rest on the hover point."""
+    diagram = MakeArmClosedLoop(paper_scenario, arm_point.positions)
+    for name in (ARM_PLANT, PD_GRAVITY_CONTROLLER, DESIRED_JOINT_STATE):
+        assert diagram.HasSubsystemNamed(name), name
+    assert diagram.num_input_ports() == 0 and diagram.num_output_ports() == 0
+    context = diagram.CreateDefaultContext()
+    plant = diagram.GetSubsystemByName(ARM_PLANT)
+    plant.SetPositions(plant.GetMyMutableContextFromRoot(context), arm_point.positions)
+    np.testing.assert_allclose(diagram.EvalTimeDerivatives(context).CopyToVector(), 0, atol=1e-9)
+    controller = diagram.GetSubsystemByName(PD_GRAVITY_CONTROLLER)
+    torque = controller.get_output_port_actuation().Eval(controller.GetMyContextFromRoot(context))
+    np.testing.assert_allclose(torque, arm_point.torques, atol=1e-12)
+
+
 def test_linearize_agrees_with_finite_differences(paper_scenario, quadrotor_point, arm_point):
-    diagram = lin.MakeQuadrotorClosedLoop(paper_scenario)
+    diagram = MakeQuadrotorControlDiagram(paper_scenario)
     context = diagram.CreateDefaultContext()
 
     def xdot(x):
         context.SetContinuousState(x)
         return diagram.EvalTimeDerivatives(context).CopyToVector()
 
-    closed = lin.quadrotor_closed_loop(paper_scenario, quadrotor_point)
+    closed = linear_models.quadrotor_closed_loop(paper_scenario, quadrotor_point)
     finite = _central_difference_jacobian(xdot, quadrotor_point.state)
     np.testing.assert_allclose(closed.A, finite, rtol=1e-6, atol=1e-6)
 
-    arm_diagram = lin.MakeArmClosedLoop(paper_scenario, arm_point.positions)
+    arm_diagram = MakeArmClosedLoop(paper_scenario, arm_point.positions)
     arm_context = arm_diagram.CreateDefaultContext()
 
     def arm_xdot(x):
         arm_context.SetContinuousState(x)
         return arm_diagram.EvalTimeDerivatives(arm_context).CopyToVector()
 
-    arm_closed = lin.arm_closed_loop(paper_scenario, arm_point)
+    arm_closed = linear_models.arm_closed_loop(paper_scenario, arm_point)
     arm_finite = _central_difference_jacobian(arm_xdot, np.r_[arm_point.positions, np.zeros(3)])
     np.testing.assert_allclose(arm_closed.A, arm_finite, rtol=1e-6, atol=1e-6)
 
@@ -173,19 +209,19 @@ def test_eigenvalues_are_stable_and_those_of_the_recovery_diagram(
 ):
     """The whole recovery diagram, differenced at the capture equilibrium, has the
     quadrotor's and the arm's closed-loop eigenvalues (it is block triangular)."""
-    quad = lin.quadrotor_closed_loop(paper_scenario, quadrotor_point).eigenvalues()
-    arm = lin.arm_closed_loop(paper_scenario, arm_point).eigenvalues()
+    quad = linear_models.quadrotor_closed_loop(paper_scenario, quadrotor_point).eigenvalues()
+    arm = linear_models.arm_closed_loop(paper_scenario, arm_point).eigenvalues()
     assert np.max(quad.real) < 0 and np.max(arm.real) < 0
 
     diagram = MakeRecoveryDiagram(paper_scenario)
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
-    quadrotor = diagram.GetSubsystemByName("quadrotor")
+    quadrotor = diagram.GetSubsystemByName(QUADROTOR)
     quadrotor.GetMyMutableContextFromRoot(context).SetContinuousState(quadrotor_point.state)
-    plant = diagram.GetSubsystemByName("arm_plant")
+    plant = diagram.GetSubsystemByName(ARM_PLANT)
     plant.SetPositions(plant.GetMyMutableContextFromRoot(context), arm_point.positions)
     simulator.Initialize()  # the planner engages: the quadrotor is inside the reach
-    planner = diagram.GetSubsystemByName("ik_planner")
+    planner = diagram.GetSubsystemByName(IK_PLANNER)
     assert planner.engagement(planner.GetMyContextFromRoot(context))[0]
     x0 = context.get_continuous_state_vector().CopyToVector()
 
@@ -210,27 +246,27 @@ def test_eigenvalues_are_stable_and_those_of_the_recovery_diagram(
 )
 def test_wind_that_leaves_no_hover(paper_scenario, wind, expected):
     windy = dataclasses.replace(paper_scenario, wind_force_N=wind)
-    with pytest.raises(lin.AnalysisError, match=expected) as error:
-        lin.find_quadrotor_equilibrium(windy)
+    with pytest.raises(AnalysisError, match=expected) as error:
+        find_quadrotor_equilibrium(windy)
     assert "leaves no hover" in str(error.value) and "\n" not in str(error.value)
 
 
 def test_wind_against_no_horizontal_gain_has_no_equilibrium(paper_scenario):
-    windy = dataclasses.replace(paper_scenario, wind_force_N=[1.0, 0.0, 0.0])
     gains = dataclasses.replace(paper_scenario.cascade_gains, K_xy=[0.0, 0.0])
-    with pytest.raises(lin.AnalysisError, match="no isolated equilibrium"):
-        lin.find_quadrotor_equilibrium(windy, gains=gains)
+    windy = dataclasses.replace(paper_scenario, wind_force_N=[1.0, 0.0, 0.0], cascade_gains=gains)
+    with pytest.raises(AnalysisError, match="no isolated equilibrium"):
+        find_quadrotor_equilibrium(windy)
 
 
 def test_hover_out_of_reach_is_no_arm_equilibrium(paper_scenario):
-    with pytest.raises(lin.AnalysisError, match="outside the reach"):
-        lin.arm_equilibrium(paper_scenario, [3.0, 0.0, 0.5])
+    with pytest.raises(AnalysisError, match="outside the reach"):
+        arm_equilibrium(paper_scenario, [3.0, 0.0, 0.5])
 
 
 def test_off_equilibrium_point_is_refused(paper_scenario, quadrotor_point):
     moved = dataclasses.replace(quadrotor_point, state=quadrotor_point.state + 0.1)
-    with pytest.raises(lin.AnalysisError, match="not an equilibrium"):
-        lin.quadrotor_closed_loop(paper_scenario, moved)
+    with pytest.raises(AnalysisError, match="not an equilibrium"):
+        linear_models.quadrotor_closed_loop(paper_scenario, moved)
 
 
 class _FloatOnly(LeafSystem):
@@ -246,8 +282,8 @@ class _FloatOnly(LeafSystem):
 
 def test_system_without_autodiff_cannot_be_linearised():
     system = _FloatOnly()
-    with pytest.raises(lin.AnalysisError, match="cannot linearise the test system") as error:
-        lin.linearize(system, system.CreateDefaultContext(), what="the test system")
+    with pytest.raises(AnalysisError, match="cannot linearise the test system") as error:
+        linearize(system, system.CreateDefaultContext(), what="the test system")
     assert "\n" not in str(error.value)
 
 
@@ -273,5 +309,5 @@ def _SquareRoot_(T):
 def test_non_differentiable_point_cannot_be_linearised():
     system = _SquareRoot_[None]()
     context = system.CreateDefaultContext()
-    with pytest.raises(lin.AnalysisError, match="Jacobian A is not finite"):
-        lin.linearize(system, context, what="sqrt")
+    with pytest.raises(AnalysisError, match="Jacobian A is not finite"):
+        linearize(system, context, what="sqrt")

@@ -1,7 +1,7 @@
 """A run's key figures: the numbers summary.json holds and the CLI prints.
 
 Settling is measured against the hover the closed loop converges to, the
-equilibrium found by analysis/linearization.find_quadrotor_equilibrium: the
+equilibrium found by analysis/operating_point.find_quadrotor_equilibrium: the
 rally point without wind, and the offset hover a constant ``wind_force_N``
 pushes it to (the paper's controller has no integral action, so under wind it
 never reaches the rally point, and settling against the rally point would read
@@ -12,7 +12,8 @@ import math
 
 import numpy as np
 
-from recovery_drake.analysis.linearization import AnalysisError, find_quadrotor_equilibrium
+from recovery_drake.analysis.linearize import AnalysisError
+from recovery_drake.analysis.operating_point import find_quadrotor_equilibrium
 from recovery_drake.model.state import POSITION
 from recovery_drake.scenario import Scenario
 from recovery_drake.systems.simulation import RunResult
