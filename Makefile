@@ -6,7 +6,7 @@ BASE_STAMP := $(VENV)/.installed-base
 TEST_STAMP := $(VENV)/.installed-test
 DEPS := pyproject.toml constraints.txt
 
-.PHONY: demo test lint bench figures diagrams browser clean
+.PHONY: demo test lint bench figures diagrams browser graphviz clean notebook-pages
 
 $(VENV)/bin/python:
 	$(PYTHON) -m venv $(VENV)
@@ -16,8 +16,10 @@ $(BASE_STAMP): $(DEPS) | $(VENV)/bin/python
 	$(PY) -m pip install --quiet -c constraints.txt -e .
 	touch $@
 
+# setuptools>=77 in the venv: tests/test_packaging.py builds the wheel offline
+# (--no-build-isolation) with the SPDX license of pyproject.toml.
 $(TEST_STAMP): $(BASE_STAMP) $(DEPS)
-	$(PY) -m pip install --quiet -c constraints.txt -e '.[test]'
+	$(PY) -m pip install --quiet -c constraints.txt -e '.[test]' 'setuptools>=77'
 	touch $@
 
 ## demo: simulate the paper scenario into results/paper/, with its 3-D animation
@@ -25,9 +27,10 @@ demo: $(BASE_STAMP)
 	$(VENV)/bin/recovery-drake simulate --scenario paper --output results/paper \
 		--animation results/paper/animation.html
 
-## test: lint, then the whole test suite
-test: $(TEST_STAMP) lint browser
-	MPLBACKEND=Agg $(PY) -m pytest
+## test: lint, then the whole test suite with warnings as errors
+# PYTHONWARNINGS is set for pytest alone: pip prints ResourceWarnings under it.
+test: $(TEST_STAMP) lint browser graphviz
+	MPLBACKEND=Agg PYTHONWARNINGS=error DRAKE_DEPRECATION_RUNTIME_SEVERITY=error $(PY) -m pytest
 
 ## browser: Debian's chromium for the animation's screenshot test, where missing
 browser:
@@ -35,6 +38,13 @@ browser:
 		(apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium \
 			>/dev/null) || \
 		echo "make: chromium could not be installed; the animation screenshot test will skip"
+
+## graphviz: Debian's graphviz, whose dot draws diagram.svg and diagrams/*.svg, where missing
+graphviz:
+	@command -v dot >/dev/null 2>&1 || \
+		(apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq graphviz \
+			>/dev/null) || \
+		echo "make: graphviz could not be installed; the diagram tests will skip"
 
 lint: $(TEST_STAMP)
 	$(VENV)/bin/ruff check .
@@ -51,8 +61,12 @@ figures: demo browser
 		--time 0 --time 2 --time 4 --time 10
 
 ## diagrams: re-make every diagrams/*.svg (each script builds, simulates, draws)
-diagrams: $(BASE_STAMP)
+diagrams: $(BASE_STAMP) graphviz
 	for script in diagrams/*.py; do $(PY) $$script || exit 1; done
+
+## notebook-pages: execute notebooks/*.ipynb in full and render each to docs/notebooks/<name>.html
+notebook-pages: $(TEST_STAMP)
+	MPLBACKEND=Agg $(PY) -m tools.render_notebooks
 
 clean:
 	rm -rf $(VENV) results build *.egg-info

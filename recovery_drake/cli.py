@@ -3,18 +3,26 @@
 Every expected failure (bad arguments, a bad scenario, an unwritable output
 folder, a diverging simulation, an operating point that is no equilibrium or
 cannot be linearised) prints one line ``recovery-drake: error: ...``
-to stderr and exits with status 2, without a traceback.
+to stderr and exits with status 2, without a traceback.  Ctrl+C during a run
+exits with status 130; with ``--meshcat``, Ctrl+C once the results are written
+stops the replay server and exits with status 0.  A standard output closed
+early (``recovery-drake analyze | head``) ends the command quietly with status
+141, as a command killed by SIGPIPE.
 """
 
 import argparse
 import logging
 import math
+import os
 import sys
 import time
 from pathlib import Path
 
+from recovery_drake import __version__
+
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
+EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE, what a shell reports for `yes | head`
 
 
 class _Parser(argparse.ArgumentParser):
@@ -48,6 +56,7 @@ def _build_parser() -> argparse.ArgumentParser:
             "(Jiang et al. 2019) with Drake."
         ),
     )
+    parser.add_argument("--version", action="version", version=f"recovery-drake {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     simulate = commands.add_parser(
         "simulate",
@@ -151,12 +160,10 @@ def _start_meshcat():
 
 
 def _serve_until_interrupted(meshcat) -> None:
+    """Serves the replay until Ctrl+C; the caller catches the KeyboardInterrupt."""
     print(f"meshcat: replay at {meshcat.web_url()}; press Ctrl+C to stop serving", flush=True)
-    try:
-        while True:
-            time.sleep(0.5)
-    except KeyboardInterrupt:
-        print("meshcat: stopped", flush=True)
+    while True:
+        time.sleep(0.5)
 
 
 def _simulate(args) -> None:
@@ -178,18 +185,30 @@ def _simulate(args) -> None:
         meshcat=meshcat,
         realtime_rate=1.0 if args.meshcat else None,
     )
-    summary = write_run(result, args.output)
+    written = write_run(result, args.output)
     if args.animation is not None:
         write_animation_html(meshcat.StaticHtml(), args.animation)
-    _print_summary(summary, args.output)
-    if args.animation is not None:
-        print(f"animation written to {args.animation}", flush=True)
-    if args.meshcat:
-        _serve_until_interrupted(meshcat)
+    # Every file is in place.  With --meshcat, a Ctrl+C from here on, even while
+    # the summary is printed, only stops the server: the try is entered before
+    # anything is printed, so no SIGINT can fall between the two.
+    try:
+        for note in written.notes:
+            sys.stderr.write(f"recovery-drake: note: {note}\n")
+        _print_summary(written.summary, args.output)
+        if args.animation is not None:
+            print(f"animation written to {args.animation}", flush=True)
+        if args.meshcat:
+            _serve_until_interrupted(meshcat)
+    except KeyboardInterrupt:
+        if not args.meshcat:
+            raise
+        print("meshcat: stopped", flush=True)
 
 
 def _analyze(args) -> None:
-    from recovery_drake.report.analysis_report import analyze, summary_text, write_analysis
+    from recovery_drake.analysis.analyze import analyze
+    from recovery_drake.report.analysis_files import write_analysis
+    from recovery_drake.report.analysis_text import summary_text
     from recovery_drake.scenario import scenario_from_argument
 
     scenario = scenario_from_argument(args.scenario)
@@ -200,8 +219,29 @@ def _analyze(args) -> None:
 
 
 def main(argv=None) -> int:
-    """Entry point of the ``recovery-drake`` console script."""
-    from recovery_drake.analysis.linearization import AnalysisError
+    """Entry point of the ``recovery-drake`` console script.
+
+    Returns:
+        The exit status: 0, EXIT_USAGE, EXIT_INTERRUPTED or EXIT_BROKEN_PIPE.
+    """
+    # A reader that closes the pipe early (`| head`) ends the command quietly,
+    # as the Python docs recommend: stdout is pointed at devnull so that the
+    # interpreter's last flush cannot fail again.  The flush here makes the
+    # error happen inside the try, also for --help and --version.
+    try:
+        try:
+            return _main(argv)
+        finally:
+            sys.stdout.flush()
+    except BrokenPipeError:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+        return EXIT_BROKEN_PIPE
+
+
+def _main(argv) -> int:
+    from recovery_drake.analysis.linearize import AnalysisError
     from recovery_drake.report.files import OutputError
     from recovery_drake.scenario import ScenarioError
     from recovery_drake.systems.simulation import SimulationDiverged

@@ -4,8 +4,9 @@ The browser test opens the recorded page in headless Chromium (Debian's
 ``chromium``, which ``.ci/run`` and ``make test`` install where missing),
 takes a screenshot into the test's temporary folder, and checks that the
 scene's objects are drawn: against the same page with an empty scene, and by
-the colours of the arm's links.  It skips only outside CI when Chromium is
-truly missing.
+the colours of the arm's links; and that the drawn scene spans most of the
+view, not a corner of it.  It skips only outside CI when Chromium is truly
+missing.
 """
 
 import base64
@@ -211,14 +212,24 @@ def test_browser_draws_the_scene(chromium, animation, paper_scenario, tmp_path):
     scene, blank = _pixels(shots["scene"]), _pixels(shots["empty"])
 
     distinct = len(np.unique(scene.reshape(-1, 3), axis=0))
-    changed = np.mean(np.abs(scene - blank).max(axis=2) > 30)
+    drawn = np.abs(scene - blank).max(axis=2) > 30
+    changed = np.mean(drawn)
+    rows, columns = np.nonzero(drawn)
+    width = (columns.max() - columns.min() + 1) / SCREEN[0]
+    height = (rows.max() - rows.min() + 1) / SCREEN[1]
     dark = np.mean(scene.max(axis=2) < 60) - np.mean(blank.max(axis=2) < 60)
     hues, blank_hues = _hue_counts(scene), _hue_counts(blank)
-    print(f"distinct colours {distinct}, changed {changed:.4f}, dark {dark:.4f}, hues {hues}")
+    print(
+        f"distinct colours {distinct}, changed {changed:.4f}, drawn box {width:.2f} x "
+        f"{height:.2f}, dark {dark:.4f}, hues {hues}"
+    )
     # Not blank: many colours, and the scene covers a good part of the view
     # that the empty page (same camera and background) leaves bare.
     assert distinct > 1000
     assert changed > 0.01
+    # Framed to fill the view: what is drawn spans most of its width and
+    # height (at t = 1 s the quadrotor is half-way up to the arm).
+    assert width > 0.6 and height > 0.6
     # The carrier's underside is the large dark shape.
     assert dark > 0.01
     # The arm's links (blue, orange, green) and the rally point (magenta) are drawn;

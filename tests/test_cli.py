@@ -2,14 +2,22 @@
 
 import csv
 import json
+import os
+import random
 import shutil
+import signal
 import subprocess
 import sys
+import time
+import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from recovery_drake.cli import main
+import recovery_drake
+from recovery_drake.cli import EXIT_BROKEN_PIPE, EXIT_INTERRUPTED, main
+from recovery_drake.report import files
 from recovery_drake.scenario import LoadScenario, ScenarioError, paper_scenario_path
 from recovery_drake.systems.simulation import TRAJECTORY_COLUMNS
 
@@ -26,11 +34,15 @@ SUMMARY_KEYS = {
 }
 
 
+def _command(*args):
+    """The installed console script with args (python -m recovery_drake where absent)."""
+    script = shutil.which("recovery-drake")
+    return [script, *args] if script else [sys.executable, "-m", "recovery_drake", *args]
+
+
 def _run(*args):
     """Runs the installed console script; returns (exit code, stdout, stderr)."""
-    command = shutil.which("recovery-drake") or sys.executable
-    prefix = [] if command.endswith("recovery-drake") else ["-m", "recovery_drake"]
-    completed = subprocess.run([command, *prefix, *args], capture_output=True, text=True)
+    completed = subprocess.run(_command(*args), capture_output=True, text=True)
     return completed.returncode, completed.stdout, completed.stderr
 
 
@@ -43,22 +55,40 @@ def simulated(tmp_path_factory):
     out = tmp_path_factory.mktemp("paper")
     code, stdout, stderr = _run("simulate", "--scenario", "paper", "--output", str(out))
     assert code == 0, stderr
-    return out, stdout
+    return out, stdout, stderr
 
 
 def test_simulate_writes_every_output(simulated):
-    out, stdout = simulated
+    out, stdout, stderr = simulated
     names = {p.name for p in out.iterdir()}
     assert {"trajectory.csv", "summary.json", "fig4_positions.png", "fig5_angles.png"} <= names
     assert "diagram.dot" in names
     if shutil.which("dot"):
         assert (out / "diagram.svg").read_text().lstrip().startswith("<?xml")
+        assert stderr == ""
+    else:  # make test installs graphviz; without it the command says what is missing
+        assert "diagram.svg" not in names
+        assert stderr == f"recovery-drake: note: {files.missing_dot_note()}\n"
     assert not any(name.startswith(".staging") for name in names)
     assert "scope entry" in stdout and "results written to" in stdout
 
 
+def test_missing_dot_is_one_note(tmp_path, monkeypatch, capsys):
+    """Without Graphviz's dot, simulate writes diagram.dot, says so on stderr, exits 0."""
+    which = shutil.which
+    monkeypatch.setattr(files.shutil, "which", lambda name: None if name == "dot" else which(name))
+    assert main(["simulate", "--output", str(tmp_path), "--duration", "0.1"]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == (
+        "recovery-drake: note: Graphviz's dot is not installed; diagram.svg not drawn "
+        "(diagram.dot written)\n"
+    )
+    assert (tmp_path / "diagram.dot").is_file() and not (tmp_path / "diagram.svg").exists()
+    assert "results written to" in captured.out
+
+
 def test_trajectory_csv(simulated):
-    out, _ = simulated
+    out, _, _ = simulated
     with open(out / "trajectory.csv") as file:
         header = next(csv.reader(file))
     assert header == EXPECTED_COLUMNS
@@ -70,7 +100,7 @@ def test_trajectory_csv(simulated):
 
 
 def test_summary_json(simulated):
-    out, _ = simulated
+    out, _, _ = simulated
     summary = json.loads((out / "summary.json").read_text())
     assert SUMMARY_KEYS <= set(summary)
     assert 3.0 <= summary["scope_entry_time_s"] <= 3.5
@@ -79,7 +109,7 @@ def test_summary_json(simulated):
 
 
 def test_figures_are_real_pictures(simulated):
-    out, _ = simulated
+    out, _, _ = simulated
     for name in ("fig4_positions.png", "fig5_angles.png"):
         data = (out / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20_000
@@ -91,6 +121,49 @@ def test_duration_option(tmp_path):
     assert table[-1, 0] == pytest.approx(0.5)
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["scope_entry_time_s"] is None
+
+
+def test_version():
+    pyproject = tomllib.loads((Path(__file__).parents[1] / "pyproject.toml").read_text())
+    assert recovery_drake.__version__ == pyproject["project"]["version"]
+    code, stdout, stderr = _run("--version")
+    assert (code, stdout, stderr) == (0, f"recovery-drake {recovery_drake.__version__}\n", "")
+
+
+def _run_into_closed_pipe(*args):
+    """Runs the command with its stdout a pipe whose reader is gone; (code, stderr)."""
+    reader, writer = os.pipe()
+    os.close(reader)
+    try:
+        completed = subprocess.run(
+            _command(*args), stdout=writer, stderr=subprocess.PIPE, text=True, timeout=300
+        )
+    finally:
+        os.close(writer)
+    return completed.returncode, completed.stderr
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ("simulate", "--duration", "0.1", "--output", "{tmp}"),
+        ("analyze", "--output", "{tmp}"),
+    ],
+    ids=["simulate", "analyze"],
+)
+def test_closed_stdout_ends_quietly(args, tmp_path):
+    """`recovery-drake analyze | head`: no traceback, exit 141 as after a SIGPIPE."""
+    code, stderr = _run_into_closed_pipe(*(arg.format(tmp=tmp_path) for arg in args))
+    assert code == EXIT_BROKEN_PIPE, stderr
+    assert "Traceback" not in stderr and "Exception ignored" not in stderr
+    assert "error" not in stderr
+    assert (tmp_path / "summary.json").is_file() or (tmp_path / "linearization.json").is_file()
+
+
+def test_closed_stdout_for_help_is_quiet():
+    # argparse ignores its own write errors, so --help may also end with 0.
+    code, stderr = _run_into_closed_pipe("--help")
+    assert code in (0, EXIT_BROKEN_PIPE) and stderr == ""
 
 
 def test_help_explains_every_option():
@@ -255,6 +328,64 @@ def test_interrupt_is_one_line(monkeypatch, capsys):
     monkeypatch.setattr(cli, "_simulate", interrupted)
     assert cli.main(["simulate"]) == cli.EXIT_INTERRUPTED
     assert capsys.readouterr().err == "recovery-drake: interrupted\n"
+
+
+def _meshcat_run(out):
+    """A --meshcat run of 0.3 s; stdout unbuffered, so each line arrives as printed."""
+    return subprocess.Popen(
+        _command("simulate", "--meshcat", "--duration", "0.3", "--output", str(out)),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
+
+
+def _interrupt_after(process, line_start, delay_s):
+    """Reads stdout up to a line starting with line_start, waits, sends SIGINT.
+
+    Returns:
+        (exit code, stdout, stderr).
+    """
+    lines = []
+    try:
+        while not lines or not lines[-1].startswith(line_start):
+            line = process.stdout.readline()
+            assert line, "".join(lines) + process.stderr.read()
+            lines.append(line)
+        time.sleep(delay_s)
+        process.send_signal(signal.SIGINT)
+        stdout, stderr = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+    return process.returncode, "".join(lines) + stdout, stderr
+
+
+def test_meshcat_ctrl_c_once_written_always_stops_serving(tmp_path):
+    """Ctrl+C at a random instant after the results are written: "stopped", exit 0.
+
+    The signal is sent at random delays after the first summary line, the first
+    line printed once every file is in place: while the summary is printed, while
+    "press Ctrl+C" is printed, or while the replay is served.
+    """
+    rng = random.Random()
+    delays = [0.0, rng.uniform(0, 0.002), rng.uniform(0, 0.02), rng.uniform(0.02, 0.3)]
+    for attempt, delay in enumerate(delays):
+        out = tmp_path / f"out{attempt}"
+        code, stdout, stderr = _interrupt_after(_meshcat_run(out), "scope entry", delay)
+        assert code == 0, f"delay {delay:.4f} s: exit {code}\n{stdout}{stderr}"
+        assert stdout.rstrip().endswith("meshcat: stopped"), stdout
+        assert stderr == "" and (out / "summary.json").is_file()
+
+
+def test_meshcat_ctrl_c_during_the_run_is_an_interrupt(tmp_path):
+    """Ctrl+C while the run is drawn live: one line, exit 130, nothing written."""
+    out = tmp_path / "out"
+    code, stdout, stderr = _interrupt_after(_meshcat_run(out), "meshcat: http://", 0.0)
+    assert code == EXIT_INTERRUPTED and stderr == "recovery-drake: interrupted\n"
+    assert "results written" not in stdout and not (out / "summary.json").exists()
 
 
 def test_output_collision_writes_nothing(tmp_path):

@@ -12,6 +12,16 @@ import pytest
 from recovery_drake.report import reproduction
 from recovery_drake.report.figures import figure4_positions
 
+# The paper's captions of Fig. 4 and Fig. 5 and the paragraph after each,
+# verbatim, with the citation (section 4.1) in its header.
+PAPER_QUOTES = Path(__file__).resolve().parent / "data" / "paper_quotes.txt"
+
+
+def _paper_passages() -> str:
+    """The shipped passages without their '#' header, whitespace collapsed."""
+    lines = PAPER_QUOTES.read_text(encoding="utf-8").splitlines()
+    return " ".join(" ".join(line for line in lines if not line.startswith("#")).split())
+
 
 def test_shipped_scenario_holds_every_section_4_1_number(paper_scenario):
     rows = reproduction.parameter_rows(paper_scenario)
@@ -76,13 +86,21 @@ def test_animation_iframe_escapes_the_page():
 
 
 @pytest.mark.parametrize(
-    "text", [reproduction.PAPER_FIGURE_4_TEXT, reproduction.PAPER_FIGURE_5_TEXT]
+    "text",
+    [reproduction.PAPER_FIGURE_4_TEXT, reproduction.PAPER_FIGURE_5_TEXT],
+    ids=["figure_4", "figure_5"],
 )
 def test_paper_quotes_are_verbatim(text):
-    # shared/ sits beside the repository, here and in CI.
-    paper = Path(__file__).resolve().parents[2] / "shared/paper/jiang2019-uav-recovering-system.txt"
-    if not paper.is_file():
-        pytest.skip("the paper's text is not on this machine")
-    words = " ".join(paper.read_text().split())
+    """Each quoted sentence is in the paper's passages shipped in tests/data/."""
+    passages = _paper_passages()
     for sentence in text.split("[...]"):
-        assert " ".join(sentence.split()) in words
+        assert " ".join(sentence.split()) in passages, sentence
+
+
+def test_shipped_passages_cite_the_paper():
+    header = " ".join(
+        line.lstrip("# ") for line in PAPER_QUOTES.read_text().splitlines() if line.startswith("#")
+    )
+    for name in ("Jiang", "Liu", "Yuan", "Wang", "Liang", "A New Concept of UAV Recovering System"):
+        assert name in header and name in reproduction.PAPER_CITATION
+    assert "section 4" in header and "2019" in header

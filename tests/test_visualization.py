@@ -10,6 +10,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from recovery_drake.model import frames
 from recovery_drake.report.summary import summarize
+from recovery_drake.scenario import LoadScenario
 from recovery_drake.systems.diagrams import (
     QUERY_OBJECT_OUTPUT,
     MakeRecoveryDiagram,
@@ -17,10 +18,13 @@ from recovery_drake.systems.diagrams import (
 )
 from recovery_drake.systems.simulation import run_scenario
 from recovery_drake.visualization.meshcat import (
+    CAMERA_ASPECT_RATIO,
     CAMERA_FIELD_OF_VIEW_DEG,
+    CAMERA_FILL_FRACTION,
     MakeMeshcat,
     PrepareMeshcatScene,
     camera_pose_in_world,
+    quadrotor_drawing_radius,
     scene_points_in_world,
     visualizer_publish_period,
 )
@@ -204,22 +208,66 @@ def test_visualizer_publishes_on_logger_samples(log_period, expected):
     assert period <= max(1.0 / 30.0, log_period) + 1e-12
 
 
-def test_camera_sees_the_whole_scene(paper_scenario):
-    """Every scene point projects inside a 1280 x 800 view."""
-    camera, target = camera_pose_in_world(paper_scenario)
+def _view_coordinates(points, camera, target, aspect_ratio):
+    """Where points appear: (x, y) with the view's edges at +-1, and their depth."""
     forward = (target - camera) / np.linalg.norm(target - camera)
     right = np.cross(forward, [0.0, 0.0, 1.0])
     right /= np.linalg.norm(right)
     up = np.cross(right, forward)
     half_height = np.tan(np.radians(CAMERA_FIELD_OF_VIEW_DEG) / 2)
-    half_width = half_height * 1280 / 800
+    v = np.asarray(points) - camera
+    depth = v @ forward
+    return v @ right / depth / (half_height * aspect_ratio), v @ up / depth / half_height, depth
+
+
+_TALLER_SCENARIO = """
+quadrotor_initial_state: {position_m: [-1.0, 1.5, 4.0]}
+rally_point_m: [0.2, -0.6, 0.7]
+arm_initial_positions_rad: [0.5, -0.3, 0.4]
+"""
+
+
+@pytest.mark.parametrize("aspect_ratio", [CAMERA_ASPECT_RATIO, 1.0, 2.0])
+@pytest.mark.parametrize("scenario_data", [None, _TALLER_SCENARIO], ids=["paper", "other"])
+def test_scene_fills_the_view_with_a_margin(scenario_data, aspect_ratio):
+    """The scene's points fill the binding dimension to the margin, centred."""
+    scenario = LoadScenario(scenario_name="paper", data=scenario_data)
+    camera, target = camera_pose_in_world(scenario, aspect_ratio=aspect_ratio)
+    points = scene_points_in_world(scenario)
+    x, y, depth = _view_coordinates(points, camera, target, aspect_ratio)
     assert camera[2] < 0.0  # below the carrier, looking at its underside
-    for point in scene_points_in_world(paper_scenario):
-        v = point - camera
-        depth = v @ forward
-        assert depth > 0
-        assert abs(v @ right / depth) < 0.9 * half_width
-        assert abs(v @ up / depth) < 0.9 * half_height
+    assert np.all(depth > 0.5)
+    edge = CAMERA_FILL_FRACTION + 1e-9
+    assert np.all(np.abs(x) <= edge) and np.all(np.abs(y) <= edge)
+    # One dimension is filled edge to edge (to the margin), the other centred.
+    extents = [(coordinate.min(), coordinate.max()) for coordinate in (x, y)]
+    assert max(high - low for low, high in extents) == pytest.approx(2 * CAMERA_FILL_FRACTION)
+    for low, high in extents:
+        assert abs(low + high) < 0.1
+    # The target is on the view's axis, among the scene's points.
+    assert np.linalg.norm(target - points.mean(axis=0)) < np.ptp(points, axis=0).max()
+
+
+def test_paper_scene_spans_most_of_the_view(paper_scenario):
+    """The paper's scene covers most of both dimensions of a 16:10 view."""
+    camera, target = camera_pose_in_world(paper_scenario)
+    x, y, _ = _view_coordinates(
+        scene_points_in_world(paper_scenario), camera, target, CAMERA_ASPECT_RATIO
+    )
+    assert np.ptp(x) / 2 > 0.6 and np.ptp(y) / 2 > 0.85
+
+
+def test_scene_points_hold_the_carrier_arm_and_quadrotor(paper_scenario):
+    points = scene_points_in_world(paper_scenario)
+    assert points.shape == (8 + 3 + 12, 3)
+    radius = quadrotor_drawing_radius(paper_scenario.quadrotor.arm_length_m)
+    # The rotor discs' rim: l = 0.4 m out, plus the disc's 0.11 m radius.
+    assert radius == pytest.approx(0.4 + 0.11, abs=0.01)
+    start = frames.p_WQ_from_p_NQ(paper_scenario.quadrotor_initial_state.position_m)
+    distances = np.linalg.norm(points - start, axis=1)
+    assert np.sum(np.isclose(distances, radius)) == 6
+    # The plate's corners: 2.4 m apart along its length.
+    assert np.ptp(points[:8], axis=0).max() == pytest.approx(CARRIER_PLATE_SIZE_M[0])
 
 
 @pytest.fixture(scope="module")

@@ -37,6 +37,7 @@ DEFAULT_WINDOW_SIZE = (1280, 800)
 _WAIT_FOR_SCENE_JS = """
 new Promise((resolve, reject) => {
   const minMeshes = %(min_meshes)d, seekTime = %(seek)s, timeoutMs = %(timeout_ms)d;
+  const showControls = %(show_controls)s;
   const start = performance.now();
   const meshes = () => {
     const drake = window.viewer && window.viewer.scene_tree.children["drake"];
@@ -50,6 +51,10 @@ new Promise((resolve, reject) => {
     const animated = seekTime === null || (viewer && viewer.animator.actions.length > 0);
     if (viewer && count >= minMeshes && animated) {
       if (seekTime !== null) { viewer.animator.pause(); viewer.animator.seek(seekTime); }
+      // meshcat's control panel (dat.GUI, "Open Controls"), unless asked for.
+      if (!showControls) {
+        document.querySelectorAll(".dg.main").forEach((panel) => { panel.style.display = "none"; });
+      }
       viewer.set_dirty();
       requestAnimationFrame(() => requestAnimationFrame(() => resolve(count)));
     } else if (performance.now() - start > timeoutMs) {
@@ -177,6 +182,7 @@ def screenshot_html(
     window_size: tuple = DEFAULT_WINDOW_SIZE,
     min_meshes: int = 1,
     animation_time_s: float = None,
+    show_controls: bool = False,
     timeout_s: float = 120.0,
 ) -> Path:
     """Opens a saved Meshcat page in headless Chromium and saves a PNG of it.
@@ -194,6 +200,8 @@ def screenshot_html(
         min_meshes: meshes the scene must hold first (0 for an empty scene).
         animation_time_s: show the recording at this time; None leaves it
             playing from wherever it is when the scene is ready.
+        show_controls: keep meshcat's control panel (its "Open Controls" bar
+            in the top right corner) in the picture.
         timeout_s: wall-clock limit for the whole screenshot.
 
     Returns:
@@ -247,6 +255,7 @@ def screenshot_html(
             script = _WAIT_FOR_SCENE_JS % {
                 "min_meshes": int(min_meshes),
                 "seek": "null" if animation_time_s is None else repr(float(animation_time_s)),
+                "show_controls": "true" if show_controls else "false",
                 "timeout_ms": wait_ms,
             }
             result = browser.call(

@@ -6,6 +6,7 @@ atomic ``os.replace``.  An error part-way leaves the output folder as it was.
 """
 
 import contextlib
+import dataclasses
 import json
 import os
 import re
@@ -24,6 +25,25 @@ ANIMATION_SUFFIX = ".html"
 
 class OutputError(RuntimeError):
     """The output folder or file cannot be written."""
+
+
+@dataclasses.dataclass(frozen=True)
+class WrittenRun:
+    """What write_run wrote.
+
+    Attributes:
+        summary: the summary dictionary (also in summary.json).
+        notes: one line each for an output that was left out and why (no
+            Graphviz, say); not errors: every other file was written.
+    """
+
+    summary: dict
+    notes: tuple[str, ...] = ()
+
+
+def missing_dot_note(stem: str = "diagram") -> str:
+    """The one-line note for a stem.svg that could not be drawn without dot."""
+    return f"Graphviz's dot is not installed; {stem}.svg not drawn ({stem}.dot written)"
 
 
 @contextlib.contextmanager
@@ -116,7 +136,9 @@ def graphviz_string(diagram, max_depth: int = 1) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_diagram_files(diagram, folder: Path, stem: str = "diagram", keep_dot=True) -> list:
+def write_diagram_files(
+    diagram, folder: Path, stem: str = "diagram", keep_dot: bool = True
+) -> list:
     """Writes stem.dot, and stem.svg where Graphviz's dot is on the PATH.
 
     Args:
@@ -126,7 +148,8 @@ def write_diagram_files(diagram, folder: Path, stem: str = "diagram", keep_dot=T
         keep_dot: False writes the SVG only (the .dot is then a temporary).
 
     Returns:
-        The paths written.
+        The paths written: without stem.svg when dot is not on the PATH (the
+        caller says so, with missing_dot_note).
     """
     dot_path = folder / f"{stem}.dot"
     dot_path.write_text(graphviz_string(diagram))
@@ -197,11 +220,12 @@ def write_animation_html(html: str, path: Path) -> Path:
     return path
 
 
-def write_run(result: RunResult, output_dir: Path) -> dict:
+def write_run(result: RunResult, output_dir: Path) -> WrittenRun:
     """Writes trajectory.csv, summary.json, both figures and the diagram.
 
     Returns:
-        The summary dictionary.
+        The summary dictionary and a note for each file left out (diagram.svg
+        without Graphviz's dot).
     """
     import matplotlib.pyplot as plt
 
@@ -218,5 +242,8 @@ def write_run(result: RunResult, output_dir: Path) -> dict:
             figure = make(result)
             figure.savefig(staging / name, dpi=120)
             plt.close(figure)
-        write_diagram_files(result.diagram.GetSubsystemByName("recovery_system"), staging)
-    return summary
+        diagram_files = write_diagram_files(
+            result.diagram.GetSubsystemByName("recovery_system"), staging
+        )
+    drawn = any(path.suffix == ".svg" for path in diagram_files)
+    return WrittenRun(summary, notes=() if drawn else (missing_dot_note(),))

@@ -22,7 +22,9 @@ PAPER_CITATION = (
     "J. Jiang, H. Liu, B. Yuan, X. Wang, B. Liang, A New Concept of UAV Recovering System, 2019"
 )
 
-# Section 4, as printed: each figure's caption and what the text says of it.
+# Section 4.1, as printed: each figure's caption and what the text says of it.
+# tests/test_reproduction.py holds these to the paper's words, shipped with
+# their citation in tests/data/paper_quotes.txt.
 PAPER_FIGURE_4_TEXT = (
     "Fig. 4. The positions vs. time of the system components. "
     "[...] The quadrotor enters the manipulator's scope at about 3rd second, and "

@@ -16,32 +16,43 @@ import math
 
 import numpy as np
 from pydrake.geometry import (
+    Box,
+    Cylinder,
     Meshcat,
     MeshcatParams,
     MeshcatVisualizer,
     MeshcatVisualizerParams,
     Role,
+    Sphere,
 )
 from pydrake.systems.framework import DiagramBuilder, OutputPort
 
 from recovery_drake.model import frames
-from recovery_drake.model.arm_kinematics import ARM_LINK_LENGTHS_M
+from recovery_drake.model.arm_kinematics import ArmKinematics
 from recovery_drake.scenario import Scenario
+from recovery_drake.visualization.quadrotor_geometry import quadrotor_shapes
+from recovery_drake.visualization.scene import CARRIER_PLATE_SIZE_M, X_A_carrier
 
 MESHCAT_HOST = "localhost"
 VISUALIZER_NAME = "meshcat_visualizer"
 # The longest frame period the animation should have (at least 30 frames/s).
 MAX_FRAME_PERIOD_S = 1.0 / 30.0
 # The view: a 45 deg vertical field of view (Meshcat's default is 75, which
-# leaves the scene small), looking from east and south of the scene, a little
-# above its centre but below the carrier, so the arm is seen hanging beneath
-# the carrier's underside and the quadrotor climbing towards it.
+# leaves the scene small) in a 16:10 window (a laptop's screen, and the
+# 1280 x 800 of tools/screenshot.py); the scene fills 90% of the binding
+# dimension, leaving a 5% margin on each side.
 CAMERA_FIELD_OF_VIEW_DEG = 45.0
-_CAMERA_DIRECTION_W = np.array([1.0, -0.75, 0.12])
-# The target lies this far from the arm's side of the scene towards the start.
-_TARGET_FRACTION_TOWARDS_START = 0.42
-_CAMERA_DISTANCE_PER_SPAN = 1.25
-_MIN_CAMERA_DISTANCE_M = 2.5
+CAMERA_ASPECT_RATIO = 1.6
+CAMERA_FILL_FRACTION = 0.9
+# The direction from the scene to the camera: from just south of west
+# (azimuth 190 deg from east, counter-clockwise), 4 deg above level.  The
+# carrier's long side (along north) then spans the view's width; the
+# quadrotor's start (north-east of the arm, 3 m below the carrier) lies beyond
+# the arm, so its climb runs from the lower left up to the arm; the arm's
+# links are seen a little from below and obliquely to the plane they fold in,
+# so the elbow shows and the links do not hide the rally point.
+CAMERA_AZIMUTH_DEG = 190.0
+CAMERA_ELEVATION_DEG = 4.0
 
 
 def MakeMeshcat(port: int = None) -> Meshcat:
@@ -60,38 +71,124 @@ def MakeMeshcat(port: int = None) -> Meshcat:
 
 
 def scene_points_in_world(scenario: Scenario) -> np.ndarray:
-    """The points the view must hold, in W: arm base, shoulder, rally point, start.
+    """The points the view must hold, in W.
+
+    The carrier plate's eight corners; the arm's base, shoulder and tip at its
+    initial joint angles; and, about the quadrotor's start and the rally point,
+    the six points one drawing radius (the rotor discs' rim) away along W's
+    axes.  The arm moves within the hull of these during a run; the quadrotor
+    leaves it only by its overshoot.
 
     Returns:
-        A (4, 3) array.
+        An (n, 3) array.
     """
     X_WA = frames.X_WA_from_mount(scenario.arm_mount.GetDeterministicValue())
-    return np.array(
+    half_size = 0.5 * np.asarray(CARRIER_PLATE_SIZE_M)
+    X_WCarrier = X_WA.multiply(X_A_carrier())
+    corners = [
+        X_WCarrier.multiply(half_size * np.array([sx, sy, sz]))
+        for sx in (-1, 1)
+        for sy in (-1, 1)
+        for sz in (-1, 1)
+    ]
+    kinematics = ArmKinematics()
+    arm = [
+        X_WA.translation(),
+        X_WA.multiply(kinematics.p_AS()),
+        X_WA.multiply(kinematics.forward(np.asarray(scenario.arm_initial_positions_rad))),
+    ]
+    radius = quadrotor_drawing_radius(scenario.quadrotor.arm_length_m)
+    offsets = radius * np.vstack([np.eye(3), -np.eye(3)])
+    quadrotor = [
+        frames.p_WQ_from_p_NQ(p_NQ) + offset
+        for p_NQ in (scenario.quadrotor_initial_state.position_m, scenario.rally_point_m)
+        for offset in offsets
+    ]
+    return np.array(corners + arm + quadrotor)
+
+
+def quadrotor_drawing_radius(arm_length_m: float) -> float:
+    """The radius of the ball about the quadrotor's centre that holds its drawing.
+
+    Each of quadrotor_shapes' shapes lies within its centre's distance plus
+    the shape's own bounding radius (for the rotor discs, their rim).
+    """
+    radius = 0.0
+    for _, X_BG, shape, _ in quadrotor_shapes(arm_length_m):
+        if isinstance(shape, Box):
+            extent = 0.5 * np.linalg.norm([shape.width(), shape.depth(), shape.height()])
+        elif isinstance(shape, Cylinder):
+            extent = np.hypot(shape.radius(), 0.5 * shape.length())
+        elif isinstance(shape, Sphere):
+            extent = shape.radius()
+        else:
+            raise TypeError(f"no bounding radius for a {type(shape).__name__}")
+        radius = max(radius, np.linalg.norm(X_BG.translation()) + extent)
+    return float(radius)
+
+
+def camera_axes_in_world() -> tuple:
+    """Returns (forward, right, up), the camera's unit axes in W.
+
+    Meshcat keeps the camera's up in the vertical plane of its view direction
+    (z_W up), so right = forward x z_W and up = right x forward.
+    """
+    azimuth, elevation = np.radians(CAMERA_AZIMUTH_DEG), np.radians(CAMERA_ELEVATION_DEG)
+    towards_camera = np.array(
         [
-            X_WA.translation(),
-            X_WA.multiply(frames.p_AS(ARM_LINK_LENGTHS_M[0])),
-            frames.p_WQ_from_p_NQ(scenario.rally_point_m),
-            frames.p_WQ_from_p_NQ(scenario.quadrotor_initial_state.position_m),
+            np.cos(elevation) * np.cos(azimuth),
+            np.cos(elevation) * np.sin(azimuth),
+            np.sin(elevation),
         ]
     )
+    forward = -towards_camera
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    return forward, right, np.cross(right, forward)
 
 
-def camera_pose_in_world(scenario: Scenario) -> tuple:
-    """Returns (p_WCamera, p_WTarget) that frame the scenario's scene.
+def camera_pose_in_world(scenario: Scenario, *, aspect_ratio: float = CAMERA_ASPECT_RATIO) -> tuple:
+    """Returns (p_WCamera, p_WTarget): the view that the scene fills.
 
-    The target sits between the arm's side of the scene (the mean of the arm
-    base, the shoulder and the rally point) and the quadrotor's start, nearer
-    the arm, where the quadrotor spends most of the run; the camera stands
-    back along _CAMERA_DIRECTION_W in proportion to the scene's span.
+    The camera looks along camera_axes_in_world's forward f, and stands as
+    close to the scene as it can while every scene_points_in_world point
+    stays within CAMERA_FILL_FRACTION of the view's half-width w and
+    half-height h (as tangents of the half-angles), centred between them.
+    A point p is inside those bounds, seen from c, when for each of the four
+    normals n = +-r - w f and n = +-u - h f, ``(p - c) . n <= 0``: half-spaces
+    linear in c, ``c . n >= beta = max over p of p . n``.  Writing
+    ``c = a r + b u + d f``, the right and left bounds (``beta_+`` for
+    ``+r - w f``, ``beta_-`` for ``-r - w f``) give
+    ``d <= -(beta_+ + beta_-) / (2 w)``, reached with
+    ``a = (beta_+ - beta_-) / 2`` (both bounds touched, equal margins), and the
+    upper and lower ones the same in b and h.  The camera takes the smaller d,
+    so the binding dimension is filled and the other one centred.  The target, on the view's axis at
+    the depth of the points' centroid, is where Meshcat's orbit turns.
+
+    Args:
+        scenario: where the arm, its carrier, the rally point and the
+            quadrotor's start are.
+        aspect_ratio: the window's width over its height.
+
+    Returns:
+        Two 3-vectors in W.
     """
-    base, shoulder, rally, start = scene_points_in_world(scenario)
-    arm_side = (base + shoulder + rally) / 3.0
-    target = arm_side + _TARGET_FRACTION_TOWARDS_START * (start - arm_side)
-    points = (base, shoulder, rally, start)
-    span = max(np.linalg.norm(a - b) for a in points for b in points)
-    distance = max(_CAMERA_DISTANCE_PER_SPAN * span, _MIN_CAMERA_DISTANCE_M)
-    direction = _CAMERA_DIRECTION_W / np.linalg.norm(_CAMERA_DIRECTION_W)
-    return target + distance * direction, target
+    forward, right, up = camera_axes_in_world()
+    points = scene_points_in_world(scenario)
+    half_height = CAMERA_FILL_FRACTION * np.tan(np.radians(CAMERA_FIELD_OF_VIEW_DEG) / 2)
+    half_width = aspect_ratio * half_height
+
+    def bounds(axis, half_extent):
+        beta_positive = np.max(points @ (axis - half_extent * forward))
+        beta_negative = np.max(points @ (-axis - half_extent * forward))
+        offset = 0.5 * (beta_positive - beta_negative)
+        return offset, -(beta_positive + beta_negative) / (2 * half_extent)
+
+    a, d_horizontal = bounds(right, half_width)
+    b, d_vertical = bounds(up, half_height)
+    camera = a * right + b * up + min(d_horizontal, d_vertical) * forward
+    depth = (points.mean(axis=0) - camera) @ forward
+    return camera, camera + depth * forward
 
 
 def PrepareMeshcatScene(meshcat: Meshcat, scenario: Scenario) -> None:
