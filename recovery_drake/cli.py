@@ -18,7 +18,7 @@ import sys
 import time
 from pathlib import Path
 
-from recovery_drake import __version__
+import recovery_drake
 
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
@@ -56,7 +56,9 @@ def _build_parser() -> argparse.ArgumentParser:
             "(Jiang et al. 2019) with Drake."
         ),
     )
-    parser.add_argument("--version", action="version", version=f"recovery-drake {__version__}")
+    parser.add_argument(
+        "--version", action="version", version=f"recovery-drake {recovery_drake.__version__}"
+    )
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     simulate = commands.add_parser(
         "simulate",
