@@ -13,7 +13,6 @@ it, so a notebook edited without re-rendering fails here, and says to run the
 make target.
 """
 
-import json
 import re
 import shutil
 import sys
@@ -32,6 +31,7 @@ from tools.render_notebooks import (
     page_path,
     stale_pages,
     write_atomically,
+    write_kernelspec,
 )
 
 NOTEBOOK_DIRECTORY = Path(__file__).resolve().parent.parent / "notebooks"
@@ -50,18 +50,7 @@ _PROBE = (
 def kernel_name(tmp_path_factory, monkeypatch_module):
     """A kernelspec that starts ipykernel with this interpreter."""
     root = tmp_path_factory.mktemp("jupyter")
-    spec = root / "kernels" / KERNEL_NAME
-    spec.mkdir(parents=True)
-    (spec / "kernel.json").write_text(
-        json.dumps(
-            {
-                "argv": [sys.executable, "-m", "ipykernel_launcher", "-f", "{connection_file}"],
-                "display_name": "recovery_drake (test)",
-                "language": "python",
-                "env": {"RECOVERY_DRAKE_NOTEBOOK_TEST": "1", "MPLBACKEND": "Agg"},
-            }
-        )
-    )
+    write_kernelspec(root, KERNEL_NAME, short_runs=True)
     monkeypatch_module.setenv("JUPYTER_PATH", str(root))
     monkeypatch_module.setenv("RECOVERY_DRAKE_NOTEBOOK_TEST", "1")
     return KERNEL_NAME

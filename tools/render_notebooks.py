@@ -107,18 +107,25 @@ def stale_pages(notebooks: list, output_directory: Path = PAGE_DIRECTORY) -> lis
     return stale
 
 
-def _write_kernelspec(root: Path) -> None:
-    """A kernelspec under root that starts ipykernel with this interpreter."""
-    spec = root / "kernels" / KERNEL_NAME
+def write_kernelspec(root: Path, kernel_name: str = KERNEL_NAME, *, short_runs: bool = False):
+    """A kernelspec under root that starts ipykernel with this interpreter.
+
+    Args:
+        root: a folder to put on JUPYTER_PATH.
+        kernel_name: the kernel's name.
+        short_runs: sets RECOVERY_DRAKE_NOTEBOOK_TEST=1 (the test suite's short
+            runs) instead of 0 (the full runs of the pages).
+    """
+    spec = root / "kernels" / kernel_name
     spec.mkdir(parents=True)
     (spec / "kernel.json").write_text(
         json.dumps(
             {
                 "argv": [sys.executable, "-m", "ipykernel_launcher", "-f", "{connection_file}"],
-                "display_name": "recovery_drake (pages)",
+                "display_name": f"recovery_drake ({kernel_name})",
                 "language": "python",
-                # The full runs, not the test suite's short ones; no window.
-                "env": {"RECOVERY_DRAKE_NOTEBOOK_TEST": "0", "MPLBACKEND": "Agg"},
+                # No window for matplotlib.
+                "env": {"RECOVERY_DRAKE_NOTEBOOK_TEST": str(int(short_runs)), "MPLBACKEND": "Agg"},
             }
         )
     )
@@ -196,7 +203,7 @@ def render_notebook(path: Path, output_directory: Path = PAGE_DIRECTORY) -> Path
     digest = notebook_digest(path)
     saved = os.environ.get("JUPYTER_PATH")
     with tempfile.TemporaryDirectory(prefix="notebook-kernel-") as root:
-        _write_kernelspec(Path(root))
+        write_kernelspec(Path(root))
         os.environ["JUPYTER_PATH"] = root
         try:
             executed = execute_notebook(path)
