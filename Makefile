@@ -16,10 +16,8 @@ $(BASE_STAMP): $(DEPS) | $(VENV)/bin/python
 	$(PY) -m pip install --quiet -c constraints.txt -e .
 	touch $@
 
-# setuptools>=77 in the venv: tests/test_packaging.py builds the wheel offline
-# (--no-build-isolation) with the SPDX license of pyproject.toml.
 $(TEST_STAMP): $(BASE_STAMP) $(DEPS)
-	$(PY) -m pip install --quiet -c constraints.txt -e '.[test]' 'setuptools>=77'
+	$(PY) -m pip install --quiet -c constraints.txt -e '.[test]'
 	touch $@
 
 ## demo: simulate the paper scenario into results/paper/, with its 3-D animation

@@ -5,6 +5,7 @@ folder first on sys.path), so it lives outside the runtime package.
 """
 
 import argparse
+import sys
 from pathlib import Path
 
 from recovery_drake.report.files import write_diagram_files
@@ -33,5 +34,10 @@ def run_diagram_script(
     args.output.mkdir(parents=True, exist_ok=True)
     diagram = make_diagram()
     print(simulate(diagram))
-    for path in write_diagram_files(diagram, args.output, stem=name, keep_dot=False):
+    written = write_diagram_files(diagram, args.output, stem=name, keep_dot=False)
+    if not written:  # drawing the SVG is this script's whole job
+        message = f"Graphviz's dot is not installed; {name}.svg not drawn"
+        sys.stderr.write(f"{Path(sys.argv[0]).name}: error: {message}\n")
+        raise SystemExit(2)
+    for path in written:
         print(f"wrote {path}")

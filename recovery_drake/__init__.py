@@ -38,6 +38,7 @@ from recovery_drake.systems.simulation import (  # noqa: E402
     MakeSimulator,
     RunResult,
     SimulationDiverged,
+    advance,
     run_scenario,
 )
 
@@ -54,6 +55,7 @@ __all__ = [
     "SetInitialConditions",
     "SimulationDiverged",
     "__version__",
+    "advance",
     "run_scenario",
     "scenario_to_yaml",
     "validate_scenario",

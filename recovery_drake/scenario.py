@@ -114,7 +114,7 @@ class Scenario:
     # "as_printed" (Appendix 1 and eqs 14-15 as printed) or "rigid_body"
     # (physical horizontal signs; see quadrotor_dynamics).
     horizontal_model: str = "as_printed"
-    # X_NA, the arm base pose in the carrier's NED frame (frames.py).
+    # X_NA, the arm base pose in the carrier's NED frame (model/frames.py).
     arm_mount: Transform = field(default_factory=Transform)
     arm_initial_positions_rad: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     arm_initial_velocities_rad_per_s: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
@@ -136,7 +136,16 @@ class Scenario:
     def __reduce__(self):
         # Drake's Transform and SimulatorConfig do not pickle; the YAML form
         # holds every field exactly (floats are written round-trip).
-        return (_scenario_from_yaml, (yaml_dump_typed(self),))
+        return (_scenario_from_yaml, (scenario_to_yaml(self),))
+
+    def __eq__(self, other):
+        # Drake's Transform and SimulatorConfig compare by identity: compare
+        # the YAML forms, which hold every field.
+        if not isinstance(other, Scenario):
+            return NotImplemented
+        return not scenario_differences(self, other)
+
+    __hash__ = None  # mutable
 
 
 def _scenario_from_yaml(text: str) -> Scenario:
@@ -144,8 +153,16 @@ def _scenario_from_yaml(text: str) -> Scenario:
 
 
 def scenario_to_yaml(scenario: Scenario) -> str:
-    """The scenario as YAML text that LoadScenario(data=...) reads back."""
-    return yaml_dump_typed(scenario)
+    """The scenario as YAML text that LoadScenario(data=...) reads back.
+
+    Raises:
+        ScenarioError: a field holds a value of the wrong type (validate first).
+    """
+    try:
+        return yaml_dump_typed(scenario)
+    except Exception as error:  # Drake's dumper: TypeError, ValueError, AttributeError.
+        validate_scenario(scenario)  # names the field where it can
+        raise ScenarioError(f"scenario: cannot be written as YAML: {error}") from None
 
 
 PAPER_SCENARIO = "paper"
@@ -219,6 +236,8 @@ def paper_scenario_path() -> Path:
 
 
 def _read_text(path: Path) -> str:
+    if path.is_dir():
+        raise ScenarioError(f"{path}: is a folder, not a scenario file")
     if not path.is_file():
         raise ScenarioError(f"{path}: scenario file not found")
     try:
@@ -261,28 +280,80 @@ def LoadScenario(
             holds a value that fails validate_scenario; the message names the
             source and the field.
     """
+    if defaults is not None:
+        validate_scenario(defaults, where="defaults")
     scenario = copy.deepcopy(defaults) if defaults is not None else Scenario()
-    where = "scenario"
+    layers = [("defaults" if defaults is not None else "scenario", scenario)]
     if scenario_name is not None:
         path = shipped_scenario_path(scenario_name)
-        where = str(path)
-        scenario = _load_layer(_read_text(path), where, scenario)
+        layers.append((str(path), _load_layer(_read_text(path), str(path), layers[-1][1])))
     if filename is not None:
+        if not isinstance(filename, (str, Path)):
+            raise ScenarioError(f"filename must be a path, got {type(filename).__name__}")
         path = Path(filename)
-        where = str(path)
-        scenario = _load_layer(_read_text(path), where, scenario)
+        layers.append((str(path), _load_layer(_read_text(path), str(path), layers[-1][1])))
     if data is not None:
-        where = "scenario data"
-        scenario = _load_layer(data, where, scenario)
-    validate_scenario(scenario, where=where)
+        if not isinstance(data, str):
+            raise ScenarioError(f"data must be YAML text (a str), got {type(data).__name__}")
+        layers.append(("scenario data", _load_layer(data, "scenario data", layers[-1][1])))
+    where, scenario = layers[-1]
+    try:
+        validate_scenario(scenario, where=where)
+    except ScenarioError as error:
+        # Name the first layer that brought the bad value, not the last one read.
+        message = str(error).removeprefix(f"{where}: ")
+        for source, partial in layers:
+            try:
+                validate_scenario(partial, where=source)
+            except ScenarioError as earlier:
+                if str(earlier).removeprefix(f"{source}: ") == message:
+                    raise earlier from None
+        raise
     return scenario
+
+
+def _pose_matrix(transform: Transform):
+    """The 4 x 4 pose of a fixed Transform, or None (random, or NaN angles)."""
+    if not transform.IsDeterministic():
+        return None
+    try:
+        return transform.GetDeterministicValue().GetAsMatrix4()
+    except RuntimeError:  # a NaN angle: left to validation
+        return None
+
+
+def scenario_differences(a: Scenario, b: Scenario, *, ignore=()) -> list:
+    """The top-level fields in which two scenarios differ (by their YAML forms)."""
+    differences = []
+    for entry in dataclasses.fields(Scenario):
+        if entry.name in ignore:
+            continue
+        left, right = getattr(a, entry.name), getattr(b, entry.name)
+        if isinstance(left, Transform) and isinstance(right, Transform):
+            # One pose spelt two ways (Rpy, AngleAxis, a matrix) is one pose.
+            poses = _pose_matrix(left), _pose_matrix(right)
+            if poses[0] is not None and poses[1] is not None:
+                if not np.array_equal(*poses):
+                    differences.append(entry.name)
+                continue
+        if isinstance(left, (Transform, SimulatorConfig)) or dataclasses.is_dataclass(left):
+            left, right = yaml_dump_typed(left), yaml_dump_typed(right)
+        if left != right:
+            differences.append(entry.name)
+    return differences
 
 
 def scenario_from_argument(source: str) -> Scenario:
     """A command line's ``--scenario``: a shipped name (``paper``) or a YAML path."""
     if source in shipped_scenario_names():
         return LoadScenario(scenario_name=source)
-    return LoadScenario(filename=source)
+    path = Path(source)
+    if not source or not (path.exists() or path.suffix):
+        raise ScenarioError(
+            f"--scenario {source!r} is neither a shipped scenario "
+            f"({', '.join(shipped_scenario_names())}) nor a scenario file"
+        )
+    return LoadScenario(filename=path)
 
 
 class _TagTolerantLoader(yaml.SafeLoader):
@@ -348,7 +419,8 @@ def _check_node(value, schema, dotted: str, where: str, *, from_yaml: bool = Tru
         else:
             if not isinstance(value, schema):
                 raise ScenarioError(
-                    f"{where}: {dotted} must be a {schema.__name__}, got {type(value).__name__}"
+                    f"{where}: {dotted} must be of type {schema.__name__}, "
+                    f"got {type(value).__name__}"
                 )
             items = [(key, getattr(value, key)) for key in hints]
         for key, item in items:
@@ -375,6 +447,8 @@ def _check_yaml_types(text: str, where: str) -> None:
         raise ScenarioError(f"{where}: a scenario must be a mapping of keys, got {document!r}")
     hints = typing.get_type_hints(Scenario)
     for key, value in document.items():
+        if not isinstance(key, str):
+            raise ScenarioError(f"{where}: keys must be field names, got {key!r}")
         if key in hints:
             _check_node(value, hints[key], str(key), where)
 
@@ -386,15 +460,38 @@ def _get(scenario: Scenario, dotted: str):
     return value
 
 
+# The numeric fields of Drake's SimulatorConfig (the rest are bools and a string).
+_SIMULATOR_CONFIG_NUMBERS = ("max_step_size", "accuracy", "start_time", "target_realtime_rate")
+
+
+# Drake's schemes that do not apply to this diagram: "cenic" needs a discrete
+# MultibodyPlant named "plant" with contact.
+_INAPPLICABLE_SCHEMES = ("cenic",)
+
+
+def accepted_integration_schemes() -> tuple:
+    """The SimulatorConfig.integration_scheme values a scenario accepts."""
+    return tuple(s for s in GetIntegrationSchemes() if s not in _INAPPLICABLE_SCHEMES)
+
+
 def _all_numbers(value, prefix: str):
-    """Yields (dotted name, number) for every number inside a dataclass."""
+    """Yields (dotted name, number) for every number inside a dataclass.
+
+    Lists, tuples and numpy arrays are walked, numpy scalars count as numbers,
+    and so do the numbers of SimulatorConfig and of arm_mount's translation.
+    """
     if dataclasses.is_dataclass(value):
         for f in dataclasses.fields(value):
             yield from _all_numbers(getattr(value, f.name), f"{prefix}{f.name}.")
-    elif isinstance(value, (list, tuple)):
+    elif isinstance(value, SimulatorConfig):
+        for name in _SIMULATOR_CONFIG_NUMBERS:
+            yield from _all_numbers(getattr(value, name), f"{prefix}{name}.")
+    elif isinstance(value, Transform):
+        yield from _all_numbers(np.asarray(value.translation), f"{prefix}translation.")
+    elif isinstance(value, (list, tuple, np.ndarray)):
         for i, item in enumerate(value):
             yield from _all_numbers(item, f"{prefix[:-1]}[{i}].")
-    elif isinstance(value, (int, float)) and not isinstance(value, bool):
+    elif _is_python_number(value):
         yield prefix[:-1], float(value)
 
 
@@ -413,14 +510,34 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
             raise ScenarioError(f"{where}: {name} must be a finite number, got {number}")
         if abs(number) > MAX_MAGNITUDE:
             raise ScenarioError(
-                f"{where}: {name} = {number:g} is beyond the +-{MAX_MAGNITUDE:g} this model "
+                f"{where}: {name} = {number!r} is beyond the +-{MAX_MAGNITUDE:g} this model "
                 "is meant for"
             )
     if not scenario.arm_mount.IsDeterministic():
         raise ScenarioError(f"{where}: arm_mount must be a fixed pose, not a random one")
-    X_NA = scenario.arm_mount.GetDeterministicValue()
+    try:
+        X_NA = scenario.arm_mount.GetDeterministicValue()
+    except RuntimeError:  # Drake refuses a NaN angle or axis.
+        raise ScenarioError(f"{where}: arm_mount must hold finite numbers") from None
     if not np.all(np.isfinite(X_NA.GetAsMatrix4())):
         raise ScenarioError(f"{where}: arm_mount must hold finite numbers")
+    R_NA = X_NA.rotation().matrix()
+    if not np.allclose(R_NA.T @ R_NA, np.eye(3), atol=1e-9) or np.linalg.det(R_NA) < 0:
+        raise ScenarioError(
+            f"{where}: arm_mount.rotation is not a rotation (an AngleAxis needs a non-zero axis)"
+        )
+    config = scenario.simulator_config
+    if config.start_time != 0.0:
+        raise ScenarioError(
+            f"{where}: simulator_config.start_time must be 0 (a run starts at t = 0), "
+            f"got {config.start_time:g}"
+        )
+    rate = config.target_realtime_rate
+    if rate < 0 or 0 < rate < MIN_POSITIVE:
+        raise ScenarioError(
+            f"{where}: simulator_config.target_realtime_rate must be 0 (as fast as possible) "
+            f"or at least {MIN_POSITIVE:g}, got {rate:g}"
+        )
     for name in _VECTOR3_FIELDS:
         if len(_get(scenario, name)) != 3:
             raise ScenarioError(f"{where}: {name} must have 3 numbers")
@@ -442,10 +559,10 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
                 f"feedback), got {list(_get(scenario, name))}"
             )
     scheme = scenario.simulator_config.integration_scheme
-    if scheme not in GetIntegrationSchemes():
+    if scheme not in accepted_integration_schemes():
         raise ScenarioError(
             f"{where}: simulator_config.integration_scheme must be one of "
-            f"{GetIntegrationSchemes()}, got {scheme!r}"
+            f"{list(accepted_integration_schemes())}, got {scheme!r}"
         )
     if scenario.quadrotor.Jr_kg_m2 < 0:
         raise ScenarioError(f"{where}: quadrotor.Jr_kg_m2 must be non-negative")

@@ -4,6 +4,7 @@ import dataclasses
 import pickle
 from concurrent.futures import ProcessPoolExecutor
 
+import numpy as np
 import pytest
 from pydrake.common.schema import Transform
 
@@ -68,7 +69,7 @@ def test_inline_data_errors_name_the_field():
         (lambda s: setattr(s.quadrotor, "mass_kg", 0.0), "quadrotor.mass_kg must be positive"),
         (lambda s: setattr(s, "rally_point_m", [0.5, 0.5]), "rally_point_m must have 3 numbers"),
         (lambda s: setattr(s, "elbow_branch", "up"), "elbow_branch must be one of"),
-        (lambda s: setattr(s, "quadrotor", None), "quadrotor must be a QuadrotorParameters"),
+        (lambda s: setattr(s, "quadrotor", None), "quadrotor must be of type QuadrotorParameters"),
         (lambda s: setattr(s, "rally_point_m", [9.0, 0.0, 0.5]), "out of the arm's reach"),
     ],
 )
@@ -107,3 +108,77 @@ def test_scenarios_run_in_a_process_pool_as_in_process():
     local = [_final_position(s) for s in scenarios]
     assert remote == local  # bit for bit
     assert remote[0] != remote[1]
+
+
+# Found by a hostile review: each edit must give one ScenarioError naming the field.
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (lambda s: setattr(s, "rally_point_m", np.array([0.5, 0.5, np.nan])), "finite"),
+        (lambda s: setattr(s, "wind_force_N", np.array([np.inf, 0, 0])), "wind_force_N"),
+        (lambda s: setattr(s, "rally_point_m", [np.float32("nan"), 0.5, 0.5]), "finite"),
+        (lambda s: setattr(s, "duration_s", np.float32(1e30)), "beyond"),
+        (lambda s: setattr(s.quadrotor, "mass_kg", np.int64(10**12)), "beyond"),
+        (lambda s: setattr(s.simulator_config, "start_time", 5.0), "start_time must be 0"),
+        (lambda s: setattr(s.simulator_config, "start_time", -3.0), "start_time must be 0"),
+        (lambda s: setattr(s.simulator_config, "max_step_size", np.inf), "max_step_size"),
+        (lambda s: setattr(s.simulator_config, "accuracy", 1e300), "accuracy"),
+        (lambda s: setattr(s.simulator_config, "target_realtime_rate", 1e-12), "realtime"),
+        (lambda s: setattr(s.simulator_config, "target_realtime_rate", -1.0), "realtime"),
+        (lambda s: setattr(s.simulator_config, "integration_scheme", "cenic"), "scheme"),
+    ],
+)
+def test_numbers_anywhere_in_a_scenario_are_bounded(edit, message):
+    scenario = LoadScenario(scenario_name="paper", data="duration_s: 0.05")
+    edit(scenario)
+    with pytest.raises(ScenarioError, match=message):
+        run_scenario(scenario)
+
+
+@pytest.mark.parametrize(
+    "mount, message",
+    [
+        ("{rotation: !AngleAxis {angle_deg: 10, axis: [0, 0, 0]}}", "not a rotation"),
+        ("{rotation: !Rpy {deg: [.inf, 0, 0]}}", "finite"),
+        ("{rotation: !AngleAxis {angle_deg: .nan, axis: [0, 0, 1]}}", "finite"),
+        ("{translation: [1.0e300, 0, 0]}", "arm_mount.translation"),
+    ],
+)
+def test_a_bad_arm_mount_is_named(mount, message):
+    with pytest.raises(ScenarioError, match=message):
+        LoadScenario(data=f"arm_mount: {mount}")
+
+
+def test_the_error_names_the_layer_that_brought_the_bad_value(tmp_path):
+    path = tmp_path / "heavy.yaml"
+    path.write_text("quadrotor: {mass_kg: -1.0}\n")
+    with pytest.raises(ScenarioError, match=f"^{path}: quadrotor.mass_kg must be positive"):
+        LoadScenario(scenario_name="paper", filename=path, data="duration_s: 1.0")
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"data": 5}, "data must be YAML text"),
+        ({"filename": 5}, "filename must be a path"),
+        ({"filename": "."}, "is a folder"),
+    ],
+)
+def test_load_scenario_arguments_of_the_wrong_kind(kwargs, message):
+    with pytest.raises(ScenarioError, match=message):
+        LoadScenario(**kwargs)
+
+
+def test_invalid_defaults_are_named():
+    defaults = Scenario()
+    defaults.duration_s = "abc"
+    with pytest.raises(ScenarioError, match="defaults: duration_s must be a number"):
+        LoadScenario(defaults=defaults, data="log_period_s: 0.02")
+    with pytest.raises(ScenarioError, match="duration_s must be a number"):
+        pickle.dumps(defaults)
+
+
+def test_scenarios_compare_by_value():
+    assert Scenario() == Scenario()
+    assert LoadScenario(scenario_name="paper") == Scenario()
+    assert LoadScenario(data="duration_s: 3.0") != Scenario()

@@ -5,17 +5,21 @@ import math
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
 
 from recovery_drake import (
     LoadScenario,
+    MakeQuadrotorControlDiagram,
     MakeRecoveryDiagram,
     MakeSimulator,
+    ScenarioError,
     SimulationDiverged,
+    advance,
     run_scenario,
 )
 from recovery_drake.model.state import EventState, QuadrotorState
 from recovery_drake.report.summary import summarize
-from recovery_drake.systems.simulation import advance, event_times
+from recovery_drake.systems.simulation import event_times
 
 
 def test_a_plain_simulator_needs_the_accuracy_that_make_simulator_sets():
@@ -113,3 +117,29 @@ def test_the_controller_gains_live_in_the_context(paper_scenario):
     default, stiff, again = x_after(1.0), x_after(3.0), x_after(1.0)
     assert abs(stiff.x - default.x) > 0.01
     assert np.array_equal(np.asarray(default), np.asarray(again))
+
+
+def test_make_simulator_refuses_a_scenario_other_than_the_diagrams(paper_scenario):
+    diagram = MakeRecoveryDiagram(paper_scenario)
+    other = LoadScenario(scenario_name="paper", data="rally_point_m: [0.6, 0.5, 0.5]")
+    with pytest.raises(ScenarioError, match="differs .* in rally_point_m"):
+        MakeSimulator(diagram, other)
+    # What MakeSimulator applies itself may differ.
+    shorter = LoadScenario(scenario_name="paper", data="duration_s: 2.0")
+    MakeSimulator(diagram, shorter)
+
+
+def test_make_simulator_finds_the_recovery_diagram_under_any_name(paper_scenario):
+    builder = DiagramBuilder()
+    builder.AddNamedSystem("my_recovery", MakeRecoveryDiagram(paper_scenario))
+    outer = builder.Build()
+    simulator = MakeSimulator(outer, paper_scenario)
+    advance(simulator, 0.1)
+    with pytest.raises(ValueError, match="holds 0 recovery diagrams"):
+        MakeSimulator(MakeQuadrotorControlDiagram(paper_scenario), paper_scenario)
+
+
+@pytest.mark.parametrize("duration", [1e300, float("inf"), float("nan"), 1e7])
+def test_an_unbounded_duration_is_refused(paper_scenario, duration):
+    with pytest.raises(ScenarioError, match="finite number of seconds up to"):
+        run_scenario(paper_scenario, duration_s=duration)

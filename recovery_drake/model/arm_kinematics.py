@@ -2,7 +2,7 @@
 
 All functions are generic in the scalar type (float, AutoDiffXd, Expression),
 so the IK planner that calls them converts like any templated system.  Points
-are in the arm base frame A unless named otherwise (frames.py).
+are in the arm base frame A unless named otherwise (model/frames.py).
 
 Forward kinematics composes eqs (1)-(4) with the link lengths:
 ``p_AT = [c1 r, s1 r, l1 + h]`` with ``r = l2 c2 + l3 c23`` and

@@ -1,5 +1,5 @@
 # The simulation of Jiang et al. 2019, section 4.1.  Positions and velocities
-# are in the carrier's NED frame N (recovery_drake/frames.py).
+# are in the carrier's NED frame N (recovery_drake/model/frames.py).
 duration_s: 15.0
 quadrotor:
   mass_kg: 1.64

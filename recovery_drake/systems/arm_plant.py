@@ -60,7 +60,7 @@ def AddRecoveryArm(plant: MultibodyPlant, X_WA: RigidTransform):
 def MakeArmPlant(X_NA: RigidTransform = None) -> MultibodyPlant:
     """A finalized continuous-time plant holding only the arm, mounted at X_NA.
 
-    Gravity is Drake's default, ``(0, 0, -9.81)`` in W (frames.py).
+    Gravity is Drake's default, ``(0, 0, -9.81)`` in W (model/frames.py).
     """
     plant = MultibodyPlant(time_step=0.0)
     plant.set_name("arm_plant")

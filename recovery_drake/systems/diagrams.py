@@ -7,6 +7,8 @@ share one builder function per part, so each part, eq (11)'s wiring included
 constant here; other modules look subsystems up by these constants.
 """
 
+import copy
+
 import numpy as np
 from pydrake.geometry import CollisionFilterDeclaration, SceneGraph
 from pydrake.multibody.plant import MultibodyPlant
@@ -29,6 +31,9 @@ from recovery_drake.visualization.quadrotor_geometry import QuadrotorGeometry
 from recovery_drake.visualization.scene import AddCaptureSphere, RegisterSceneGeometry
 
 DIAGRAM_NAME = "recovery_system"
+# A recovery diagram carries the YAML of the scenario it was built from under
+# this attribute, so MakeSimulator can refuse a different one.
+BUILT_FROM_ATTRIBUTE = "recovery_drake_scenario"
 # Subsystem names, one definition each.
 QUADROTOR = "quadrotor"
 CASCADE_CONTROLLER = "cascade_controller"
@@ -276,6 +281,7 @@ def MakeRecoveryDiagram(
         builder.ExportOutput(port, name)
     diagram = builder.Build()
     diagram.set_name(DIAGRAM_NAME)
+    setattr(diagram, BUILT_FROM_ATTRIBUTE, copy.deepcopy(scenario))
     return diagram
 
 

@@ -25,9 +25,16 @@ from recovery_drake.model.state import (
     TipPosition,
     size,
 )
-from recovery_drake.scenario import Scenario, ScenarioError, validate_scenario
+from recovery_drake.scenario import (
+    MAX_MAGNITUDE,
+    Scenario,
+    ScenarioError,
+    scenario_differences,
+    validate_scenario,
+)
 from recovery_drake.systems.diagrams import (
     ARM_PLANT,
+    BUILT_FROM_ATTRIBUTE,
     DIAGRAM_NAME,
     QUADROTOR,
     QUERY_OBJECT_OUTPUT,
@@ -240,27 +247,41 @@ def MakeSimulator(
     Applies ``scenario.simulator_config`` (integrator, accuracy, step), sets the
     context's accuracy to it (witness functions need it unless the step is
     fixed), sets the scenario's initial conditions, and installs a
-    DivergenceMonitor (``simulator.get_monitor()``; its reason is raised as
-    SimulationDiverged by ``advance``).
+    DivergenceMonitor.  A plain ``simulator.AdvanceTo`` then stops a diverging
+    run with Drake's RuntimeError; ``advance(simulator, t)`` raises it as one
+    SimulationDiverged line instead.
 
     Args:
-        diagram: MakeRecoveryDiagram(scenario), or a diagram that holds it as a
-            subsystem named ``recovery_system``.
-        scenario: the scenario the diagram was built from.
-        recovery_diagram: the recovery diagram inside ``diagram`` (found by
-            name when None).
+        diagram: MakeRecoveryDiagram(scenario), or a diagram that holds one
+            recovery diagram among its direct subsystems (any name).
+        scenario: the scenario the diagram was built from; only its initial
+            state, simulator_config, duration, log period and settle tolerance
+            may differ from that one.
+        recovery_diagram: the recovery diagram inside ``diagram`` (found when
+            None).
         context: a context of ``diagram`` to simulate (default: a new one).
 
     Returns:
         The Simulator, not yet initialized.
+
+    Raises:
+        ScenarioError: the scenario is invalid, or differs from the one the
+            diagram was built from in a field the diagram holds.
+        ValueError: ``diagram`` holds no recovery diagram, or several.
     """
     validate_scenario(scenario)
+    if not isinstance(diagram, Diagram):
+        raise ValueError(f"diagram must be a Drake Diagram, got {type(diagram).__name__}")
     if recovery_diagram is None:
-        recovery_diagram = (
-            diagram
-            if diagram.HasSubsystemNamed(QUADROTOR)
-            else diagram.GetSubsystemByName(DIAGRAM_NAME)
-        )
+        recovery_diagram = _find_recovery_diagram(diagram)
+    built_from = getattr(recovery_diagram, BUILT_FROM_ATTRIBUTE, None)
+    if built_from is not None:
+        differences = scenario_differences(built_from, scenario, ignore=_SIMULATION_FIELDS)
+        if differences:
+            raise ScenarioError(
+                "the scenario differs from the one the diagram was built from in "
+                f"{', '.join(differences)}: build the diagram from this scenario"
+            )
     simulator = Simulator(diagram, context) if context is not None else Simulator(diagram)
     ApplySimulatorConfig(scenario.simulator_config, simulator)
     root_context = simulator.get_mutable_context()
@@ -270,6 +291,63 @@ def MakeSimulator(
     )
     simulator.set_monitor(DivergenceMonitor(diagram, recovery_diagram, scenario))
     return simulator
+
+
+# Scenario fields that MakeSimulator applies itself (the rest live in the diagram).
+_SIMULATION_FIELDS = (
+    "quadrotor_initial_state",
+    "arm_initial_positions_rad",
+    "arm_initial_velocities_rad_per_s",
+    "simulator_config",
+    "duration_s",
+    "log_period_s",
+    "settle_tolerance_m",
+)
+
+
+def _is_recovery_diagram(system) -> bool:
+    return (
+        isinstance(system, Diagram)
+        and system.HasSubsystemNamed(QUADROTOR)
+        and system.HasSubsystemNamed(ARM_PLANT)
+    )
+
+
+def _find_recovery_diagram(diagram: Diagram) -> Diagram:
+    """The recovery diagram: ``diagram`` itself, or its one direct subsystem that is one."""
+    if _is_recovery_diagram(diagram):
+        return diagram
+    found = [system for system in diagram.GetSystems() if _is_recovery_diagram(system)]
+    if len(found) != 1:
+        raise ValueError(
+            f"diagram {diagram.get_name()!r} holds {len(found)} recovery diagrams "
+            "(MakeRecoveryDiagram) among its subsystems; pass recovery_diagram="
+        )
+    return found[0]
+
+
+def check_duration(duration_s, scenario: Scenario) -> float:
+    """A run's duration as a float, between one log period and MAX_MAGNITUDE s.
+
+    Raises:
+        ScenarioError: naming the duration and the bound.
+    """
+    try:
+        duration = float(duration_s)
+    except (TypeError, ValueError):
+        message = f"the duration must be a number of seconds, got {duration_s!r}"
+        raise ScenarioError(message) from None
+    if not math.isfinite(duration) or duration > MAX_MAGNITUDE:
+        raise ScenarioError(
+            f"the duration must be a finite number of seconds up to {MAX_MAGNITUDE:g}, "
+            f"got {duration_s!r}"
+        )
+    if not duration >= scenario.log_period_s:
+        raise ScenarioError(
+            f"the duration {duration:g} s is shorter than log_period_s = "
+            f"{scenario.log_period_s:g} s"
+        )
+    return duration
 
 
 # How Drake's Simulator quotes a monitor's EventStatus message.
@@ -336,12 +414,7 @@ def run_scenario(
         SimulationDiverged: naming the time and the quantity.
     """
     validate_scenario(scenario)
-    duration = scenario.duration_s if duration_s is None else float(duration_s)
-    if not duration >= scenario.log_period_s:
-        raise ScenarioError(
-            f"the duration {duration:g} s is shorter than log_period_s = "
-            f"{scenario.log_period_s:g} s"
-        )
+    duration = check_duration(scenario.duration_s if duration_s is None else duration_s, scenario)
     diagram, logger = MakeSimulationDiagram(scenario, meshcat=meshcat)
     recovery = diagram.GetSubsystemByName(DIAGRAM_NAME)
     simulator = MakeSimulator(diagram, scenario, recovery_diagram=recovery)

@@ -3,7 +3,7 @@
 Like Drake's ``QuadrotorGeometry`` (drake/examples/quadrotor), but for the
 paper's state, which lives in the carrier's NED frame N: the body pose in
 Drake's world W is ``X_WB = X_WN X_NB`` with ``X_NB = (R_NB(phi, theta, psi),
-p_NB = (x, y, z))`` (frames.py).  The shapes are primitives (box, cylinders),
+p_NB = (x, y, z))`` (model/frames.py).  The shapes are primitives (box, cylinders),
 so nothing needs to be downloaded.
 
 This system is double-only on purpose: geometry is for looking at, and the

@@ -1,7 +1,7 @@
 """The recovery scene's fixed geometry: carrier underside, rally point, capture sphere.
 
 Everything here is illustration geometry (no proximity role), registered with
-a SceneGraph in Drake's world frame W (frames.py), so one MeshcatVisualizer
+a SceneGraph in Drake's world frame W (model/frames.py), so one MeshcatVisualizer
 draws it beside the arm (the plant's URDF visuals) and the quadrotor
 (QuadrotorGeometry):
 
