@@ -14,7 +14,7 @@ from _script import run_diagram_script
 from recovery_drake.model.state import QuadrotorState
 from recovery_drake.scenario import LoadScenario
 from recovery_drake.systems.diagrams import MakeRecoveryDiagram
-from recovery_drake.systems.simulation import MakeSimulator
+from recovery_drake.systems.simulator import MakeSimulator
 
 NAME = "recovery_system"
 HERE = Path(__file__).resolve().parent

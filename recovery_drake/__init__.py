@@ -33,14 +33,13 @@ from recovery_drake.systems.diagrams import (  # noqa: E402
     MakeRecoveryDiagram,
     SetInitialConditions,
 )
+from recovery_drake.systems.divergence import SimulationDiverged  # noqa: E402
 from recovery_drake.systems.simulation import (  # noqa: E402
     MakeSimulationDiagram,
-    MakeSimulator,
     RunResult,
-    SimulationDiverged,
-    advance,
     run_scenario,
 )
+from recovery_drake.systems.simulator import MakeSimulator, advance  # noqa: E402
 
 __all__ = [
     "LoadScenario",

@@ -246,7 +246,7 @@ def _main(argv) -> int:
     from recovery_drake.analysis.linearize import AnalysisError
     from recovery_drake.report.files import OutputError
     from recovery_drake.scenario import ScenarioError
-    from recovery_drake.systems.simulation import SimulationDiverged
+    from recovery_drake.systems.divergence import SimulationDiverged
 
     args = _build_parser().parse_args(argv)
     try:

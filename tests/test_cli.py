@@ -283,7 +283,8 @@ def test_diverging_simulation_names_time_and_quantity(tmp_path):
 def test_nan_state_is_reported(paper_scenario):
     from pydrake.systems.analysis import Simulator
 
-    from recovery_drake.systems.simulation import DivergenceMonitor, MakeSimulationDiagram
+    from recovery_drake.systems.divergence import DivergenceMonitor
+    from recovery_drake.systems.simulation import MakeSimulationDiagram
 
     diagram, _ = MakeSimulationDiagram(paper_scenario)
     simulator = Simulator(diagram)
@@ -413,7 +414,8 @@ def test_summary_duration_is_the_simulated_time(tmp_path):
 def test_runaway_arm_is_reported(paper_scenario):
     from pydrake.systems.analysis import Simulator
 
-    from recovery_drake.systems.simulation import DivergenceMonitor, MakeSimulationDiagram
+    from recovery_drake.systems.divergence import DivergenceMonitor
+    from recovery_drake.systems.simulation import MakeSimulationDiagram
 
     diagram, _ = MakeSimulationDiagram(paper_scenario)
     simulator = Simulator(diagram)

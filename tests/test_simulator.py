@@ -19,7 +19,7 @@ from recovery_drake import (
 )
 from recovery_drake.model.state import EventState, QuadrotorState
 from recovery_drake.report.summary import summarize
-from recovery_drake.systems.simulation import event_times
+from recovery_drake.systems.simulator import event_times
 
 
 def test_a_plain_simulator_needs_the_accuracy_that_make_simulator_sets():

@@ -1,0 +1,61 @@
+"""Scenarios: typed dataclasses loaded from YAML with pydrake.common.yaml.
+
+The paper's section 4 ships as ``recovery_drake/scenarios/paper.yaml``; every
+default below is also the paper's value, so ``Scenario()`` is the paper
+scenario (tests/test_scenario.py holds the two equal).  ``LoadScenario``
+rejects unknown keys (Drake's yaml_load_typed does that) and then
+``validate_scenario`` checks every number, so a bad file is reported as one
+``ScenarioError`` naming the file and the field.  A Scenario built or edited in
+Python is validated by every function that runs it, with the same messages.
+
+A Scenario pickles (through its YAML form, since Drake's ``Transform`` and
+``SimulatorConfig`` do not), so process pools and Dask can ship it.
+"""
+
+from recovery_drake.scenario.loading import (
+    PAPER_SCENARIO,
+    LoadScenario,
+    paper_scenario_path,
+    scenario_from_argument,
+    scenarios_directory,
+    shipped_scenario_names,
+    shipped_scenario_path,
+)
+from recovery_drake.scenario.schema import (
+    ArmGains,
+    CascadeGains,
+    QuadrotorInitialState,
+    QuadrotorParameters,
+    Scenario,
+    ScenarioError,
+    scenario_differences,
+    scenario_to_yaml,
+)
+from recovery_drake.scenario.validation import (
+    MAX_MAGNITUDE,
+    MIN_POSITIVE,
+    accepted_integration_schemes,
+    validate_scenario,
+)
+
+__all__ = [
+    "MAX_MAGNITUDE",
+    "MIN_POSITIVE",
+    "PAPER_SCENARIO",
+    "ArmGains",
+    "CascadeGains",
+    "LoadScenario",
+    "QuadrotorInitialState",
+    "QuadrotorParameters",
+    "Scenario",
+    "ScenarioError",
+    "accepted_integration_schemes",
+    "paper_scenario_path",
+    "scenario_differences",
+    "scenario_from_argument",
+    "scenario_to_yaml",
+    "scenarios_directory",
+    "shipped_scenario_names",
+    "shipped_scenario_path",
+    "validate_scenario",
+]

@@ -1,0 +1,184 @@
+"""The Scenario dataclasses: everything one run needs, and their YAML form.
+
+Every default is the paper's value (section 4.1), so ``Scenario()`` is the
+paper scenario; ``recovery_drake/scenarios/paper.yaml`` spells the same numbers
+out and tests/test_scenario.py holds the two equal.  A Scenario pickles through
+its YAML form (Drake's ``Transform`` and ``SimulatorConfig`` do not pickle), so
+process pools and Dask can ship it, and it compares by value.
+"""
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import List
+
+import numpy as np
+from pydrake.common.schema import Transform
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+from pydrake.systems.analysis import SimulatorConfig
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be loaded or is not physically meaningful."""
+
+
+@dataclass
+class QuadrotorParameters:
+    """Section 4.1's quadrotor (m, l, I, Jr)."""
+
+    mass_kg: float = 1.64
+    arm_length_m: float = 0.4
+    Ixx_kg_m2: float = 0.044
+    Iyy_kg_m2: float = 0.044
+    Izz_kg_m2: float = 0.088
+    Jr_kg_m2: float = 90e-6
+
+
+@dataclass
+class QuadrotorInitialState:
+    """Section 4.1's initial state, in the carrier's NED frame N."""
+
+    euler_angles_rad: List[float] = field(default_factory=lambda: [0.5, 0.5, 0.0])
+    body_rates_rad_per_s: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    position_m: List[float] = field(default_factory=lambda: [2.657, 2.0, 3.0])
+    velocity_m_per_s: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+    def to_vector(self) -> np.ndarray:
+        """Returns the 12-state [phi theta psi p q r x y z xdot ydot zdot]."""
+        return np.concatenate(
+            [
+                self.euler_angles_rad,
+                self.body_rates_rad_per_s,
+                self.position_m,
+                self.velocity_m_per_s,
+            ]
+        )
+
+
+@dataclass
+class CascadeGains:
+    """Section 4.1's quadrotor gains: each row is [proportional, derivative]."""
+
+    K_z: List[float] = field(default_factory=lambda: [3.1623, 4.0404])
+    K_xy: List[float] = field(default_factory=lambda: [0.25, 0.4195])
+    K_tau_roll: List[float] = field(default_factory=lambda: [12.2474, 4.5911])
+    K_tau_pitch: List[float] = field(default_factory=lambda: [12.2474, 4.5911])
+    K_tau_yaw: List[float] = field(default_factory=lambda: [37.4166, 14.3731])
+    # The thrust guard of eq (13b): cos(phi) cos(theta) is floored at this
+    # value, and a run stops when the attitude passes it (see CascadeController).
+    min_cos_tilt: float = 0.1
+
+
+@dataclass
+class ArmGains:
+    """Section 4.1's K_arm, split into its diagonal Kp and Kd."""
+
+    kp: List[float] = field(default_factory=lambda: [20.0, 40.0, 20.0])
+    kd: List[float] = field(default_factory=lambda: [6.0, 15.0, 6.0])
+
+
+def _default_simulator_config() -> SimulatorConfig:
+    return SimulatorConfig(
+        integration_scheme="runge_kutta3",
+        max_step_size=0.01,
+        accuracy=1e-5,
+        use_error_control=True,
+        target_realtime_rate=0.0,
+        publish_every_time_step=False,
+    )
+
+
+@dataclass
+class Scenario:
+    """Everything one run needs.  Positions and velocities are in N (NED)."""
+
+    duration_s: float = 15.0
+    quadrotor: QuadrotorParameters = field(default_factory=QuadrotorParameters)
+    quadrotor_initial_state: QuadrotorInitialState = field(default_factory=QuadrotorInitialState)
+    rally_point_m: List[float] = field(default_factory=lambda: [0.5, 0.5, 0.5])
+    rally_velocity_m_per_s: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    cascade_gains: CascadeGains = field(default_factory=CascadeGains)
+    # "as_printed" (Appendix 1 and eqs 14-15 as printed) or "rigid_body"
+    # (physical horizontal signs; see quadrotor_dynamics).
+    horizontal_model: str = "as_printed"
+    # X_NA, the arm base pose in the carrier's NED frame (model/frames.py).
+    arm_mount: Transform = field(default_factory=Transform)
+    arm_initial_positions_rad: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    arm_initial_velocities_rad_per_s: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    arm_gains: ArmGains = field(default_factory=ArmGains)
+    # "positive" takes q3 >= 0, "negative" q3 <= 0 (ArmKinematics).
+    elbow_branch: str = "positive"
+    # "zero" (omega_d = 0 in eq 11) or "jacobian" (omega_d = J^-1 v_quad).
+    joint_velocity_reference: str = "zero"
+    # Assumption 8: captured when |p_T - p_quad| < capture_radius_m.
+    capture_radius_m: float = 0.05
+    # A constant external force on the quadrotor in N (wind); not in the paper.
+    wind_force_N: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Tolerance that defines quad_settle_time_s and tip_converged_time_s.
+    settle_tolerance_m: float = 0.01
+    # Sampling period of trajectory.csv.
+    log_period_s: float = 0.01
+    simulator_config: SimulatorConfig = field(default_factory=_default_simulator_config)
+
+    def __reduce__(self):
+        # Drake's Transform and SimulatorConfig do not pickle; the YAML form
+        # holds every field exactly (floats are written round-trip).
+        return (_scenario_from_yaml, (scenario_to_yaml(self),))
+
+    def __eq__(self, other):
+        # Drake's Transform and SimulatorConfig compare by identity: compare
+        # the YAML forms, which hold every field.
+        if not isinstance(other, Scenario):
+            return NotImplemented
+        return not scenario_differences(self, other)
+
+    __hash__ = None  # mutable
+
+
+def _scenario_from_yaml(text: str) -> Scenario:
+    return yaml_load_typed(schema=Scenario, data=text)
+
+
+def scenario_to_yaml(scenario: Scenario) -> str:
+    """The scenario as YAML text that LoadScenario(data=...) reads back.
+
+    Raises:
+        ScenarioError: a field holds a value of the wrong type (validate first).
+    """
+    try:
+        return yaml_dump_typed(scenario)
+    except Exception as error:  # Drake's dumper: TypeError, ValueError, AttributeError.
+        from recovery_drake.scenario.validation import validate_scenario
+
+        validate_scenario(scenario)  # names the field where it can
+        raise ScenarioError(f"scenario: cannot be written as YAML: {error}") from None
+
+
+def _pose_matrix(transform: Transform):
+    """The 4 x 4 pose of a fixed Transform, or None (random, or NaN angles)."""
+    if not transform.IsDeterministic():
+        return None
+    try:
+        return transform.GetDeterministicValue().GetAsMatrix4()
+    except RuntimeError:  # a NaN angle: left to validation
+        return None
+
+
+def scenario_differences(a: Scenario, b: Scenario, *, ignore=()) -> list:
+    """The top-level fields in which two scenarios differ (by their YAML forms)."""
+    differences = []
+    for entry in dataclasses.fields(Scenario):
+        if entry.name in ignore:
+            continue
+        left, right = getattr(a, entry.name), getattr(b, entry.name)
+        if isinstance(left, Transform) and isinstance(right, Transform):
+            # One pose spelt two ways (Rpy, AngleAxis, a matrix) is one pose.
+            poses = _pose_matrix(left), _pose_matrix(right)
+            if poses[0] is not None and poses[1] is not None:
+                if not np.array_equal(*poses):
+                    differences.append(entry.name)
+                continue
+        if isinstance(left, (Transform, SimulatorConfig)) or dataclasses.is_dataclass(left):
+            left, right = yaml_dump_typed(left), yaml_dump_typed(right)
+        if left != right:
+            differences.append(entry.name)
+    return differences

@@ -1,0 +1,292 @@
+"""Checks that a scenario is well typed and physically meaningful.
+
+Two checks, each naming the source and the field in one ScenarioError line:
+the types of a YAML document before Drake's loader reads it (its own messages do
+not always say which key), and ``validate_scenario`` on a Scenario object, for
+values from YAML and from Python alike (numbers finite and within plausibility
+bounds, lengths, signs, choices, the mount a rotation, the rally point in reach).
+"""
+
+import dataclasses
+import math
+import typing
+
+import numpy as np
+import yaml
+from pydrake.common.schema import Transform
+from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
+
+from recovery_drake.model.arm_kinematics import ELBOW_SIGN, JOINT_VELOCITY_REFERENCES, ArmKinematics
+from recovery_drake.model.quadrotor_dynamics import HORIZONTAL_SIGN
+from recovery_drake.scenario.schema import Scenario, ScenarioError
+
+# Plausibility bounds (SI units) on every number, and on every positive one:
+# far beyond the paper's scales, they keep float arithmetic meaningful.
+MAX_MAGNITUDE = 1e6
+MIN_POSITIVE = 1e-9
+_VECTOR3_FIELDS = (
+    "rally_point_m",
+    "rally_velocity_m_per_s",
+    "arm_initial_positions_rad",
+    "arm_initial_velocities_rad_per_s",
+    "wind_force_N",
+    "quadrotor_initial_state.euler_angles_rad",
+    "quadrotor_initial_state.body_rates_rad_per_s",
+    "quadrotor_initial_state.position_m",
+    "quadrotor_initial_state.velocity_m_per_s",
+    "arm_gains.kp",
+    "arm_gains.kd",
+)
+_VECTOR2_FIELDS = (
+    "cascade_gains.K_z",
+    "cascade_gains.K_xy",
+    "cascade_gains.K_tau_roll",
+    "cascade_gains.K_tau_pitch",
+    "cascade_gains.K_tau_yaw",
+)
+_POSITIVE_FIELDS = (
+    "duration_s",
+    "quadrotor.mass_kg",
+    "quadrotor.arm_length_m",
+    "quadrotor.Ixx_kg_m2",
+    "quadrotor.Iyy_kg_m2",
+    "quadrotor.Izz_kg_m2",
+    "capture_radius_m",
+    "settle_tolerance_m",
+    "log_period_s",
+    "simulator_config.max_step_size",
+    "simulator_config.accuracy",
+)
+_NON_NEGATIVE_GAINS = _VECTOR2_FIELDS + ("arm_gains.kp", "arm_gains.kd")
+_CHOICES = {
+    "horizontal_model": tuple(HORIZONTAL_SIGN),
+    "elbow_branch": tuple(ELBOW_SIGN),
+    "joint_velocity_reference": JOINT_VELOCITY_REFERENCES,
+}
+
+
+class _TagTolerantLoader(yaml.SafeLoader):
+    """Reads Drake's tagged values (``!Rpy {...}``) as plain YAML nodes."""
+
+
+def _construct_tagged(loader, tag_suffix, node):
+    if isinstance(node, yaml.MappingNode):
+        return loader.construct_mapping(node, deep=True)
+    if isinstance(node, yaml.SequenceNode):
+        return loader.construct_sequence(node, deep=True)
+    return loader.construct_scalar(node)
+
+
+_TagTolerantLoader.add_multi_constructor("!", _construct_tagged)
+
+
+def _is_number(value) -> bool:
+    """A YAML number as Drake reads it.
+
+    PyYAML follows YAML 1.1, where ``1e-5`` and ``1.0e300`` (no dot, or no
+    exponent sign) are strings; Drake's loader reads them as numbers, so a
+    string that parses as a float counts as one.
+    """
+    if isinstance(value, str):
+        try:
+            float(value)
+        except ValueError:
+            return False
+        return True
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _is_python_number(value) -> bool:
+    return not isinstance(value, bool) and isinstance(value, (int, float, np.floating, np.integer))
+
+
+def _check_node(value, schema, dotted: str, where: str, *, from_yaml: bool = True) -> None:
+    """Checks one value against a field type, naming the field on error.
+
+    ``from_yaml``: the value is a parsed YAML node (dataclasses are mappings,
+    numbers may be YAML 1.2 strings); else a value set in Python.
+    """
+    origin = typing.get_origin(schema)
+    if schema is float:
+        if not (_is_number(value) if from_yaml else _is_python_number(value)):
+            raise ScenarioError(f"{where}: {dotted} must be a number, got {value!r}")
+    elif schema is str:
+        if not isinstance(value, str):
+            raise ScenarioError(f"{where}: {dotted} must be a string, got {value!r}")
+    elif origin is list:
+        (item_type,) = typing.get_args(schema)
+        if not isinstance(value, list if from_yaml else (list, tuple, np.ndarray)):
+            raise ScenarioError(f"{where}: {dotted} must be a list, got {value!r}")
+        for i, item in enumerate(value):
+            _check_node(item, item_type, f"{dotted}[{i}]", where, from_yaml=from_yaml)
+    elif dataclasses.is_dataclass(schema):
+        hints = typing.get_type_hints(schema)
+        if from_yaml:
+            if not isinstance(value, dict):
+                raise ScenarioError(f"{where}: {dotted} must be a mapping of keys, got {value!r}")
+            items = [(key, item) for key, item in value.items() if key in hints]
+        else:
+            if not isinstance(value, schema):
+                raise ScenarioError(
+                    f"{where}: {dotted} must be of type {schema.__name__}, "
+                    f"got {type(value).__name__}"
+                )
+            items = [(key, getattr(value, key)) for key in hints]
+        for key, item in items:
+            _check_node(item, hints[key], f"{dotted}.{key}", where, from_yaml=from_yaml)
+    elif from_yaml and not isinstance(value, dict):  # Drake's structs: Transform, SimulatorConfig.
+        raise ScenarioError(f"{where}: {dotted} must be a mapping of keys, got {value!r}")
+    elif not from_yaml and isinstance(schema, type) and not isinstance(value, schema):
+        raise ScenarioError(f"{where}: {dotted} must be a {schema.__name__}, got {value!r}")
+
+
+def _check_yaml_types(text: str, where: str) -> None:
+    """Names the field of a wrongly typed value before Drake's loader sees it.
+
+    Drake's yaml_load_typed rejects such a file too, but its message does not
+    always say which key; unknown keys and malformed YAML are left to it.
+    """
+    try:
+        document = yaml.load(text, Loader=_TagTolerantLoader)
+    except yaml.YAMLError:
+        return  # malformed: Drake's loader reports it with its position.
+    if document is None:
+        raise ScenarioError(f"{where}: the scenario file is empty")
+    if not isinstance(document, dict):
+        raise ScenarioError(f"{where}: a scenario must be a mapping of keys, got {document!r}")
+    hints = typing.get_type_hints(Scenario)
+    for key, value in document.items():
+        if not isinstance(key, str):
+            raise ScenarioError(f"{where}: keys must be field names, got {key!r}")
+        if key in hints:
+            _check_node(value, hints[key], str(key), where)
+
+
+def _get(scenario: Scenario, dotted: str):
+    value = scenario
+    for name in dotted.split("."):
+        value = getattr(value, name)
+    return value
+
+
+# The numeric fields of Drake's SimulatorConfig (the rest are bools and a string).
+_SIMULATOR_CONFIG_NUMBERS = ("max_step_size", "accuracy", "start_time", "target_realtime_rate")
+
+
+# Drake's schemes that do not apply to this diagram: "cenic" needs a discrete
+# MultibodyPlant named "plant" with contact.
+_INAPPLICABLE_SCHEMES = ("cenic",)
+
+
+def accepted_integration_schemes() -> tuple:
+    """The SimulatorConfig.integration_scheme values a scenario accepts."""
+    return tuple(s for s in GetIntegrationSchemes() if s not in _INAPPLICABLE_SCHEMES)
+
+
+def _all_numbers(value, prefix: str):
+    """Yields (dotted name, number) for every number inside a dataclass.
+
+    Lists, tuples and numpy arrays are walked, numpy scalars count as numbers,
+    and so do the numbers of SimulatorConfig and of arm_mount's translation.
+    """
+    if dataclasses.is_dataclass(value):
+        for f in dataclasses.fields(value):
+            yield from _all_numbers(getattr(value, f.name), f"{prefix}{f.name}.")
+    elif isinstance(value, SimulatorConfig):
+        for name in _SIMULATOR_CONFIG_NUMBERS:
+            yield from _all_numbers(getattr(value, name), f"{prefix}{name}.")
+    elif isinstance(value, Transform):
+        yield from _all_numbers(np.asarray(value.translation), f"{prefix}translation.")
+    elif isinstance(value, (list, tuple, np.ndarray)):
+        for i, item in enumerate(value):
+            yield from _all_numbers(item, f"{prefix[:-1]}[{i}].")
+    elif _is_python_number(value):
+        yield prefix[:-1], float(value)
+
+
+def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
+    """Checks that a scenario is physically meaningful.
+
+    Raises:
+        ScenarioError: naming ``where`` and the offending field.
+    """
+    if not isinstance(scenario, Scenario):
+        raise ScenarioError(f"{where}: expected a Scenario, got {type(scenario).__name__}")
+    for name, hint in typing.get_type_hints(Scenario).items():
+        _check_node(getattr(scenario, name), hint, name, where, from_yaml=False)
+    for name, number in _all_numbers(scenario, ""):
+        if not math.isfinite(number):
+            raise ScenarioError(f"{where}: {name} must be a finite number, got {number}")
+        if abs(number) > MAX_MAGNITUDE:
+            raise ScenarioError(
+                f"{where}: {name} = {number!r} is beyond the +-{MAX_MAGNITUDE:g} this model "
+                "is meant for"
+            )
+    if not scenario.arm_mount.IsDeterministic():
+        raise ScenarioError(f"{where}: arm_mount must be a fixed pose, not a random one")
+    try:
+        X_NA = scenario.arm_mount.GetDeterministicValue()
+    except RuntimeError:  # Drake refuses a NaN angle or axis.
+        raise ScenarioError(f"{where}: arm_mount must hold finite numbers") from None
+    if not np.all(np.isfinite(X_NA.GetAsMatrix4())):
+        raise ScenarioError(f"{where}: arm_mount must hold finite numbers")
+    R_NA = X_NA.rotation().matrix()
+    if not np.allclose(R_NA.T @ R_NA, np.eye(3), atol=1e-9) or np.linalg.det(R_NA) < 0:
+        raise ScenarioError(
+            f"{where}: arm_mount.rotation is not a rotation (an AngleAxis needs a non-zero axis)"
+        )
+    config = scenario.simulator_config
+    if config.start_time != 0.0:
+        raise ScenarioError(
+            f"{where}: simulator_config.start_time must be 0 (a run starts at t = 0), "
+            f"got {config.start_time:g}"
+        )
+    rate = config.target_realtime_rate
+    if rate < 0 or 0 < rate < MIN_POSITIVE:
+        raise ScenarioError(
+            f"{where}: simulator_config.target_realtime_rate must be 0 (as fast as possible) "
+            f"or at least {MIN_POSITIVE:g}, got {rate:g}"
+        )
+    for name in _VECTOR3_FIELDS:
+        if len(_get(scenario, name)) != 3:
+            raise ScenarioError(f"{where}: {name} must have 3 numbers")
+    for name in _VECTOR2_FIELDS:
+        if len(_get(scenario, name)) != 2:
+            raise ScenarioError(f"{where}: {name} must have 2 numbers [P, D]")
+    for name in _POSITIVE_FIELDS:
+        value = _get(scenario, name)
+        if not value > 0:
+            raise ScenarioError(f"{where}: {name} must be positive, got {value}")
+        if value < MIN_POSITIVE:
+            raise ScenarioError(
+                f"{where}: {name} = {value:g} is below the {MIN_POSITIVE:g} this model is meant for"
+            )
+    for name in _NON_NEGATIVE_GAINS:
+        if min(_get(scenario, name)) < 0:
+            raise ScenarioError(
+                f"{where}: {name} must be non-negative (a negative gain is positive "
+                f"feedback), got {list(_get(scenario, name))}"
+            )
+    scheme = scenario.simulator_config.integration_scheme
+    if scheme not in accepted_integration_schemes():
+        raise ScenarioError(
+            f"{where}: simulator_config.integration_scheme must be one of "
+            f"{list(accepted_integration_schemes())}, got {scheme!r}"
+        )
+    if scenario.quadrotor.Jr_kg_m2 < 0:
+        raise ScenarioError(f"{where}: quadrotor.Jr_kg_m2 must be non-negative")
+    if not 0 < scenario.cascade_gains.min_cos_tilt < 1:
+        raise ScenarioError(f"{where}: cascade_gains.min_cos_tilt must be in (0, 1)")
+    for name, choices in _CHOICES.items():
+        value = getattr(scenario, name)
+        if value not in choices:
+            raise ScenarioError(f"{where}: {name} must be one of {list(choices)}, got {value!r}")
+    if scenario.log_period_s > scenario.duration_s:
+        raise ScenarioError(f"{where}: log_period_s must not exceed duration_s")
+    kinematics = ArmKinematics()
+    distance = kinematics.distance_from_shoulder(X_NA, scenario.rally_point_m)
+    if distance > kinematics.reach:
+        raise ScenarioError(
+            f"{where}: rally_point_m {list(scenario.rally_point_m)} is out of the arm's "
+            f"reach: {distance:.3f} m from the shoulder, reach {kinematics.reach:.3f} m"
+        )

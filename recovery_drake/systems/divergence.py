@@ -1,0 +1,99 @@
+"""When a run has diverged: the limits and the Simulator monitor that applies them."""
+
+import math
+
+import numpy as np
+from pydrake.systems.framework import Diagram, EventStatus
+
+from recovery_drake.model.state import ArmState, QuadrotorState
+from recovery_drake.scenario import Scenario
+from recovery_drake.systems.diagrams import ARM_PLANT, QUADROTOR
+
+# Past these a run is stopped as diverged.  A joint rate five times the URDF's
+# velocity limit: the arm's loop has gone unstable (rad/s).
+MAX_JOINT_RATE_RAD_PER_S = 50.0
+# A body rate of 16 turns a second: the attitude loop has gone unstable (rad/s).
+MAX_BODY_RATE_RAD_PER_S = 100.0
+# Appendix 1's rows 1-3 divide by cos(theta): at theta = +-90 deg the ZYX Euler
+# angles are singular and the 12-state no longer describes the attitude.
+MIN_ABS_COS_PITCH = 1e-3
+# The quadrotor this much farther from the rally point than it started: it has
+# flown or fallen away for good (m).
+MAX_EXTRA_DISTANCE_M = 100.0
+
+
+class SimulationDiverged(RuntimeError):
+    """The state left the model's domain (see DivergenceMonitor), or Drake failed."""
+
+
+class DivergenceMonitor:
+    """A Simulator monitor that stops a run whose state left the model's domain.
+
+    It fails on a non-finite quadrotor or arm state; at the pitch singularity
+    of the Euler angles (``|cos theta| < MIN_ABS_COS_PITCH``, where Appendix 1
+    is undefined); when a body rate passes MAX_BODY_RATE_RAD_PER_S or a joint
+    rate MAX_JOINT_RATE_RAD_PER_S (a loop has gone unstable); and when the
+    quadrotor is more than MAX_EXTRA_DISTANCE_M farther from the rally point
+    than it started.  A large tilt alone is no divergence: past the thrust
+    guard of eq (13b) the controller holds no altitude, but a run that starts
+    tilted and rights itself is a valid run.  The reason is kept in
+    ``failure`` for the caller's error message.
+
+    Args:
+        diagram: the root diagram the Simulator runs.
+        recovery_diagram: the recovery diagram inside it (or the root itself).
+        scenario: the scenario (rally point, initial state).
+    """
+
+    def __init__(self, diagram: Diagram, recovery_diagram: Diagram, scenario: Scenario):
+        self._diagram = diagram
+        self._quadrotor = recovery_diagram.GetSubsystemByName(QUADROTOR)
+        self._plant = recovery_diagram.GetSubsystemByName(ARM_PLANT)
+        self._rally_point = np.array(scenario.rally_point_m, dtype=float)
+        start = QuadrotorState(scenario.quadrotor_initial_state.to_vector())
+        initial_distance = np.linalg.norm(np.array([start.x, start.y, start.z]) - self._rally_point)
+        self._max_distance = initial_distance + MAX_EXTRA_DISTANCE_M
+        self.failure = None
+
+    def _fail(self, message: str):
+        self.failure = message
+        # The status names the root diagram: naming a Python leaf system here
+        # crashes pydrake 1.51 when the Simulator formats its message.
+        return EventStatus.Failed(self._diagram, message)
+
+    def __call__(self, root_context):
+        quadrotor_context = self._quadrotor.GetMyContextFromRoot(root_context)
+        x = quadrotor_context.get_continuous_state_vector().CopyToVector()
+        arm = self._plant.GetPositionsAndVelocities(self._plant.GetMyContextFromRoot(root_context))
+        time = root_context.get_time()
+        for name, value in zip(QuadrotorState.get_fields(), x, strict=True):
+            if not math.isfinite(value):
+                return self._fail(f"quadrotor {name} = {value} at t = {time:.4f} s")
+        for name, value in zip(ArmState.get_fields(), arm, strict=True):
+            if not math.isfinite(value):
+                return self._fail(f"arm {name} = {value} at t = {time:.4f} s")
+        s = QuadrotorState(x)
+        if abs(math.cos(s.theta)) < MIN_ABS_COS_PITCH:
+            return self._fail(
+                f"quadrotor pitch theta = {s.theta:.4f} rad at t = {time:.4f} s reached the "
+                "Euler-angle singularity (+-90 deg), where Appendix 1 is undefined"
+            )
+        joints = ArmState(arm)
+        for view, names, limit, what, loop in (
+            (s, ("p", "q", "r"), MAX_BODY_RATE_RAD_PER_S, "quadrotor body rate", "attitude"),
+            (joints, ("w1", "w2", "w3"), MAX_JOINT_RATE_RAD_PER_S, "arm", "arm"),
+        ):
+            for name in names:
+                value = getattr(view, name)
+                if abs(value) > limit:
+                    return self._fail(
+                        f"{what} {name} = {value:.1f} rad/s at t = {time:.4f} s exceeds "
+                        f"{limit:g} rad/s: the {loop} diverged"
+                    )
+        distance = math.dist((s.x, s.y, s.z), self._rally_point)
+        if distance > self._max_distance:
+            return self._fail(
+                f"quadrotor {distance:.1f} m from the rally point at t = {time:.4f} s, "
+                f"{MAX_EXTRA_DISTANCE_M:g} m farther than it started: it flew away"
+            )
+        return EventStatus.Succeeded()
