@@ -12,10 +12,6 @@ missing.
 import base64
 import os
 import re
-import shutil
-import signal
-import subprocess
-import sys
 import urllib.request
 from concurrent.futures import ThreadPoolExecutor
 
@@ -23,19 +19,10 @@ import numpy as np
 import pytest
 
 from recovery_drake.visualization.meshcat import MakeMeshcat, PrepareMeshcatScene
+from tests.cli_process import interrupt, read_until, run, start_meshcat_run
 from tools.screenshot import find_chromium, screenshot_html
 
 SCREEN = (1280, 800)
-
-
-def _command(*args):
-    script = shutil.which("recovery-drake")
-    return [script, *args] if script else [sys.executable, "-m", "recovery_drake", *args]
-
-
-def _run(*args):
-    completed = subprocess.run(_command(*args), capture_output=True, text=True, timeout=300)
-    return completed.returncode, completed.stdout, completed.stderr
 
 
 @pytest.fixture(scope="module")
@@ -43,7 +30,7 @@ def animation(tmp_path_factory):
     """A 2 s paper run recorded by the command line: (page, output folder)."""
     folder = tmp_path_factory.mktemp("animation")
     page = folder / "pages" / "paper.html"
-    code, stdout, stderr = _run(
+    code, stdout, stderr = run(
         "simulate", "--duration", "2", "--output", str(folder / "out"), "--animation", str(page)
     )
     assert code == 0, stderr
@@ -75,7 +62,7 @@ def test_animation_is_a_self_contained_page(animation):
     [("movie.txt", "must be a .html file name"), ("movie", "must be a .html file name")],
 )
 def test_animation_needs_an_html_name(tmp_path, name, expected):
-    code, stdout, stderr = _run("simulate", "--animation", str(tmp_path / name))
+    code, stdout, stderr = run("simulate", "--animation", str(tmp_path / name))
     assert code == 2 and "Traceback" not in stderr
     lines = stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("recovery-drake: error:")
@@ -86,7 +73,7 @@ def test_unwritable_animation_path_fails_before_the_run(tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("x")
     out = tmp_path / "out"
-    code, stdout, stderr = _run(
+    code, stdout, stderr = run(
         "simulate", "--output", str(out), "--animation", str(blocker / "sub" / "a.html")
     )
     assert code == 2 and "Traceback" not in stderr
@@ -99,7 +86,7 @@ def test_unwritable_animation_path_fails_before_the_run(tmp_path):
 def test_animation_path_that_is_a_folder(tmp_path):
     folder = tmp_path / "taken.html"
     folder.mkdir()
-    code, _, stderr = _run("simulate", "--output", str(tmp_path / "o"), "--animation", str(folder))
+    code, _, stderr = run("simulate", "--output", str(tmp_path / "o"), "--animation", str(folder))
     assert code == 2 and len(stderr.strip().splitlines()) == 1
     assert "it is a folder" in stderr
 
@@ -107,33 +94,23 @@ def test_animation_path_that_is_a_folder(tmp_path):
 def test_meshcat_serves_on_localhost_until_interrupted(tmp_path):
     """--meshcat prints a localhost address, serves the scene, stops on Ctrl+C."""
     out = tmp_path / "out"
-    process = subprocess.Popen(
-        _command("simulate", "--meshcat", "--duration", "0.3", "--output", str(out)),
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    process = start_meshcat_run(out)
     try:
         first = process.stdout.readline()
         assert first.startswith("meshcat: http://localhost:"), first
         url = first.split()[1]
-        lines = [first]
-        while "press Ctrl+C" not in lines[-1]:
-            line = process.stdout.readline()
-            assert line, "".join(lines) + process.stderr.read()
-            lines.append(line)
+        lines = read_until(process, "press Ctrl+C", [first])
         with urllib.request.urlopen(url, timeout=10) as response:
             page = response.read().decode()
         assert response.status == 200 and "meshcat" in page.lower()
         assert any("results written to" in line for line in lines)
         assert process.poll() is None  # still serving
-        process.send_signal(signal.SIGINT)
-        stdout, stderr = process.communicate(timeout=20)
-    finally:
-        if process.poll() is None:
-            process.kill()
-            process.wait()
-    assert process.returncode == 0, stderr
+    except BaseException:
+        process.kill()
+        process.wait()
+        raise
+    code, stdout, stderr = interrupt(process, timeout=20)
+    assert code == 0, stderr
     assert "meshcat: stopped" in stdout and "Traceback" not in stderr
     assert (out / "summary.json").is_file()
 
@@ -241,7 +218,7 @@ def test_browser_draws_the_scene(chromium, animation, paper_scenario, tmp_path):
 
 
 def test_help_explains_the_viewer_options():
-    code, stdout, _ = _run("simulate", "--help")
+    code, stdout, _ = run("simulate", "--help")
     assert code == 0
     for option in ("--meshcat", "--animation FILE.html", "localhost", "offline"):
         assert option in " ".join(stdout.split())

@@ -5,9 +5,7 @@ import json
 import os
 import random
 import shutil
-import signal
 import subprocess
-import sys
 import time
 import tomllib
 from pathlib import Path
@@ -20,6 +18,7 @@ from recovery_drake.cli import EXIT_BROKEN_PIPE, EXIT_INTERRUPTED, main
 from recovery_drake.report import files
 from recovery_drake.scenario import LoadScenario, ScenarioError, paper_scenario_path
 from recovery_drake.systems.simulation import TRAJECTORY_COLUMNS
+from tests.cli_process import command, interrupt, read_until, run, start_meshcat_run
 
 EXPECTED_COLUMNS = (
     "t phi theta psi p q r x y z vx vy vz q1 q2 q3 w1 w2 w3 tip_x tip_y tip_z tau1 tau2 tau3"
@@ -34,18 +33,6 @@ SUMMARY_KEYS = {
 }
 
 
-def _command(*args):
-    """The installed console script with args (python -m recovery_drake where absent)."""
-    script = shutil.which("recovery-drake")
-    return [script, *args] if script else [sys.executable, "-m", "recovery_drake", *args]
-
-
-def _run(*args):
-    """Runs the installed console script; returns (exit code, stdout, stderr)."""
-    completed = subprocess.run(_command(*args), capture_output=True, text=True)
-    return completed.returncode, completed.stdout, completed.stderr
-
-
 def test_columns_are_the_documented_ones():
     assert list(TRAJECTORY_COLUMNS) == EXPECTED_COLUMNS
 
@@ -53,7 +40,7 @@ def test_columns_are_the_documented_ones():
 @pytest.fixture(scope="module")
 def simulated(tmp_path_factory):
     out = tmp_path_factory.mktemp("paper")
-    code, stdout, stderr = _run("simulate", "--scenario", "paper", "--output", str(out))
+    code, stdout, stderr = run("simulate", "--scenario", "paper", "--output", str(out))
     assert code == 0, stderr
     return out, stdout, stderr
 
@@ -126,7 +113,7 @@ def test_duration_option(tmp_path):
 def test_version():
     pyproject = tomllib.loads((Path(__file__).parents[1] / "pyproject.toml").read_text())
     assert recovery_drake.__version__ == pyproject["project"]["version"]
-    code, stdout, stderr = _run("--version")
+    code, stdout, stderr = run("--version")
     assert (code, stdout, stderr) == (0, f"recovery-drake {recovery_drake.__version__}\n", "")
 
 
@@ -136,7 +123,7 @@ def _run_into_closed_pipe(*args):
     os.close(reader)
     try:
         completed = subprocess.run(
-            _command(*args), stdout=writer, stderr=subprocess.PIPE, text=True, timeout=300
+            command(*args), stdout=writer, stderr=subprocess.PIPE, text=True, timeout=300
         )
     finally:
         os.close(writer)
@@ -167,7 +154,7 @@ def test_closed_stdout_for_help_is_quiet():
 
 
 def test_help_explains_every_option():
-    code, stdout, _ = _run("simulate", "--help")
+    code, stdout, _ = run("simulate", "--help")
     assert code == 0
     for option in ("--scenario", "--output", "--duration"):
         assert option in stdout
@@ -239,7 +226,7 @@ def test_bad_scenario_is_one_line_exit_2(case, tmp_path):
     out = tmp_path / "out"
     out.mkdir()
     (out / "keep.txt").write_text("untouched")
-    code, stdout, stderr = _run("simulate", "--scenario", str(path), "--output", str(out))
+    code, stdout, stderr = run("simulate", "--scenario", str(path), "--output", str(out))
     assert code == 2
     assert "Traceback" not in stderr
     lines = stderr.strip().splitlines()
@@ -250,13 +237,13 @@ def test_bad_scenario_is_one_line_exit_2(case, tmp_path):
 
 
 def test_missing_scenario_file(tmp_path):
-    code, _, stderr = _run("simulate", "--scenario", str(tmp_path / "nope.yaml"))
+    code, _, stderr = run("simulate", "--scenario", str(tmp_path / "nope.yaml"))
     assert code == 2 and "not found" in stderr and len(stderr.strip().splitlines()) == 1
 
 
 @pytest.mark.parametrize("value", ["-1", "0", "nan", "abc"])
 def test_bad_duration(value):
-    code, _, stderr = _run("simulate", "--duration", value)
+    code, _, stderr = run("simulate", "--duration", value)
     assert code == 2 and "Traceback" not in stderr
     assert len(stderr.strip().splitlines()) == 1
 
@@ -264,7 +251,7 @@ def test_bad_duration(value):
 def test_unwritable_output(tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("x")
-    code, _, stderr = _run("simulate", "--output", str(blocker / "sub"), "--duration", "0.1")
+    code, _, stderr = run("simulate", "--output", str(blocker / "sub"), "--duration", "0.1")
     assert code == 2 and "Traceback" not in stderr and "cannot create" in stderr
 
 
@@ -274,7 +261,7 @@ def test_diverging_simulation_names_time_and_quantity(tmp_path):
     path = tmp_path / "unstable.yaml"
     path.write_text(text)
     out = tmp_path / "out"
-    code, _, stderr = _run("simulate", "--scenario", str(path), "--output", str(out))
+    code, _, stderr = run("simulate", "--scenario", str(path), "--output", str(out))
     assert code == 2 and "Traceback" not in stderr
     assert "from the rally point at t = " in stderr and "flew away" in stderr
     assert not out.exists() or not any(out.iterdir())
@@ -331,37 +318,22 @@ def test_interrupt_is_one_line(monkeypatch, capsys):
     assert capsys.readouterr().err == "recovery-drake: interrupted\n"
 
 
-def _meshcat_run(out):
-    """A --meshcat run of 0.3 s; stdout unbuffered, so each line arrives as printed."""
-    return subprocess.Popen(
-        _command("simulate", "--meshcat", "--duration", "0.3", "--output", str(out)),
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env={**os.environ, "PYTHONUNBUFFERED": "1"},
-    )
-
-
-def _interrupt_after(process, line_start, delay_s):
-    """Reads stdout up to a line starting with line_start, waits, sends SIGINT.
+def _interrupt_after(process, text, delay_s):
+    """Reads stdout up to a line holding ``text``, waits, sends SIGINT.
 
     Returns:
         (exit code, stdout, stderr).
     """
     lines = []
     try:
-        while not lines or not lines[-1].startswith(line_start):
-            line = process.stdout.readline()
-            assert line, "".join(lines) + process.stderr.read()
-            lines.append(line)
+        read_until(process, text, lines)
         time.sleep(delay_s)
-        process.send_signal(signal.SIGINT)
-        stdout, stderr = process.communicate(timeout=60)
-    finally:
-        if process.poll() is None:
-            process.kill()
-            process.wait()
-    return process.returncode, "".join(lines) + stdout, stderr
+    except BaseException:
+        process.kill()
+        process.wait()
+        raise
+    code, stdout, stderr = interrupt(process)
+    return code, "".join(lines) + stdout, stderr
 
 
 def test_meshcat_ctrl_c_once_written_always_stops_serving(tmp_path):
@@ -375,7 +347,7 @@ def test_meshcat_ctrl_c_once_written_always_stops_serving(tmp_path):
     delays = [0.0, rng.uniform(0, 0.002), rng.uniform(0, 0.02), rng.uniform(0.02, 0.3)]
     for attempt, delay in enumerate(delays):
         out = tmp_path / f"out{attempt}"
-        code, stdout, stderr = _interrupt_after(_meshcat_run(out), "scope entry", delay)
+        code, stdout, stderr = _interrupt_after(start_meshcat_run(out), "scope entry", delay)
         assert code == 0, f"delay {delay:.4f} s: exit {code}\n{stdout}{stderr}"
         assert stdout.rstrip().endswith("meshcat: stopped"), stdout
         assert stderr == "" and (out / "summary.json").is_file()
@@ -384,7 +356,7 @@ def test_meshcat_ctrl_c_once_written_always_stops_serving(tmp_path):
 def test_meshcat_ctrl_c_during_the_run_is_an_interrupt(tmp_path):
     """Ctrl+C while the run is drawn live: one line, exit 130, nothing written."""
     out = tmp_path / "out"
-    code, stdout, stderr = _interrupt_after(_meshcat_run(out), "meshcat: http://", 0.0)
+    code, stdout, stderr = _interrupt_after(start_meshcat_run(out), "meshcat: http://", 0.0)
     assert code == EXIT_INTERRUPTED and stderr == "recovery-drake: interrupted\n"
     assert "results written" not in stdout and not (out / "summary.json").exists()
 
@@ -394,14 +366,14 @@ def test_output_collision_writes_nothing(tmp_path):
     out = tmp_path / "out"
     (out / "summary.json").mkdir(parents=True)
     (out / "trajectory.csv").write_text("old")
-    code, _, stderr = _run("simulate", "--output", str(out), "--duration", "0.1")
+    code, _, stderr = run("simulate", "--output", str(out), "--duration", "0.1")
     assert code == 2 and "Traceback" not in stderr and "is not a file" in stderr
     assert (out / "trajectory.csv").read_text() == "old"
     assert sorted(p.name for p in out.iterdir()) == ["summary.json", "trajectory.csv"]
 
 
 def test_duration_shorter_than_a_log_period():
-    code, _, stderr = _run("simulate", "--duration", "0.005")
+    code, _, stderr = run("simulate", "--duration", "0.005")
     assert code == 2 and "shorter than log_period_s" in stderr
     assert len(stderr.strip().splitlines()) == 1
 
