@@ -13,49 +13,41 @@ The layers (docs/ARCHITECTURE.md): ``model`` (pure equations) < ``scenario`` <
 ``visualization`` < ``systems`` < ``analysis`` < ``report`` < ``cli``.
 """
 
-from importlib.metadata import PackageNotFoundError, version
+from importlib import import_module
 
-try:
-    __version__ = version("recovery_drake")
-except PackageNotFoundError:  # a source tree that was never installed
-    __version__ = "0+unknown"
+from recovery_drake._version import __version__
 
-from recovery_drake.scenario import (  # noqa: E402
-    LoadScenario,
-    Scenario,
-    ScenarioError,
-    scenario_to_yaml,
-    validate_scenario,
-)
-from recovery_drake.systems.diagrams import (  # noqa: E402
-    MakeArmControlDiagram,
-    MakeQuadrotorControlDiagram,
-    MakeRecoveryDiagram,
-    SetInitialConditions,
-)
-from recovery_drake.systems.divergence import SimulationDiverged  # noqa: E402
-from recovery_drake.systems.simulation import (  # noqa: E402
-    MakeSimulationDiagram,
-    RunResult,
-    run_scenario,
-)
-from recovery_drake.systems.simulator import MakeSimulator, advance  # noqa: E402
+# The public API, re-exported lazily (PEP 562): ``import recovery_drake.cli``
+# or ``recovery_drake.__version__`` does not import Drake, so the command line
+# starts fast and handles a Ctrl+C during the import.
+_EXPORTS = {
+    "LoadScenario": "recovery_drake.scenario",
+    "Scenario": "recovery_drake.scenario",
+    "ScenarioError": "recovery_drake.scenario",
+    "scenario_to_yaml": "recovery_drake.scenario",
+    "validate_scenario": "recovery_drake.scenario",
+    "MakeArmControlDiagram": "recovery_drake.systems.diagrams",
+    "MakeQuadrotorControlDiagram": "recovery_drake.systems.diagrams",
+    "MakeRecoveryDiagram": "recovery_drake.systems.diagrams",
+    "SetInitialConditions": "recovery_drake.systems.diagrams",
+    "SimulationDiverged": "recovery_drake.systems.divergence",
+    "MakeSimulationDiagram": "recovery_drake.systems.simulation",
+    "RunResult": "recovery_drake.systems.simulation",
+    "run_scenario": "recovery_drake.systems.simulation",
+    "MakeSimulator": "recovery_drake.systems.simulator",
+    "advance": "recovery_drake.systems.simulator",
+}
 
-__all__ = [
-    "LoadScenario",
-    "MakeArmControlDiagram",
-    "MakeQuadrotorControlDiagram",
-    "MakeRecoveryDiagram",
-    "MakeSimulationDiagram",
-    "MakeSimulator",
-    "RunResult",
-    "Scenario",
-    "ScenarioError",
-    "SetInitialConditions",
-    "SimulationDiverged",
-    "__version__",
-    "advance",
-    "run_scenario",
-    "scenario_to_yaml",
-    "validate_scenario",
-]
+__all__ = sorted(_EXPORTS) + ["__version__"]
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        value = getattr(import_module(_EXPORTS[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'recovery_drake' has no attribute {name!r}")
+
+
+def __dir__():
+    return __all__

@@ -2,6 +2,6 @@
 
 import sys
 
-from recovery_drake.cli import main
+from recovery_drake.cli import run_command
 
-sys.exit(main())
+sys.exit(run_command())

@@ -11,14 +11,16 @@ early (``recovery-drake analyze | head``) ends the command quietly with status
 """
 
 import argparse
+import contextlib
 import logging
 import math
 import os
+import signal
 import sys
 import time
 from pathlib import Path
 
-import recovery_drake
+from recovery_drake._version import __version__
 
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
@@ -41,6 +43,12 @@ def _positive_seconds(text: str) -> float:
     return value
 
 
+def _folder(text: str) -> Path:
+    if not text.strip():
+        raise argparse.ArgumentTypeError("must name a folder, got ''")
+    return Path(text)
+
+
 def _html_file(text: str) -> Path:
     path = Path(text)
     if path.suffix.lower() != ".html":
@@ -56,9 +64,7 @@ def _build_parser() -> argparse.ArgumentParser:
             "(Jiang et al. 2019) with Drake."
         ),
     )
-    parser.add_argument(
-        "--version", action="version", version=f"recovery-drake {recovery_drake.__version__}"
-    )
+    parser.add_argument("--version", action="version", version=f"recovery-drake {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     simulate = commands.add_parser(
         "simulate",
@@ -79,7 +85,7 @@ def _build_parser() -> argparse.ArgumentParser:
     simulate.add_argument(
         "--output",
         default="results/paper",
-        type=Path,
+        type=_folder,
         metavar="DIR",
         help="folder to write the results into (created if missing; default results/paper)",
     )
@@ -123,7 +129,7 @@ def _build_parser() -> argparse.ArgumentParser:
     analyze.add_argument(
         "--output",
         default="results/analysis",
-        type=Path,
+        type=_folder,
         metavar="DIR",
         help="folder to write the results into (created if missing; default results/analysis)",
     )
@@ -168,12 +174,18 @@ def _serve_until_interrupted(meshcat) -> None:
         time.sleep(0.5)
 
 
-def _simulate(args) -> None:
-    from recovery_drake.report.files import check_animation_path, write_animation_html, write_run
+def _simulate(args) -> int:
+    from recovery_drake.report.files import (
+        check_animation_path,
+        check_output_folder,
+        write_animation_html,
+        write_run,
+    )
     from recovery_drake.scenario import scenario_from_argument
     from recovery_drake.systems.simulation import run_scenario
 
     scenario = scenario_from_argument(args.scenario)
+    check_output_folder(args.output)
     if args.animation is not None:
         check_animation_path(args.animation)
     meshcat = None
@@ -187,13 +199,19 @@ def _simulate(args) -> None:
         meshcat=meshcat,
         realtime_rate=1.0 if args.meshcat else None,
     )
-    written = write_run(result, args.output)
-    if args.animation is not None:
-        write_animation_html(meshcat.StaticHtml(), args.animation)
+    # Ctrl+C is held while the results and the animation are written, so they
+    # are written all or not at all; one pressed meanwhile arrives at the
+    # unblock below, inside the try, once every file is in place.
+    with _sigint_deferred() as pressed:
+        written = write_run(result, args.output)
+        if args.animation is not None:
+            write_animation_html(meshcat.StaticHtml(), args.animation)
     # Every file is in place.  With --meshcat, a Ctrl+C from here on, even while
-    # the summary is printed, only stops the server: the try is entered before
-    # anything is printed, so no SIGINT can fall between the two.
+    # the summary is printed, only stops the server; without it, the command
+    # says that the results were written.
     try:
+        if pressed:
+            raise KeyboardInterrupt
         for note in written.notes:
             sys.stderr.write(f"recovery-drake: note: {note}\n")
         _print_summary(written.summary, args.output)
@@ -203,8 +221,28 @@ def _simulate(args) -> None:
             _serve_until_interrupted(meshcat)
     except KeyboardInterrupt:
         if not args.meshcat:
-            raise
+            sys.stderr.write(
+                f"recovery-drake: interrupted; the results were written to {args.output}/\n"
+            )
+            return EXIT_INTERRUPTED
         print("meshcat: stopped", flush=True)
+    return 0
+
+
+@contextlib.contextmanager
+def _sigint_deferred():
+    """Holds Ctrl+C while the block runs; yields a list that is non-empty if pressed.
+
+    Python runs signal handlers in the main thread whichever thread the signal
+    reaches (Drake starts threads of its own), so a handler that only records
+    the signal defers it reliably; the previous handler is put back after.
+    """
+    pressed = []
+    previous = signal.signal(signal.SIGINT, lambda number, frame: pressed.append(number))
+    try:
+        yield pressed
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _analyze(args) -> None:
@@ -230,6 +268,8 @@ def main(argv=None) -> int:
     # as the Python docs recommend: stdout is pointed at devnull so that the
     # interpreter's last flush cannot fail again.  The flush here makes the
     # error happen inside the try, also for --help and --version.
+    if sys.stdout is None:  # started with its stdout closed (`>&-`)
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 (lives as long as the process)
     try:
         try:
             return _main(argv)
@@ -240,6 +280,34 @@ def main(argv=None) -> int:
         os.dup2(devnull, sys.stdout.fileno())
         os.close(devnull)
         return EXIT_BROKEN_PIPE
+    except KeyboardInterrupt:  # before the run: while Drake is imported, say
+        sys.stderr.write("recovery-drake: interrupted\n")
+        return EXIT_INTERRUPTED
+    except ImportError as error:
+        # A Ctrl+C inside a compiled module's initialisation (pydrake's)
+        # reaches Python as "ImportError: initialization failed".
+        if not _caused_by_interrupt(error):
+            raise
+        sys.stderr.write("recovery-drake: interrupted\n")
+        return EXIT_INTERRUPTED
+    except OSError as error:  # e.g. stdout on a full disk (`> /dev/full`)
+        where = f": {error.filename}" if error.filename else ""
+        sys.stderr.write(f"recovery-drake: error: {error.strerror or error}{where}\n")
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+        return EXIT_USAGE
+
+
+def _caused_by_interrupt(error: BaseException) -> bool:
+    """Whether a KeyboardInterrupt is in the error's chain of causes."""
+    seen = set()
+    while error is not None and id(error) not in seen:
+        if isinstance(error, KeyboardInterrupt):
+            return True
+        seen.add(id(error))
+        error = error.__cause__ or error.__context__
+    return False
 
 
 def _main(argv) -> int:
@@ -251,9 +319,8 @@ def _main(argv) -> int:
     args = _build_parser().parse_args(argv)
     try:
         if args.command == "simulate":
-            _simulate(args)
-        elif args.command == "analyze":
-            _analyze(args)
+            return _simulate(args)
+        _analyze(args)
     except (ScenarioError, OutputError, SimulationDiverged, AnalysisError) as error:
         message = " ".join(str(error).split())
         sys.stderr.write(f"recovery-drake: error: {message}\n")
@@ -265,5 +332,17 @@ def _main(argv) -> int:
     return 0
 
 
+def run_command() -> int:
+    """The console script: main(), then Ctrl+C ignored while the interpreter exits.
+
+    Python resets SIGINT to the operating system's default while it finalizes,
+    so a Ctrl+C after the command has finished (while Drake's modules unload)
+    would kill the process by the signal; the command is over, so it is ignored.
+    """
+    status = main()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    return status
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_command())

@@ -63,6 +63,7 @@ def test_simulate_writes_every_output(simulated):
 def test_missing_dot_is_one_note(tmp_path, monkeypatch, capsys):
     """Without Graphviz's dot, simulate writes diagram.dot, says so on stderr, exits 0."""
     which = shutil.which
+    (tmp_path / "diagram.svg").write_text("<svg>an older run's</svg>")
     monkeypatch.setattr(files.shutil, "which", lambda name: None if name == "dot" else which(name))
     assert main(["simulate", "--output", str(tmp_path), "--duration", "0.1"]) == 0
     captured = capsys.readouterr()
@@ -70,6 +71,7 @@ def test_missing_dot_is_one_note(tmp_path, monkeypatch, capsys):
         "recovery-drake: note: Graphviz's dot is not installed; diagram.svg not drawn "
         "(diagram.dot written)\n"
     )
+    # The older run's diagram.svg is gone: the folder holds one run's set.
     assert (tmp_path / "diagram.dot").is_file() and not (tmp_path / "diagram.svg").exists()
     assert "results written to" in captured.out
 
@@ -252,7 +254,8 @@ def test_unwritable_output(tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("x")
     code, _, stderr = run("simulate", "--output", str(blocker / "sub"), "--duration", "0.1")
-    assert code == 2 and "Traceback" not in stderr and "cannot create" in stderr
+    assert code == 2 and "Traceback" not in stderr
+    assert f"cannot write the results: {blocker} is not a folder" in stderr
 
 
 def test_diverging_simulation_names_time_and_quantity(tmp_path):
@@ -399,3 +402,62 @@ def test_runaway_arm_is_reported(paper_scenario):
     )(context)
     assert status.severity() == status.Severity.kFailed
     assert "arm w2 = 80.0 rad/s" in status.message() and "diverged" in status.message()
+
+
+# From 0.3 s: a signal within the interpreter's own start-up (about 0.1 s, before any
+# code of ours runs) is Python's to report.
+@pytest.mark.parametrize("delay_s", [0.3, 0.6, 1.0, 1.6, 2.2, 3.0])
+def test_ctrl_c_at_any_moment_is_one_line_and_all_or_nothing(tmp_path, delay_s):
+    """From Drake's import to the last file: exit 130, one line, never a half set."""
+    out = tmp_path / "out"
+    # As a user runs it: without the suite's PYTHONWARNINGS=error, under which an
+    # import cut short prints "Exception ignored" lines for its half-written .pyc.
+    environment = {k: v for k, v in os.environ.items() if k != "PYTHONWARNINGS"}
+    process = subprocess.Popen(
+        command("simulate", "--duration", "2", "--output", str(out)),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=environment,
+    )
+    time.sleep(delay_s)
+    code, _, stderr = interrupt(process)
+    if code == 0:  # the run was over before the signal
+        assert (out / "summary.json").is_file()
+        return
+    assert code == EXIT_INTERRUPTED, stderr
+    assert len(stderr.splitlines()) == 1 and stderr.startswith("recovery-drake: interrupted")
+    written = {p.name for p in out.iterdir()} if out.exists() else set()
+    assert written in (set(), set(files.RUN_FILE_NAMES)), written
+    assert ("results were written" in stderr) == (written != set())
+
+
+def test_an_unusable_output_folder_fails_before_the_run(tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    started = time.perf_counter()
+    code, stdout, stderr = run("simulate", "--output", str(blocker), "--duration", "15")
+    assert code == 2 and stdout == "" and "it is not a folder" in stderr
+    assert time.perf_counter() - started < 10  # no 15 s run first
+    code, _, stderr = run("simulate", "--output", "", "--duration", "1")
+    assert code == 2 and "must name a folder" in stderr
+
+
+def test_a_closed_or_full_stdout_is_no_traceback(tmp_path):
+    closed = subprocess.run(command("--version"), stdout=subprocess.DEVNULL, close_fds=True)
+    assert closed.returncode == 0
+    no_stdout = subprocess.run(
+        " ".join(command("--version")) + " >&-", shell=True, capture_output=True, text=True
+    )
+    assert no_stdout.returncode == 0 and "Traceback" not in no_stdout.stderr
+    with open("/dev/full", "w") as full:
+        completed = subprocess.run(
+            command("simulate", "--duration", "0.1", "--output", str(tmp_path / "o")),
+            stdout=full,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+    assert completed.returncode == 2
+    assert completed.stderr.strip().splitlines() == [
+        "recovery-drake: error: No space left on device"
+    ]

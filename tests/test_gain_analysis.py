@@ -348,3 +348,19 @@ def test_paper_range_sweep(paper_scenario, models):
     _assert_same_eigenvalues(quad.eigenvalues[2], models["closed_loop"].eigenvalues())
     with pytest.raises(ValueError, match="gain_set"):
         gain_sweep(paper_scenario, "K_nope", scales)
+
+
+@pytest.mark.parametrize("scales", [[], [-1.0], [float("nan")], [0.0]])
+def test_gain_sweep_refuses_scales_that_are_not_finite_positive(paper_scenario, scales):
+    from recovery_drake.analysis.gain_sweep import gain_sweep
+
+    with pytest.raises(ValueError, match="scales must be finite positive numbers"):
+        gain_sweep(paper_scenario, "K_z", scales)
+
+
+def test_gain_sweep_of_the_arm_finds_its_operating_point(paper_scenario):
+    from recovery_drake.analysis.gain_sweep import gain_sweep
+
+    sweep = gain_sweep(paper_scenario, "K_arm", [0.5, 1.0, 2.0])
+    assert np.all(sweep.max_real_part < 0)  # the arm loop is stable at all three
+    assert sweep.max_real_part[0] > sweep.max_real_part[2]  # stiffer gains, faster poles

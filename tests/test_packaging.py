@@ -92,6 +92,8 @@ def test_wheel_holds_nothing_else(wheel):
     }
 
 
-def test_license_is_an_spdx_expression(wheel):
-    _, metadata, _ = wheel
+def test_license_is_an_spdx_expression_with_its_text(wheel):
+    names, metadata, _ = wheel
     assert "License-Expression: BSD-3-Clause" in metadata.splitlines()
+    assert "License-File: LICENSE" in metadata.splitlines()
+    assert any(name.endswith(".dist-info/licenses/LICENSE") for name in names)

@@ -182,3 +182,35 @@ def test_scenarios_compare_by_value():
     assert Scenario() == Scenario()
     assert LoadScenario(scenario_name="paper") == Scenario()
     assert LoadScenario(data="duration_s: 3.0") != Scenario()
+
+
+@pytest.mark.parametrize(
+    "data, message",
+    [
+        ('duration_s: "2"', "duration_s must be a number, got '2'"),
+        ("wind_force_N: ['1', 0, 0]", r"wind_force_N\[0\] must be a number"),
+        ("quadrotor: {mass_kg: 1.0}\nquadrotor: {Ixx_kg_m2: 0.1}", "'quadrotor' is given twice"),
+        ("quadrotor: {mass_kg: 1.0, mass_kg: 2.0}", "'mass_kg' is given twice"),
+        ("log_period_s: 1.0e-9", "at least 1e-06 s"),
+        ("simulator_config: {max_step_size: 1.0e-9}", "at least 1e-06 s"),
+        ("duration_s: 1.0e5\nlog_period_s: 1.0e-3", "more than the 1e\\+06"),
+        (
+            "arm_mount: {translation: !UniformVector {min: [0, 0, 0], max: [1, 1, 1]}}",
+            "arm_mount must be a fixed pose",
+        ),
+        ("1: 2", "keys must be field names"),
+    ],
+)
+def test_yaml_that_would_hide_a_mistake_is_refused(data, message):
+    with pytest.raises(ScenarioError, match=message):
+        LoadScenario(data=data)
+
+
+def test_yaml_1_2_numbers_are_numbers():
+    scenario = LoadScenario(data="duration_s: 1e1\nsimulator_config: {accuracy: 1e-6}")
+    assert (scenario.duration_s, scenario.simulator_config.accuracy) == (10.0, 1e-6)
+
+
+def test_a_special_file_is_not_a_scenario():
+    with pytest.raises(ScenarioError, match="is not a regular file"):
+        LoadScenario(filename="/dev/null")

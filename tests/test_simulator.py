@@ -143,3 +143,18 @@ def test_make_simulator_finds_the_recovery_diagram_under_any_name(paper_scenario
 def test_an_unbounded_duration_is_refused(paper_scenario, duration):
     with pytest.raises(ScenarioError, match="finite number of seconds up to"):
         run_scenario(paper_scenario, duration_s=duration)
+
+
+def test_a_wind_that_leaves_no_hover_is_said_in_the_summary():
+    """20 N upwards lifts more than the 16.1 N weight: no hover to settle to."""
+    scenario = LoadScenario(scenario_name="paper", data="wind_force_N: [0.0, 0.0, -20.0]")
+    summary = summarize(run_scenario(scenario, duration_s=0.5))
+    assert summary["settle_reference"] == "rally_point"
+    assert summary["hover_offset_m"] is None
+    assert summary["settle_reference_m"] == pytest.approx(scenario.rally_point_m)
+
+
+def test_with_wind_the_settle_reference_is_the_hover():
+    scenario = LoadScenario(scenario_name="paper", data="wind_force_N: [0.5, 0.0, 0.0]")
+    summary = summarize(run_scenario(scenario, duration_s=0.5))
+    assert summary["settle_reference"] == "hover" and summary["hover_offset_m"] > 0.1

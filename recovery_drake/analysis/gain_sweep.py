@@ -16,6 +16,8 @@ from recovery_drake.analysis.linear_models import arm_closed_loop, linearize_qua
 from recovery_drake.analysis.loops import CASCADE_GAIN_SET_NAMES, GAIN_SETS
 from recovery_drake.analysis.operating_point import (
     ArmOperatingPoint,
+    arm_equilibrium,
+    find_quadrotor_equilibrium,
     solve_quadrotor_equilibrium,
 )
 from recovery_drake.scenario import ArmGains, Scenario
@@ -123,10 +125,19 @@ def gain_sweep(
         scenario: the scenario whose gains are scaled.
         gain_set: one of GAIN_SETS.
         scales: the factors (default DEFAULT_SWEEP_SCALES, 0.1 to 10).
-        arm_operating_point: the arm's (for K_arm; arm_equilibrium).
+        arm_operating_point: the arm's (for K_arm; arm_equilibrium by default).
+
+    Raises:
+        ValueError: an unknown gain set, or scales that are not finite positive
+            numbers (at least one).
     """
     _check_gain_set(gain_set)
-    scales = np.asarray(DEFAULT_SWEEP_SCALES if scales is None else scales, float)
+    scales = np.asarray(DEFAULT_SWEEP_SCALES if scales is None else scales, float).ravel()
+    if scales.size == 0 or not np.all(np.isfinite(scales)) or not np.all(scales > 0):
+        raise ValueError(f"scales must be finite positive numbers, at least one; got {scales}")
+    if gain_set == "K_arm" and arm_operating_point is None:
+        hover = find_quadrotor_equilibrium(scenario).position
+        arm_operating_point = arm_equilibrium(scenario, hover)
     if gain_set == "K_arm":
         closed = arm_closed_loop_at_scale(scenario, arm_operating_point)
     else:

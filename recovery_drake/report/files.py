@@ -46,14 +46,27 @@ def missing_dot_note(stem: str = "diagram") -> str:
     return f"Graphviz's dot is not installed; {stem}.svg not drawn ({stem}.dot written)"
 
 
+# Every file write_run may write: what one run's output set consists of.
+RUN_FILE_NAMES = (
+    "trajectory.csv",
+    "summary.json",
+    "fig4_positions.png",
+    "fig5_angles.png",
+    "diagram.dot",
+    "diagram.svg",
+)
+
+
 @contextlib.contextmanager
-def staged_output(output_dir: Path):
+def staged_output(output_dir: Path, replaces=()):
     """Yields a staging folder; on success moves its files into output_dir.
 
     Before anything is moved, every target is checked: a target that exists
     and is not a plain file (a folder, say) stops the whole move with an
     OutputError, so output_dir is never left with some files new and some old.
-    Each move is an atomic ``os.replace`` within one file system.
+    Each move is an atomic ``os.replace`` within one file system; then the
+    names of ``replaces`` that this set did not write are removed, so no file of
+    an older run stays beside it.  The staging folder is made inside output_dir.
     """
     output_dir = Path(output_dir)
     try:
@@ -71,6 +84,11 @@ def staged_output(output_dir: Path):
         try:
             for path in staged:
                 os.replace(path, output_dir / path.name)
+            # A file of the set this run did not write (diagram.svg without
+            # dot) must not stay behind from an older run.
+            for name in set(replaces) - {path.name for path in staged}:
+                with contextlib.suppress(FileNotFoundError):
+                    (output_dir / name).unlink()
         except OSError as error:
             raise OutputError(
                 f"{output_dir}: cannot write {error.filename}: {error.strerror}"
@@ -166,13 +184,48 @@ def write_diagram_files(
     return written
 
 
+def _check_writable_folder(folder: Path, what: str) -> None:
+    """The nearest existing folder on the way to ``folder`` must take a new file.
+
+    Probed by creating and removing a file in it (``os.access`` says yes to
+    root even on a read-only file system).
+    """
+    ancestor = folder
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise OutputError(f"{what}: {ancestor} is not a folder")
+    try:
+        with tempfile.NamedTemporaryFile(dir=ancestor, prefix=".probe-"):
+            pass
+    except OSError as error:
+        raise OutputError(f"{what}: {error.strerror}") from None
+
+
+def check_output_folder(output_dir) -> Path:
+    """Checks, before a run, that write_run can write into ``output_dir``.
+
+    Raises:
+        OutputError: naming the folder and the reason.
+    """
+    if str(output_dir) == "":
+        raise OutputError("--output must name a folder, got ''")
+    output_dir = Path(output_dir)
+    if output_dir.exists() and not output_dir.is_dir():
+        raise OutputError(f"{output_dir}: cannot write the results: it is not a folder")
+    _check_writable_folder(output_dir, f"{output_dir}: cannot write the results")
+    for name in RUN_FILE_NAMES:
+        target = output_dir / name
+        if target.exists() and not target.is_file():
+            raise OutputError(f"{target}: exists and is not a file; nothing was written")
+    return output_dir
+
+
 def check_animation_path(path: Path) -> Path:
     """Checks, before a run, that an animation can be written at ``path``.
 
     The folders on the way may be missing (write_animation_html creates
-    them); the nearest one that exists must be a writable folder, which is
-    probed by creating and removing a file in it (``os.access`` says yes to
-    root even on a read-only file system).
+    them); the nearest one that exists must be a writable folder.
 
     Returns:
         The path.
@@ -185,16 +238,7 @@ def check_animation_path(path: Path) -> Path:
         raise OutputError(f"{path}: the animation file name must end in {ANIMATION_SUFFIX}")
     if path.is_dir():
         raise OutputError(f"{path}: cannot write the animation: it is a folder")
-    ancestor = path.parent
-    while not ancestor.exists() and ancestor != ancestor.parent:
-        ancestor = ancestor.parent
-    if not ancestor.is_dir():
-        raise OutputError(f"{path}: cannot write the animation: {ancestor} is not a folder")
-    try:
-        with tempfile.NamedTemporaryFile(dir=ancestor, prefix=".probe-"):
-            pass
-    except OSError as error:
-        raise OutputError(f"{path}: cannot write the animation: {error.strerror}") from None
+    _check_writable_folder(path.parent, f"{path}: cannot write the animation")
     return path
 
 
@@ -232,7 +276,7 @@ def write_run(result: RunResult, output_dir: Path) -> WrittenRun:
     from recovery_drake.report.figures import figure4_positions, figure5_angles
 
     summary = summarize(result)
-    with staged_output(output_dir) as staging:
+    with staged_output(output_dir, replaces=RUN_FILE_NAMES) as staging:
         write_trajectory_csv(result, staging / "trajectory.csv")
         write_summary_json(summary, staging / "summary.json")
         for name, make in (

@@ -35,12 +35,17 @@ def settle_time(times: np.ndarray, error: np.ndarray, tolerance: float) -> float
     return float(times[outside[-1] + 1])
 
 
-def settle_reference(scenario: Scenario) -> np.ndarray:
-    """The point the quadrotor settles to, in N: its closed-loop hover (module doc)."""
+def settle_reference(scenario: Scenario):
+    """The point the quadrotor settles to, in N, and what it is (module doc).
+
+    Returns:
+        (point, ``"hover"``) for the closed loop's hover, or (rally point,
+        ``"rally_point"``) where the scenario's wind leaves no hover.
+    """
     try:
-        return np.array(find_quadrotor_equilibrium(scenario).position, dtype=float)
+        return np.array(find_quadrotor_equilibrium(scenario).position, dtype=float), "hover"
     except AnalysisError:
-        return np.array(scenario.rally_point_m, dtype=float)
+        return np.array(scenario.rally_point_m, dtype=float), "rally_point"
 
 
 def _number(value):
@@ -52,7 +57,7 @@ def summarize(result: RunResult) -> dict:
     scenario = result.scenario
     position = result.quadrotor_state[:, POSITION]
     rally_point = np.array(scenario.rally_point_m, dtype=float)
-    hover = settle_reference(scenario)
+    hover, reference_kind = settle_reference(scenario)
     quad_error = np.linalg.norm(position - rally_point, axis=1)
     hover_error = np.linalg.norm(position - hover, axis=1)
     tip_error = np.linalg.norm(result.tip_position - position, axis=1)
@@ -62,7 +67,10 @@ def summarize(result: RunResult) -> dict:
         "capture_time_s": _number(result.capture_time_s),
         "quad_settle_time_s": _number(settle_time(result.times, hover_error, tolerance)),
         "settle_reference_m": [_number(v) for v in hover],
-        "hover_offset_m": _number(np.linalg.norm(hover - rally_point)),
+        "settle_reference": reference_kind,
+        "hover_offset_m": (
+            _number(np.linalg.norm(hover - rally_point)) if reference_kind == "hover" else None
+        ),
         "tip_converged_time_s": _number(settle_time(result.times, tip_error, tolerance)),
         "tip_converged_1mm_time_s": _number(settle_time(result.times, tip_error, FINE_TOLERANCE_M)),
         "final_tip_error_m": _number(tip_error[-1]),

@@ -39,8 +39,10 @@ def paper_scenario_path() -> Path:
 def _read_text(path: Path) -> str:
     if path.is_dir():
         raise ScenarioError(f"{path}: is a folder, not a scenario file")
-    if not path.is_file():
+    if not path.exists():
         raise ScenarioError(f"{path}: scenario file not found")
+    if not path.is_file():
+        raise ScenarioError(f"{path}: is not a regular file")
     try:
         return path.read_text()
     except (OSError, UnicodeDecodeError) as error:

@@ -9,6 +9,7 @@ bounds, lengths, signs, choices, the mount a rotation, the rally point in reach)
 
 import dataclasses
 import math
+import re
 import typing
 
 import numpy as np
@@ -24,6 +25,10 @@ from recovery_drake.scenario.schema import Scenario, ScenarioError
 # far beyond the paper's scales, they keep float arithmetic meaningful.
 MAX_MAGNITUDE = 1e6
 MIN_POSITIVE = 1e-9
+# A step or log period below this would take hours for a paper run (s).
+MIN_STEP_S = 1e-6
+# The logged samples one run keeps in memory (25 doubles each: 200 MB at 1e6).
+MAX_LOG_SAMPLES = 1e6
 _VECTOR3_FIELDS = (
     "rally_point_m",
     "rally_velocity_m_per_s",
@@ -66,7 +71,32 @@ _CHOICES = {
 
 
 class _TagTolerantLoader(yaml.SafeLoader):
-    """Reads Drake's tagged values (``!Rpy {...}``) as plain YAML nodes."""
+    """Reads Drake's tagged values (``!Rpy {...}``) as plain YAML nodes.
+
+    Stricter than YAML's defaults where they would hide a mistake: a key given
+    twice in one mapping is an error (YAML keeps the last silently), and
+    numbers are resolved as YAML 1.2 does (``1e-5`` is a number, not a string),
+    so a quoted ``"2"`` stays a string and is refused where a number belongs.
+    """
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise ScenarioError(
+                    f"{key!r} is given twice in one mapping (line {key_node.start_mark.line + 1})"
+                )
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
+# YAML 1.2's floats without a dot (1e-5, 1E+3), which YAML 1.1 reads as strings.
+_TagTolerantLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?([0-9]+(\.[0-9]*)?|\.[0-9]+)[eE][-+]?[0-9]+$"),
+    list("-+.0123456789"),
+)
 
 
 def _construct_tagged(loader, tag_suffix, node):
@@ -80,19 +110,8 @@ def _construct_tagged(loader, tag_suffix, node):
 _TagTolerantLoader.add_multi_constructor("!", _construct_tagged)
 
 
-def _is_number(value) -> bool:
-    """A YAML number as Drake reads it.
-
-    PyYAML follows YAML 1.1, where ``1e-5`` and ``1.0e300`` (no dot, or no
-    exponent sign) are strings; Drake's loader reads them as numbers, so a
-    string that parses as a float counts as one.
-    """
-    if isinstance(value, str):
-        try:
-            float(value)
-        except ValueError:
-            return False
-        return True
+def _is_yaml_number(value) -> bool:
+    """A YAML number (the loader resolves YAML 1.2's ``1e-5`` as one); not a string."""
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
@@ -108,7 +127,7 @@ def _check_node(value, schema, dotted: str, where: str, *, from_yaml: bool = Tru
     """
     origin = typing.get_origin(schema)
     if schema is float:
-        if not (_is_number(value) if from_yaml else _is_python_number(value)):
+        if not (_is_yaml_number(value) if from_yaml else _is_python_number(value)):
             raise ScenarioError(f"{where}: {dotted} must be a number, got {value!r}")
     elif schema is str:
         if not isinstance(value, str):
@@ -150,6 +169,8 @@ def _check_yaml_types(text: str, where: str) -> None:
         document = yaml.load(text, Loader=_TagTolerantLoader)
     except yaml.YAMLError:
         return  # malformed: Drake's loader reports it with its position.
+    except ScenarioError as error:  # a key given twice
+        raise ScenarioError(f"{where}: {error}") from None
     if document is None:
         raise ScenarioError(f"{where}: the scenario file is empty")
     if not isinstance(document, dict):
@@ -196,7 +217,8 @@ def _all_numbers(value, prefix: str):
         for name in _SIMULATOR_CONFIG_NUMBERS:
             yield from _all_numbers(getattr(value, name), f"{prefix}{name}.")
     elif isinstance(value, Transform):
-        yield from _all_numbers(np.asarray(value.translation), f"{prefix}translation.")
+        if value.IsDeterministic():  # a random one is refused by validate_scenario
+            yield from _all_numbers(np.asarray(value.translation), f"{prefix}translation.")
     elif isinstance(value, (list, tuple, np.ndarray)):
         for i, item in enumerate(value):
             yield from _all_numbers(item, f"{prefix[:-1]}[{i}].")
@@ -281,6 +303,17 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
         value = getattr(scenario, name)
         if value not in choices:
             raise ScenarioError(f"{where}: {name} must be one of {list(choices)}, got {value!r}")
+    if config.max_step_size < MIN_STEP_S or scenario.log_period_s < MIN_STEP_S:
+        raise ScenarioError(
+            f"{where}: simulator_config.max_step_size and log_period_s must be at least "
+            f"{MIN_STEP_S:g} s, got {config.max_step_size:g} and {scenario.log_period_s:g}"
+        )
+    samples = scenario.duration_s / scenario.log_period_s
+    if samples > MAX_LOG_SAMPLES:
+        raise ScenarioError(
+            f"{where}: duration_s / log_period_s = {samples:.3g} logged samples, more than the "
+            f"{MAX_LOG_SAMPLES:g} a run keeps in memory"
+        )
     if scenario.log_period_s > scenario.duration_s:
         raise ScenarioError(f"{where}: log_period_s must not exceed duration_s")
     kinematics = ArmKinematics()
