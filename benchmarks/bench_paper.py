@@ -27,9 +27,10 @@ from pathlib import Path
 
 import numpy as np
 
+from recovery_drake.model.state import POSITION as QUADROTOR_POSITION
 from recovery_drake.scenario import LoadScenario
 from recovery_drake.systems.simulation import MakeSimulationDiagram, run_scenario
-from tests.oracles.scipy_reference import simulate
+from tests.oracles.scipy_reference import POSITIONS, simulate
 
 REPEATS = 3
 METHODS = ("LSODA", "BDF", "RK45")
@@ -59,7 +60,7 @@ def drake_final_state(run) -> np.ndarray:
 def max_differences(state, reference):
     """(max |dp_quad|, max |dq_arm|, max over all 18 states)."""
     difference = np.abs(np.asarray(state) - np.asarray(reference))
-    return difference[6:9].max(), difference[12:15].max(), difference.max()
+    return difference[QUADROTOR_POSITION].max(), difference[POSITIONS].max(), difference.max()
 
 
 def short_name(function_key) -> str:
@@ -124,7 +125,7 @@ def main():
     def error(trajectory):
         """Max |dp|, |dq| from the tight DOP853 solution over the samples."""
         along = np.abs(trajectory - tight.trajectory)
-        return max(along[:, 6:9].max(), along[:, 12:15].max())
+        return max(along[:, QUADROTOR_POSITION].max(), along[:, POSITIONS].max())
 
     drake_error = error(drake_trajectory)
     print(
@@ -143,7 +144,7 @@ def main():
             raise RuntimeError(f"{name}: the samples differ from the Drake log's")
         dp, dq = max_differences(result.state, drake_state)[:2]
         along = np.abs(result.trajectory - drake_trajectory)
-        dp_max, dq_max = along[:, 6:9].max(), along[:, 12:15].max()
+        dp_max, dq_max = along[:, QUADROTOR_POSITION].max(), along[:, POSITIONS].max()
         if result is not tight:
             worst = max(worst, dp, dq)
         print(

@@ -16,10 +16,12 @@ from pydrake.systems.analysis import Simulator
 
 from recovery_drake.model.arm_kinematics import ArmKinematics
 from recovery_drake.model.frames import ArmMount
+from recovery_drake.model.state import JOINT_ANGLES, POSITION, QuadrotorState
 from recovery_drake.scenario import LoadScenario
 from recovery_drake.systems.diagrams import MakeArmControlDiagram
+from recovery_drake.systems.names import ARM_CONTROL_DIAGRAM
 
-NAME = "arm_control"
+NAME = ARM_CONTROL_DIAGRAM
 HERE = Path(__file__).resolve().parent
 
 
@@ -31,16 +33,16 @@ def make_diagram():
 def simulate(diagram, duration_s: float = 5.0) -> str:
     """Simulates the diagram briefly; returns a one-line account."""
     scenario = LoadScenario(scenario_name="paper")
-    hover = np.zeros(12)
-    hover[6:9] = scenario.rally_point_m
+    hover = QuadrotorState.Zero()
+    hover[POSITION] = scenario.rally_point_m
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     context.SetAccuracy(scenario.simulator_config.accuracy)
-    diagram.GetInputPort("quadrotor_state").FixValue(context, hover)
+    diagram.GetInputPort("quadrotor_state").FixValue(context, np.array(hover[:], dtype=float))
     simulator.AdvanceTo(duration_s)
-    q = diagram.GetOutputPort("arm_state").Eval(context)[:3]
+    q = diagram.GetOutputPort("arm_state").Eval(context)[JOINT_ANGLES]
     p_NT = ArmMount(scenario.arm_mount.GetDeterministicValue()).p_NQ(ArmKinematics().forward(q))
-    error = np.linalg.norm(p_NT - hover[6:9])
+    error = np.linalg.norm(p_NT - np.array(hover[POSITION], dtype=float))
     return f"simulated {duration_s} s: arm tip {error * 1000:.3f} mm from the hovering quadrotor"
 
 

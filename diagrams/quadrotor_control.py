@@ -16,8 +16,9 @@ from pydrake.systems.analysis import Simulator
 from recovery_drake.model.state import POSITION
 from recovery_drake.scenario import LoadScenario
 from recovery_drake.systems.diagrams import MakeQuadrotorControlDiagram
+from recovery_drake.systems.names import QUADROTOR_CONTROL_DIAGRAM
 
-NAME = "quadrotor_control"
+NAME = QUADROTOR_CONTROL_DIAGRAM
 HERE = Path(__file__).resolve().parent
 
 

@@ -24,6 +24,7 @@ from recovery_drake.systems.diagrams import (
     MakeRecoveryDiagram,
     SetInitialConditions,
 )
+from recovery_drake.systems.names import RECOVERY_SCENE_DIAGRAM
 from recovery_drake.visualization.meshcat import (
     AddRecoveryVisualizer,
     MakeMeshcat,
@@ -31,7 +32,7 @@ from recovery_drake.visualization.meshcat import (
     visualizer_publish_period,
 )
 
-NAME = "recovery_scene"
+NAME = RECOVERY_SCENE_DIAGRAM
 HERE = Path(__file__).resolve().parent
 
 

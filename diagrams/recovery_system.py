@@ -14,9 +14,10 @@ from _script import run_diagram_script
 from recovery_drake.model.state import QuadrotorState
 from recovery_drake.scenario import LoadScenario
 from recovery_drake.systems.diagrams import MakeRecoveryDiagram
+from recovery_drake.systems.names import RECOVERY_DIAGRAM
 from recovery_drake.systems.simulator import MakeSimulator
 
-NAME = "recovery_system"
+NAME = RECOVERY_DIAGRAM
 HERE = Path(__file__).resolve().parent
 
 

@@ -30,6 +30,7 @@ from recovery_drake.analysis.loops import (
     state_index,
 )
 from recovery_drake.analysis.operating_point import ArmOperatingPoint
+from recovery_drake.model.state import ARM_JOINT_COUNT
 from recovery_drake.scenario import ArmGains, CascadeGains, Scenario
 
 
@@ -160,7 +161,7 @@ def arm_design_models(
         LoopModel (each joint alone, input its torque, B its diagonal entry
         of M^-1)}``.
     """
-    zero = ArmGains(kp=[0.0] * 3, kd=[0.0] * 3)
+    zero = ArmGains(kp=[0.0] * ARM_JOINT_COUNT, kd=[0.0] * ARM_JOINT_COUNT)
     D_gravity = arm_controller_jacobian(scenario, operating_point, gains=zero)
     D = arm_controller_jacobian(scenario, operating_point)
     A = open_loop.A + open_loop.B @ D_gravity

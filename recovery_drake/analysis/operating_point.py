@@ -40,7 +40,10 @@ from recovery_drake.model.state import (
     POSITION,
     TARGET_POSITION,
     ArmState,
+    JointAngles,
+    QuadrotorInput,
     QuadrotorState,
+    Vector3,
 )
 from recovery_drake.scenario import ArmGains, Scenario
 from recovery_drake.systems.arm_plant import MakeArmPlant, link_lengths_from_plant
@@ -54,8 +57,9 @@ from recovery_drake.systems.diagrams import (
     MakeQuadrotorControlDiagram,
     scenario_desired_state,
 )
+from recovery_drake.systems.names import ARM_CLOSED_LOOP_DIAGRAM
 
-ARM_CLOSED_LOOP_NAME = "arm_closed_loop"
+ARM_CLOSED_LOOP_NAME = ARM_CLOSED_LOOP_DIAGRAM
 # The constant target of the arm closed loop (the analysis's own subsystem).
 DESIRED_JOINT_STATE = "desired_joint_state"
 
@@ -198,10 +202,11 @@ def solve_quadrotor_equilibrium(
     parameters = controller.get_parameters(controller.GetMyContextFromRoot(context))
     min_cos_tilt = float(parameters.min_cos_tilt)
     weight = scenario.quadrotor.mass_kg * frames.GRAVITY_M_PER_S2
-    if weight + scenario.wind_force_N[2] <= 0:
+    wind = Vector3(np.array(scenario.wind_force_N, float))
+    if weight + wind.z <= 0:  # z is down in N: a negative z lifts
         raise _no_hover(
             scenario,
-            f"it lifts more than the weight ({-scenario.wind_force_N[2]:.3g} N up against "
+            f"it lifts more than the weight ({-wind.z:.3g} N up against "
             f"{weight:.3g} N), so the thrust would have to pull",
         )
     cos_needed = _required_tilt_cosine(scenario)
@@ -243,11 +248,12 @@ def solve_quadrotor_equilibrium(
     )
     state = QuadrotorState(x)
     cos_tilt = float(tilt_cosine(state.phi, state.theta))
-    if not cos_tilt > min_cos_tilt or not u[0] > 0:
+    thrust = QuadrotorInput(u).F
+    if not cos_tilt > min_cos_tilt or not thrust > 0:
         raise _no_hover(
             scenario,
             f"the only equilibrium has cos(phi) cos(theta) = {cos_tilt:.4f} and thrust "
-            f"{u[0]:.4g} N, on the controller's guards",
+            f"{thrust:.4g} N, on the controller's guards",
         )
     return QuadrotorOperatingPoint(
         state=x,
@@ -313,7 +319,7 @@ def arm_equilibrium(scenario: Scenario, target_p_NQ=None) -> ArmOperatingPoint:
     q_star = kinematics.inverse(
         frames.ArmMount(X_NA).p_AQ(target),
         ELBOW_SIGN[scenario.elbow_branch],
-        scenario.arm_initial_positions_rad[0],
+        JointAngles(scenario.arm_initial_positions_rad).q1,
     )
     diagram = MakeArmClosedLoop(scenario, q_star)
     context = diagram.CreateDefaultContext()

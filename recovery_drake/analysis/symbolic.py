@@ -13,7 +13,7 @@ from pydrake.symbolic import Expression, ExpressionKind, Jacobian, Variable
 
 from recovery_drake.analysis.loops import QUADROTOR_INPUT_NAMES, QUADROTOR_STATE_NAMES
 from recovery_drake.model.quadrotor_dynamics import QuadrotorConstants
-from recovery_drake.model.state import POSITION, QuadrotorInput
+from recovery_drake.model.state import POSITION, VECTOR3_SIZE, QuadrotorInput
 from recovery_drake.scenario import Scenario
 from recovery_drake.systems.quadrotor import Quadrotor
 
@@ -83,7 +83,9 @@ def symbolic_hover_linearization(scenario: Scenario) -> SymbolicLinearization:
     quadrotor.get_thrust_and_torques_input_port().FixValue(
         context, np.array([Expression(v) for v in u])
     )
-    quadrotor.get_external_force_input_port().FixValue(context, np.array([Expression(0.0)] * 3))
+    quadrotor.get_external_force_input_port().FixValue(
+        context, np.array([Expression(0.0)] * VECTOR3_SIZE)
+    )
     xdot = quadrotor.EvalTimeDerivatives(context).CopyToVector()
     hover = {v: Expression(0.0) for v in x + u}
     for v, value in zip(x[POSITION], scenario.rally_point_m, strict=True):

@@ -35,7 +35,7 @@ import numpy as np
 import pydrake.math as drake_math
 from pydrake.common.containers import namedview
 
-from recovery_drake.model.state import QuadrotorInput, QuadrotorState
+from recovery_drake.model.state import QuadrotorInput, QuadrotorState, Vector3
 
 # The choices of the scenario's horizontal_model and the sign each gives.
 HORIZONTAL_SIGN = {"as_printed": 1.0, "rigid_body": -1.0}
@@ -77,6 +77,7 @@ def quadrotor_state_derivative(
     phi, theta, psi = s.phi, s.theta, s.psi
     p, q, r = s.p, s.q, s.r
     inputs = QuadrotorInput(u)
+    f = Vector3(f_N_external)
     F, tau_x, tau_y, tau_z = inputs.F, inputs.tau_x, inputs.tau_y, inputs.tau_z
     s_phi, c_phi = drake_math.sin(phi), drake_math.cos(phi)
     s_theta, c_theta = drake_math.sin(theta), drake_math.cos(theta)
@@ -105,8 +106,8 @@ def quadrotor_state_derivative(
             s.vx,
             s.vy,
             s.vz,
-            a_x + f_N_external[0] / mass,
-            a_y + f_N_external[1] / mass,
-            a_z + f_N_external[2] / mass,
+            a_x + f.x / mass,
+            a_y + f.y / mass,
+            a_z + f.z / mass,
         ]
     )

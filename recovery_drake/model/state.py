@@ -24,6 +24,8 @@ QuadrotorInput = namedview("QuadrotorInput", ("F", "tau_x", "tau_y", "tau_z"))
 QuadrotorTarget = namedview("QuadrotorTarget", ("x", "y", "z", "vx", "vy", "vz"))
 # The arm plant's state [q, v] (MultibodyPlant order): joint angles (rad), rates (rad/s).
 ArmState = namedview("ArmState", ("q1", "q2", "q3", "w1", "w2", "w3"))
+# The arm's joint angles alone (rad), e.g. arm_initial_positions_rad.
+JointAngles = namedview("JointAngles", ("q1", "q2", "q3"))
 # The arm tip T in N (m) and the joint torques (N m).
 TipPosition = namedview("TipPosition", ("tip_x", "tip_y", "tip_z"))
 JointTorque = namedview("JointTorque", ("tau1", "tau2", "tau3"))
@@ -46,6 +48,7 @@ def field_slice(view, first: str, last: str) -> slice:
 
 
 QUADROTOR_STATE_SIZE = size(QuadrotorState)
+VECTOR3_SIZE = size(Vector3)
 QUADROTOR_INPUT_SIZE = size(QuadrotorInput)
 QUADROTOR_TARGET_SIZE = size(QuadrotorTarget)
 ARM_STATE_SIZE = size(ArmState)

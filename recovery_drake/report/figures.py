@@ -8,7 +8,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from recovery_drake.model.state import EULER_ANGLES, JOINT_ANGLES, POSITION  # noqa: E402
+from recovery_drake.model.state import (  # noqa: E402
+    ARM_JOINT_COUNT,
+    EULER_ANGLES,
+    JOINT_ANGLES,
+    POSITION,
+)
 from recovery_drake.systems.simulation import RunResult  # noqa: E402
 
 _AXES = ("x (north)", "y (east)", "z (down)")
@@ -49,7 +54,7 @@ def figure5_angles(result: RunResult):
         axes[0].plot(
             result.times, np.degrees(result.quadrotor_state[:, EULER_ANGLES][:, i]), label=name
         )
-    for i in range(3):
+    for i in range(ARM_JOINT_COUNT):
         axes[1].plot(
             result.times,
             np.degrees(result.arm_state[:, JOINT_ANGLES][:, i]),

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from recovery_drake.report.summary import summarize
+from recovery_drake.systems.names import RECOVERY_DIAGRAM
 from recovery_drake.systems.simulation import TRAJECTORY_COLUMNS, RunResult
 
 ANIMATION_SUFFIX = ".html"
@@ -287,7 +288,7 @@ def write_run(result: RunResult, output_dir: Path) -> WrittenRun:
             figure.savefig(staging / name, dpi=120)
             plt.close(figure)
         diagram_files = write_diagram_files(
-            result.diagram.GetSubsystemByName("recovery_system"), staging
+            result.diagram.GetSubsystemByName(RECOVERY_DIAGRAM), staging
         )
     drawn = any(path.suffix == ".svg" for path in diagram_files)
     return WrittenRun(summary, notes=() if drawn else (missing_dot_note(),))

@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from recovery_drake.model.state import JOINT_ANGLES
 from recovery_drake.report.summary import summarize
 from recovery_drake.scenario import Scenario
 from recovery_drake.systems.arm_plant import ARM_MODEL_NAME, MakeArmPlant, link_lengths_from_plant
@@ -131,7 +132,8 @@ def parameter_rows(scenario: Scenario) -> list:
 
 def _first_motion_time(result: RunResult, threshold_rad: float = 0.01) -> float:
     """First logged time a joint is more than threshold_rad from its start."""
-    moved = np.any(np.abs(result.arm_state[:, :3] - result.arm_state[0, :3]) > threshold_rad, 1)
+    angles = result.arm_state[:, JOINT_ANGLES]
+    moved = np.any(np.abs(angles - angles[0]) > threshold_rad, 1)
     indices = np.flatnonzero(moved)
     return float(result.times[indices[0]]) if indices.size else math.nan
 

@@ -16,6 +16,14 @@ from pydrake.common.schema import Transform
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.systems.analysis import SimulatorConfig
 
+from recovery_drake.model.state import (
+    BODY_RATES,
+    EULER_ANGLES,
+    POSITION,
+    QUADROTOR_STATE_SIZE,
+    VELOCITY,
+)
+
 
 class ScenarioError(ValueError):
     """A scenario that cannot be loaded or is not physically meaningful."""
@@ -44,14 +52,12 @@ class QuadrotorInitialState:
 
     def to_vector(self) -> np.ndarray:
         """Returns the 12-state [phi theta psi p q r x y z xdot ydot zdot]."""
-        return np.concatenate(
-            [
-                self.euler_angles_rad,
-                self.body_rates_rad_per_s,
-                self.position_m,
-                self.velocity_m_per_s,
-            ]
-        )
+        x = np.zeros(QUADROTOR_STATE_SIZE)
+        x[EULER_ANGLES] = self.euler_angles_rad
+        x[BODY_RATES] = self.body_rates_rad_per_s
+        x[POSITION] = self.position_m
+        x[VELOCITY] = self.velocity_m_per_s
+        return x
 
 
 @dataclass

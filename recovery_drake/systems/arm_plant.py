@@ -8,6 +8,7 @@ an installed wheel works without the source tree.
 from importlib import resources
 from pathlib import Path
 
+from pydrake.geometry import CollisionFilterDeclaration, SceneGraph
 from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
@@ -15,6 +16,8 @@ from pydrake.multibody.tree import FixedOffsetFrame
 
 from recovery_drake.model import frames
 from recovery_drake.model.arm_kinematics import ARM_LINK_LENGTHS_M
+from recovery_drake.systems.names import ARM_PLANT
+from recovery_drake.visualization.scene import AddCaptureSphere
 
 ARM_URDF_URL = "package://recovery_drake/recovery_arm.urdf"
 ARM_MODEL_NAME = "recovery_arm"
@@ -57,17 +60,43 @@ def AddRecoveryArm(plant: MultibodyPlant, X_WA: RigidTransform):
     return instance
 
 
-def MakeArmPlant(X_NA: RigidTransform = None) -> MultibodyPlant:
+def MakeArmPlant(
+    X_NA: RigidTransform | None = None,
+    *,
+    scene_graph: SceneGraph | None = None,
+    capture_radius_m: float | None = None,
+) -> MultibodyPlant:
     """A finalized continuous-time plant holding only the arm, mounted at X_NA.
 
     Gravity is Drake's default, ``(0, 0, -9.81)`` in W (model/frames.py).
+
+    Args:
+        X_NA: the arm base pose in the carrier's N (identity: hanging).
+        scene_graph: if given, the plant registers the URDF's geometry with
+            it, and collisions among the arm's links are filtered out (the
+            geometry is for looking at and adds no contact force).  The caller
+            connects the geometry ports once both are in a builder.
+        capture_radius_m: with ``scene_graph``, also the capture ball of
+            assumption 8 on the tip (visualization/scene.AddCaptureSphere).
+
+    Returns:
+        The plant, named ``arm_plant``.
     """
     plant = MultibodyPlant(time_step=0.0)
-    plant.set_name("arm_plant")
+    plant.set_name(ARM_PLANT)
+    if scene_graph is not None:
+        plant.RegisterAsSourceForSceneGraph(scene_graph)
     X_NA = RigidTransform() if X_NA is None else X_NA
-    AddRecoveryArm(plant, frames.X_WA_from_mount(X_NA))
+    instance = AddRecoveryArm(plant, frames.X_WA_from_mount(X_NA))
+    if scene_graph is not None and capture_radius_m is not None:
+        AddCaptureSphere(plant, plant.GetFrameByName(TIP_FRAME_NAME), capture_radius_m)
     plant.mutable_gravity_field().set_gravity_vector(frames.gravity_in_world())
     plant.Finalize()
+    if scene_graph is not None:
+        bodies = [plant.get_body(index) for index in plant.GetBodyIndices(instance)]
+        scene_graph.collision_filter_manager().Apply(
+            CollisionFilterDeclaration().ExcludeWithin(plant.CollectRegisteredGeometries(bodies))
+        )
     return plant
 
 

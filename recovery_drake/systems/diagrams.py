@@ -10,40 +10,39 @@ constant here; other modules look subsystems up by these constants.
 import copy
 
 import numpy as np
-from pydrake.geometry import CollisionFilterDeclaration, SceneGraph
+from pydrake.geometry import SceneGraph
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.controllers import JointStiffnessController
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from recovery_drake.model import frames
 from recovery_drake.scenario import ArmGains, Scenario, validate_scenario
-from recovery_drake.systems.arm_plant import (
-    TIP_FRAME_NAME,
-    AddRecoveryArm,
-    link_lengths_from_plant,
-)
+from recovery_drake.systems.arm_plant import MakeArmPlant, link_lengths_from_plant
 from recovery_drake.systems.capture_monitor import CaptureMonitor
 from recovery_drake.systems.cascade_controller import CascadeController
 from recovery_drake.systems.ik_planner import IkPlanner
+from recovery_drake.systems.names import (  # noqa: F401 (re-exported for lookups)
+    ARM_CONTROL_DIAGRAM,
+    ARM_PLANT,
+    CAPTURE_MONITOR,
+    CASCADE_CONTROLLER,
+    IK_PLANNER,
+    PD_GRAVITY_CONTROLLER,
+    QUADROTOR,
+    QUADROTOR_CONTROL_DIAGRAM,
+    RALLY_POINT,
+    RECOVERY_DIAGRAM,
+    SCENE_GRAPH,
+    WIND,
+)
 from recovery_drake.systems.quadrotor import Quadrotor
 from recovery_drake.visualization.quadrotor_geometry import QuadrotorGeometry
-from recovery_drake.visualization.scene import AddCaptureSphere, RegisterSceneGeometry
+from recovery_drake.visualization.scene import RegisterSceneGeometry
 
-DIAGRAM_NAME = "recovery_system"
+DIAGRAM_NAME = RECOVERY_DIAGRAM
 # A recovery diagram carries the YAML of the scenario it was built from under
 # this attribute, so MakeSimulator can refuse a different one.
 BUILT_FROM_ATTRIBUTE = "recovery_drake_scenario"
-# Subsystem names, one definition each.
-QUADROTOR = "quadrotor"
-CASCADE_CONTROLLER = "cascade_controller"
-RALLY_POINT = "rally_point"
-WIND = "wind"
-ARM_PLANT = "arm_plant"
-IK_PLANNER = "ik_planner"
-PD_GRAVITY_CONTROLLER = "pd_gravity_controller"
-CAPTURE_MONITOR = "capture_monitor"
-SCENE_GRAPH = "scene_graph"
 # Exported output ports of the recovery diagram, and what each carries.
 EXPORTED_OUTPUTS = {
     "quadrotor_state": "quadrotor 12-state in N",
@@ -60,10 +59,10 @@ EXPORTED_OUTPUTS = {
 
 
 # Exported output ports of the quadrotor-with-controller diagram.
-QUADROTOR_CONTROL_DIAGRAM_NAME = "quadrotor_control"
+QUADROTOR_CONTROL_DIAGRAM_NAME = QUADROTOR_CONTROL_DIAGRAM
 QUADROTOR_CONTROL_OUTPUTS = ("quadrotor_state", "thrust_and_torques")
 # Exported ports of the arm-with-planner-and-controller diagram.
-ARM_CONTROL_DIAGRAM_NAME = "arm_control"
+ARM_CONTROL_DIAGRAM_NAME = ARM_CONTROL_DIAGRAM
 ARM_CONTROL_OUTPUTS = ("arm_state", "desired_joint_state", "joint_torque_command", "joint_torque")
 # Inputs exported by MakeRecoveryDiagram(export_inputs=True) in place of the
 # scenario's constant rally point and wind.
@@ -132,21 +131,16 @@ def _add_arm_plant(builder: DiagramBuilder, scenario: Scenario, scene_graph=None
     are filtered out: the geometry is for looking at and must not add contact
     forces, so the dynamics are those of the plant without a SceneGraph.
     """
-    X_NA = scenario.arm_mount.GetDeterministicValue()
-    plant = builder.AddNamedSystem(ARM_PLANT, MultibodyPlant(time_step=0.0))
-    if scene_graph is not None:
-        plant.RegisterAsSourceForSceneGraph(scene_graph)
-    instance = AddRecoveryArm(plant, frames.X_WA_from_mount(X_NA))
-    if scene_graph is not None:
-        AddCaptureSphere(plant, plant.GetFrameByName(TIP_FRAME_NAME), scenario.capture_radius_m)
-    plant.mutable_gravity_field().set_gravity_vector(frames.gravity_in_world())
-    plant.Finalize()
+    plant = builder.AddNamedSystem(
+        ARM_PLANT,
+        MakeArmPlant(
+            scenario.arm_mount.GetDeterministicValue(),
+            scene_graph=scene_graph,
+            capture_radius_m=scenario.capture_radius_m,
+        ),
+    )
     plant.SetDefaultPositions(np.array(scenario.arm_initial_positions_rad))
     if scene_graph is not None:
-        bodies = [plant.get_body(index) for index in plant.GetBodyIndices(instance)]
-        scene_graph.collision_filter_manager().Apply(
-            CollisionFilterDeclaration().ExcludeWithin(plant.CollectRegisteredGeometries(bodies))
-        )
         builder.Connect(
             plant.get_geometry_pose_output_port(),
             scene_graph.get_source_pose_port(plant.get_source_id()),

@@ -79,8 +79,12 @@ class EventLatch:
         return [] if self.fired_value(context) > 0.5 else [self._witness]
 
     def _fire(self, context, event, state):
-        if not self.read(context)[0]:
-            state.get_mutable_discrete_state(self._index).set_value([1.0, context.get_time()])
+        fired, _ = self.read(context)
+        if not fired:
+            latched = EventState.Zero()
+            latched.fired = 1.0
+            latched.time = context.get_time()
+            state.get_mutable_discrete_state(self._index).set_value(np.array(latched[:], dtype=float))
 
     def _fire_if_inside(self, context, state):
         if self._signed_distance(context) <= 0.0:

@@ -10,7 +10,7 @@ from recovery_drake.model.quadrotor_dynamics import (
     QuadrotorConstants,
     quadrotor_state_derivative,
 )
-from recovery_drake.model.state import QUADROTOR_INPUT_SIZE, QUADROTOR_STATE_SIZE, Vector3
+from recovery_drake.model.state import QUADROTOR_INPUT_SIZE, QUADROTOR_STATE_SIZE, VECTOR3_SIZE
 from recovery_drake.scenario import QuadrotorParameters
 
 
@@ -59,24 +59,20 @@ def Quadrotor_(T):
             if default_state is None:
                 default_state = np.zeros(QUADROTOR_STATE_SIZE)
             self._default_state = np.array(default_state, dtype=float)
+            constants = QuadrotorConstants.Zero()
+            constants.mass = parameters.mass_kg
+            constants.Ixx = parameters.Ixx_kg_m2
+            constants.Iyy = parameters.Iyy_kg_m2
+            constants.Izz = parameters.Izz_kg_m2
+            constants.Jr = parameters.Jr_kg_m2
+            constants.gravity = GRAVITY_M_PER_S2
             self._parameter_index = self.DeclareNumericParameter(
-                BasicVector_[T](
-                    [
-                        parameters.mass_kg,
-                        parameters.Ixx_kg_m2,
-                        parameters.Iyy_kg_m2,
-                        parameters.Izz_kg_m2,
-                        parameters.Jr_kg_m2,
-                        GRAVITY_M_PER_S2,
-                    ]
-                )
+                BasicVector_[T](np.array(constants[:], dtype=float))
             )
             self._control_port = self.DeclareVectorInputPort(
                 "thrust_and_torques", QUADROTOR_INPUT_SIZE
             )
-            self._external_force_port = self.DeclareVectorInputPort(
-                "external_force", len(Vector3.get_fields())
-            )
+            self._external_force_port = self.DeclareVectorInputPort("external_force", VECTOR3_SIZE)
             state_index = self.DeclareContinuousState(BasicVector_[T](self._default_state))
             self._state_port = self.DeclareStateOutputPort("state", state_index)
 
@@ -111,7 +107,7 @@ def Quadrotor_(T):
             if self._external_force_port.HasValue(context):
                 f_N = self._external_force_port.Eval(context)
             else:
-                f_N = np.zeros(3)
+                f_N = np.zeros(VECTOR3_SIZE)
             c = QuadrotorConstants(
                 context.get_numeric_parameter(int(self._parameter_index)).CopyToVector()
             )

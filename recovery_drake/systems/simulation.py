@@ -27,6 +27,7 @@ from recovery_drake.systems.diagrams import (
     QUERY_OBJECT_OUTPUT,
     MakeRecoveryDiagram,
 )
+from recovery_drake.systems.names import SIMULATION_DIAGRAM
 from recovery_drake.systems.simulator import MakeSimulator, advance, check_duration, event_times
 from recovery_drake.visualization.meshcat import (
     VISUALIZER_NAME,
@@ -35,7 +36,7 @@ from recovery_drake.visualization.meshcat import (
     visualizer_publish_period,
 )
 
-SIMULATION_DIAGRAM_NAME = "recovery_simulation"
+SIMULATION_DIAGRAM_NAME = SIMULATION_DIAGRAM
 # Recovery-diagram outputs that a run logs, with their trajectory.csv columns.
 LOGGED_OUTPUTS = {
     "quadrotor_state": QuadrotorState,

@@ -1,0 +1,23 @@
+"""The names of the recovery system's diagrams and subsystems, one definition each.
+
+Factories name what they add by these constants, and every lookup
+(``GetSubsystemByName``) uses them too.
+"""
+
+# The diagrams.
+RECOVERY_DIAGRAM = "recovery_system"
+QUADROTOR_CONTROL_DIAGRAM = "quadrotor_control"
+ARM_CONTROL_DIAGRAM = "arm_control"
+RECOVERY_SCENE_DIAGRAM = "recovery_scene"
+SIMULATION_DIAGRAM = "recovery_simulation"
+ARM_CLOSED_LOOP_DIAGRAM = "arm_closed_loop"
+# The subsystems.
+QUADROTOR = "quadrotor"
+CASCADE_CONTROLLER = "cascade_controller"
+RALLY_POINT = "rally_point"
+WIND = "wind"
+ARM_PLANT = "arm_plant"
+IK_PLANNER = "ik_planner"
+PD_GRAVITY_CONTROLLER = "pd_gravity_controller"
+CAPTURE_MONITOR = "capture_monitor"
+SCENE_GRAPH = "scene_graph"
