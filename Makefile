@@ -35,14 +35,14 @@ browser:
 	@command -v chromium >/dev/null 2>&1 || \
 		(apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium \
 			>/dev/null) || \
-		echo "make: chromium could not be installed; the animation screenshot test will skip"
+		(echo "make: chromium could not be installed (apt-get needs root and Debian's archive); the animation tests need it" >&2; exit 1)
 
 ## graphviz: Debian's graphviz, whose dot draws diagram.svg and diagrams/*.svg, where missing
 graphviz:
 	@command -v dot >/dev/null 2>&1 || \
 		(apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq graphviz \
 			>/dev/null) || \
-		echo "make: graphviz could not be installed; the diagram tests will skip"
+		(echo "make: graphviz could not be installed (apt-get needs root and Debian's archive); the diagram tests need it" >&2; exit 1)
 
 lint: $(TEST_STAMP)
 	$(VENV)/bin/ruff check .

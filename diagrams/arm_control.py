@@ -1,6 +1,6 @@
 """The arm with its IK planner and PD + gravity controller alone (Fig. 3, eq 11).
 
-Builds ``arm_control`` (recovery_diagram.MakeArmControlDiagram) from the
+Builds ``arm_control`` (systems/diagrams.py MakeArmControlDiagram) from the
 shipped paper scenario, holds its ``quadrotor_state`` input at a hover on the
 rally point, lets the arm reach for it for five seconds, and writes its block
 diagram beside this script as ``arm_control.svg`` (Graphviz, from the

@@ -1,6 +1,6 @@
 """The quadrotor with its cascade controller alone (eqs 10, 13-15).
 
-Builds ``quadrotor_control`` (recovery_diagram.MakeQuadrotorControlDiagram)
+Builds ``quadrotor_control`` (systems/diagrams.py MakeQuadrotorControlDiagram)
 from the shipped paper scenario, flies it from the paper's start towards the
 rally point for five seconds, and writes its block diagram beside this script
 as ``quadrotor_control.svg`` (Graphviz, from the diagram's GetGraphvizString).

@@ -1,7 +1,7 @@
 """The recovery system with its SceneGraph, as Meshcat draws it.
 
 Builds ``recovery_system`` with ``scene_graph=True``
-(recovery_diagram.MakeRecoveryDiagram): the same dynamics plus a SceneGraph
+(systems/diagrams.py MakeRecoveryDiagram): the same dynamics plus a SceneGraph
 holding the arm's URDF visuals and capture sphere (through the plant), the
 quadrotor (QuadrotorGeometry) and the carrier underside and rally point
 (scene.py).  Simulates it for one second with a MeshcatVisualizer on
@@ -14,7 +14,6 @@ import logging
 from pathlib import Path
 
 from _script import run_diagram_script
-from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from recovery_drake.model.state import QuadrotorState
@@ -22,9 +21,9 @@ from recovery_drake.scenario import LoadScenario
 from recovery_drake.systems.diagrams import (
     QUERY_OBJECT_OUTPUT,
     MakeRecoveryDiagram,
-    SetInitialConditions,
 )
 from recovery_drake.systems.names import RECOVERY_SCENE_DIAGRAM
+from recovery_drake.systems.simulator import MakeSimulator
 from recovery_drake.visualization.meshcat import (
     AddRecoveryVisualizer,
     MakeMeshcat,
@@ -55,11 +54,9 @@ def simulate(diagram, duration_s: float = 1.0) -> str:
         meshcat,
         visualizer_publish_period(scenario.log_period_s),
     )
-    simulator = Simulator(builder.Build())
-    context = simulator.get_mutable_context()
-    context.SetAccuracy(scenario.simulator_config.accuracy)
-    SetInitialConditions(diagram, diagram.GetMyMutableContextFromRoot(context), scenario)
+    simulator = MakeSimulator(builder.Build(), scenario, recovery_diagram=diagram)
     simulator.AdvanceTo(duration_s)
+    context = simulator.get_context()
     x = QuadrotorState(
         diagram.GetOutputPort("quadrotor_state").Eval(diagram.GetMyContextFromRoot(context))
     )

@@ -1,6 +1,6 @@
 """The whole recovery system (Fig. 3 of the paper) as a Drake diagram.
 
-Builds ``recovery_system`` (recovery_diagram.MakeRecoveryDiagram) from the
+Builds ``recovery_system`` (systems/diagrams.py MakeRecoveryDiagram) from the
 shipped paper scenario, simulates it for one second, and writes its block
 diagram beside this script as ``recovery_system.svg`` (Graphviz, from the
 diagram's own GetGraphvizString).

@@ -200,16 +200,18 @@ def _simulate(args) -> int:
         realtime_rate=1.0 if args.meshcat else None,
     )
     # Ctrl+C is held while the results and the animation are written, so they
-    # are written all or not at all; one pressed meanwhile arrives at the
-    # unblock below, inside the try, once every file is in place.
-    with _sigint_deferred() as pressed:
-        written = write_run(result, args.output)
-        if args.animation is not None:
-            write_animation_html(meshcat.StaticHtml(), args.animation)
-    # Every file is in place.  With --meshcat, a Ctrl+C from here on, even while
-    # the summary is printed, only stops the server; without it, the command
-    # says that the results were written.
+    # are written all or not at all; one pressed meanwhile is raised once every
+    # file is in place.  The try is entered before the handler is put back, so
+    # no Ctrl+C can fall between the two.
+    written = None
     try:
+        with _sigint_deferred() as pressed:
+            written = write_run(result, args.output)
+            if args.animation is not None:
+                write_animation_html(meshcat.StaticHtml(), args.animation)
+        # Every file is in place.  With --meshcat, a Ctrl+C from here on, even
+        # while the summary is printed, only stops the server; without it, the
+        # command says that the results were written.
         if pressed:
             raise KeyboardInterrupt
         for note in written.notes:
@@ -220,6 +222,8 @@ def _simulate(args) -> int:
         if args.meshcat:
             _serve_until_interrupted(meshcat)
     except KeyboardInterrupt:
+        if written is None:
+            raise  # before the results were complete: "interrupted", nothing new
         if not args.meshcat:
             sys.stderr.write(
                 f"recovery-drake: interrupted; the results were written to {args.output}/\n"

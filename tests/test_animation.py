@@ -124,7 +124,7 @@ def chromium():
     if path is None:
         if os.environ.get("CI"):
             pytest.fail("chromium is missing in CI: .ci/run must install it")
-        pytest.skip("chromium is not installed (make test installs it: apt-get install chromium)")
+        pytest.fail("chromium is not installed: make test installs it (apt-get install chromium)")
     return path
 
 

@@ -53,7 +53,7 @@ def regenerated(tmp_path_factory):
     if shutil.which("dot") is None:
         if os.environ.get("CI"):
             pytest.fail("Graphviz's dot is missing in CI: .ci/run must install graphviz")
-        pytest.skip("Graphviz's dot is not installed (apt-get install graphviz)")
+        pytest.fail("Graphviz's dot is not installed: make test installs it (apt graphviz)")
     folder = tmp_path_factory.mktemp("diagrams")
 
     def run(name):

@@ -15,6 +15,8 @@ Guards (the paper has none):
       large horizontal command saturates the desired tilt at 90 deg.
 """
 
+from collections.abc import Sequence
+
 import numpy as np
 import pydrake.math as drake_math
 from pydrake.common.containers import namedview
@@ -58,7 +60,9 @@ def tilt_cosine(phi, theta):
     return drake_math.cos(phi) * drake_math.cos(theta)
 
 
-def cascade_control_law(x, x_desired, parameters, horizontal_sign):
+def cascade_control_law(
+    x: Sequence, x_desired: Sequence, parameters: Sequence, horizontal_sign: float
+) -> np.ndarray:
     """Eqs (13)-(15): thrust and body torques for a desired position/velocity.
 
     Any scalar type.  Desired yaw and all desired angular rates are zero

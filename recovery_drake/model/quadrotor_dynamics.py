@@ -31,6 +31,8 @@ Rotor speed:
     can be added later.
 """
 
+from collections.abc import Sequence
+
 import numpy as np
 import pydrake.math as drake_math
 from pydrake.common.containers import namedview
@@ -44,9 +46,9 @@ QuadrotorConstants = namedview("QuadrotorConstants", ("mass", "Ixx", "Iyy", "Izz
 
 
 def quadrotor_state_derivative(
-    x,
-    u,
-    f_N_external,
+    x: Sequence,
+    u: Sequence,
+    f_N_external: Sequence,
     *,
     mass,
     Ixx,
@@ -57,7 +59,7 @@ def quadrotor_state_derivative(
     horizontal_sign: float,
     Omega=0.0,
     Omega_dot=0.0,
-):
+) -> np.ndarray:
     """Returns xdot of Appendix 1 (eq 10), any scalar type.
 
     Args:

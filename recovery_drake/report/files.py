@@ -268,6 +268,13 @@ def write_animation_html(html: str, path: Path) -> Path:
 def write_run(result: RunResult, output_dir: Path) -> WrittenRun:
     """Writes trajectory.csv, summary.json, both figures and the diagram.
 
+    All or none (staged_output); a file of RUN_FILE_NAMES this run does not
+    write is removed from ``output_dir``.
+
+    Args:
+        result: the run (run_scenario).
+        output_dir: the folder (created if missing).
+
     Returns:
         The summary dictionary and a note for each file left out (diagram.svg
         without Graphviz's dot).

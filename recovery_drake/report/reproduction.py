@@ -209,7 +209,7 @@ def figure_beside_paper_html(figure, paper_text: str, title: str) -> str:
     """Our figure on the left and what the paper says of its own on the right.
 
     Args:
-        figure: a matplotlib figure (plotting.figure4_positions, ...).
+        figure: a matplotlib figure (report/figures.figure4_positions, ...).
         paper_text: the paper's caption and sentences (PAPER_FIGURE_4_TEXT, ...).
         title: a heading for the pair.
 

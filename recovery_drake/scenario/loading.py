@@ -75,6 +75,12 @@ def LoadScenario(
     run cut to 3 s.  Unlike manipulation's, ``scenario_name`` names a shipped
     scenario (``shipped_scenario_names()``), not a key inside a file.
 
+    Args:
+        filename: a scenario YAML file.
+        data: scenario YAML text.
+        scenario_name: a shipped scenario, e.g. ``"paper"``.
+        defaults: the Scenario the layers are read onto (validated first).
+
     Returns:
         The validated Scenario (a new object; ``defaults`` is not modified).
 

@@ -70,7 +70,8 @@ class CascadeGains:
     K_tau_pitch: List[float] = field(default_factory=lambda: [12.2474, 4.5911])
     K_tau_yaw: List[float] = field(default_factory=lambda: [37.4166, 14.3731])
     # The thrust guard of eq (13b): cos(phi) cos(theta) is floored at this
-    # value, and a run stops when the attitude passes it (see CascadeController).
+    # value (model/cascade_law.py); past it the thrust stops growing and the
+    # altitude is not held, which is no divergence by itself.
     min_cos_tilt: float = 0.1
 
 

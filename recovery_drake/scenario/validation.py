@@ -227,7 +227,14 @@ def _all_numbers(value, prefix: str):
 
 
 def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
-    """Checks that a scenario is physically meaningful.
+    """Checks that a scenario is well typed and physically meaningful.
+
+    Every function that runs a scenario calls this, so a Scenario built or
+    edited in Python gets the same one-line errors as a YAML file.
+
+    Args:
+        scenario: the Scenario.
+        where: the source to name in the message (a file, "scenario data").
 
     Raises:
         ScenarioError: naming ``where`` and the offending field.

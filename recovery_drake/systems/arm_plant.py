@@ -42,6 +42,10 @@ def AddRecoveryArm(plant: MultibodyPlant, X_WA: RigidTransform):
 
     Also adds the tip frame T on link 3.
 
+    Args:
+        plant: an unfinalized MultibodyPlant.
+        X_WA: the arm base pose in Drake's world W (frames.X_WA_from_mount).
+
     Returns:
         The arm's ModelInstanceIndex.
     """

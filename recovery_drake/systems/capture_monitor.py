@@ -17,6 +17,7 @@ from recovery_drake.model.state import (
     TipPosition,
     size,
 )
+from recovery_drake.scenario import Scenario
 from recovery_drake.systems.event_latch import EventLatch
 
 
@@ -46,7 +47,7 @@ def CaptureMonitor_(T):
         def _construct(
             self,
             X_NA: RigidTransform = None,
-            capture_radius_m: float = 0.05,
+            capture_radius_m: float = Scenario.capture_radius_m,
             link_lengths_m=None,
             converter=None,
         ):

@@ -16,7 +16,7 @@ from recovery_drake.model.state import (
     QUADROTOR_STATE_SIZE,
     QUADROTOR_TARGET_SIZE,
 )
-from recovery_drake.scenario import CascadeGains
+from recovery_drake.scenario import CascadeGains, QuadrotorParameters
 
 
 def cascade_parameter_vector(gains: CascadeGains, mass_kg: float) -> np.ndarray:
@@ -59,7 +59,7 @@ def CascadeController_(T):
         def _construct(
             self,
             gains: CascadeGains = None,
-            mass_kg: float = 1.64,
+            mass_kg: float = QuadrotorParameters.mass_kg,
             horizontal_model: str = "as_printed",
             *,
             parameter_vector=None,
@@ -115,7 +115,13 @@ def CascadeController_(T):
             return context.get_mutable_numeric_parameter(int(self._parameter_index))
 
         def SetGains(self, context, gain_set: str, gains) -> None:
-            """Sets one gain set (a key of CASCADE_GAIN_SETS) to [P, D] in a context."""
+            """Sets one gain set to [P, D] in a context of this system.
+
+            Args:
+                context: this system's context.
+                gain_set: a key of CASCADE_GAIN_SETS (``"K_xy"``, ...).
+                gains: the [proportional, derivative] pair.
+            """
             if gain_set not in CASCADE_GAIN_SETS:
                 raise ValueError(
                     f"gain_set must be one of {list(CASCADE_GAIN_SETS)}, got {gain_set!r}"
@@ -125,7 +131,13 @@ def CascadeController_(T):
                 vector.SetAtIndex(CascadeParameters.get_fields().index(name), value)
 
         def SetAssumedMass(self, context, mass_kg) -> None:
-            """Sets the mass the controller assumes (eq 13b) in a context."""
+            """Sets the mass the controller assumes (eq 13b) in a context.
+
+            Args:
+                context: this system's context.
+                mass_kg: the assumed mass (the plant's own is the Quadrotor's
+                    parameter, so the two can differ for a mismatch study).
+            """
             vector = self.get_mutable_parameter_vector(context)
             vector.SetAtIndex(CascadeParameters.get_fields().index("mass"), mass_kg)
 

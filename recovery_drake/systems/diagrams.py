@@ -163,6 +163,11 @@ def AddPdGravityController(builder: DiagramBuilder, plant: MultibodyPlant, gains
     Drake's JointStiffnessController holds Kp and Kd as constants of the
     system, not as Context parameters, so a change of arm gains rebuilds it.
 
+    Args:
+        builder: the builder that holds ``plant``.
+        plant: the finalized arm plant (MakeArmPlant).
+        gains: Kp and Kd of eq (11).
+
     Returns:
         The JointStiffnessController, named ``pd_gravity_controller``.
     """

@@ -84,7 +84,9 @@ class EventLatch:
             latched = EventState.Zero()
             latched.fired = 1.0
             latched.time = context.get_time()
-            state.get_mutable_discrete_state(self._index).set_value(np.array(latched[:], dtype=float))
+            state.get_mutable_discrete_state(self._index).set_value(
+                np.array(latched[:], dtype=float)
+            )
 
     def _fire_if_inside(self, context, state):
         if self._signed_distance(context) <= 0.0:

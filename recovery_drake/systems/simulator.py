@@ -151,6 +151,11 @@ _MONITOR_MESSAGE = re.compile(r'because .*? failed with message: "(.*)"')
 def advance(simulator: Simulator, duration_s: float) -> None:
     """Initializes a MakeSimulator Simulator and advances it to ``duration_s``.
 
+    Args:
+        simulator: a Simulator from MakeSimulator (its monitor's failures are
+            recognised in Drake's message).
+        duration_s: the time to advance to (s).
+
     Raises:
         SimulationDiverged: naming the time and the quantity, for the divergence
             monitor's reasons and Drake's own failures (e.g. the integrator's
@@ -175,8 +180,12 @@ def advance(simulator: Simulator, duration_s: float) -> None:
 def event_times(recovery_diagram: Diagram, context: Context) -> tuple:
     """(scope_entry_time_s, capture_time_s) from the exported event ports.
 
-    Either is NaN if it has not happened.  ``context`` is the recovery
-    diagram's own context (``GetMyContextFromRoot``).
+    Args:
+        recovery_diagram: a MakeRecoveryDiagram diagram.
+        context: the recovery diagram's own context (``GetMyContextFromRoot``).
+
+    Returns:
+        The two times (s), each NaN if it has not happened.
     """
     entry = EventState(recovery_diagram.GetOutputPort("scope_entry").Eval(context))
     capture = EventState(recovery_diagram.GetOutputPort("capture").Eval(context))

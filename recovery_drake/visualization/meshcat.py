@@ -6,7 +6,7 @@ QuadrotorGeometry, and scene.py's carrier underside and rally point); this
 module adds the viewer.  A run records into Meshcat's animation
 (simulation.run_scenario with ``meshcat=``), and ``Meshcat.StaticHtml()`` then
 gives a self-contained page, with meshcat's JavaScript inline, that plays the
-recording offline in a browser (outputs.write_animation_html).
+recording offline in a browser (report/files.write_animation_html).
 
 Meshcat serves on this machine only (``localhost``): the viewer is for the
 person at the keyboard, not the network.

@@ -8,7 +8,7 @@ so nothing needs to be downloaded.
 
 This system is double-only on purpose: geometry is for looking at, and the
 recovery diagram that has to convert to AutoDiffXd and Expression holds no
-geometry (recovery_diagram.MakeRecoveryDiagram's default).
+geometry (systems/diagrams.MakeRecoveryDiagram's default).
 """
 
 import numpy as np
@@ -27,6 +27,7 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem, OutputPort
 
 from recovery_drake.model.frames import X_WN, R_NB_from_euler
 from recovery_drake.model.state import QUADROTOR_STATE_SIZE, QuadrotorState
+from recovery_drake.scenario import QuadrotorParameters
 
 QUADROTOR_SOURCE_NAME = "quadrotor_geometry"
 QUADROTOR_FRAME_NAME = "quadrotor_body"
@@ -107,7 +108,9 @@ class QuadrotorGeometry(LeafSystem):
     Connect it to the SceneGraph's source pose port (AddToBuilder does).
     """
 
-    def __init__(self, scene_graph: SceneGraph, arm_length_m: float = 0.4):
+    def __init__(
+        self, scene_graph: SceneGraph, arm_length_m: float = QuadrotorParameters.arm_length_m
+    ):
         """Registers the source, its body frame and its shapes.
 
         Args:
@@ -164,7 +167,7 @@ class QuadrotorGeometry(LeafSystem):
         builder: DiagramBuilder,
         quadrotor_state_port: OutputPort,
         scene_graph: SceneGraph,
-        arm_length_m: float = 0.4,
+        arm_length_m: float = QuadrotorParameters.arm_length_m,
     ) -> "QuadrotorGeometry":
         """Adds a QuadrotorGeometry named ``quadrotor_geometry`` and wires it.
 
