@@ -8,6 +8,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
+from recovery_drake.model.state import QuadrotorState
 from recovery_drake.systems.arm_plant import MakeArmPlant
 from recovery_drake.systems.diagrams import (
     DIAGRAM_NAME,
@@ -154,7 +155,13 @@ def test_exported_inputs_replace_the_constant_sources(diagram, paper_scenario):
     expected = diagram.EvalTimeDerivatives(diagram.CreateDefaultContext()).CopyToVector()
     # external_force left unconnected is zero, like the scenario's wind.
     np.testing.assert_allclose(driven.EvalTimeDerivatives(context).CopyToVector(), expected)
+    quadrotor = driven.GetSubsystemByName("quadrotor")
+
+    def vz_dot():
+        quadrotor_context = quadrotor.GetMyContextFromRoot(context)
+        return QuadrotorState(quadrotor.EvalTimeDerivatives(quadrotor_context).CopyToVector()).vz
+
+    unforced = vz_dot()
     driven.GetInputPort("external_force").FixValue(context, [0.0, 0.0, -1.64])
-    xdot = driven.EvalTimeDerivatives(context).CopyToVector()
-    assert xdot[11] == pytest.approx(expected[11] - 1.0)
+    assert vz_dot() == pytest.approx(unforced - 1.0)  # 1.64 N up on 1.64 kg
     assert driven.ToAutoDiffXd().num_input_ports() == 2

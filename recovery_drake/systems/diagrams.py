@@ -243,8 +243,13 @@ def MakeRecoveryDiagram(
     X_NA = scenario.arm_mount.GetDeterministicValue()
     scene = builder.AddNamedSystem(SCENE_GRAPH, SceneGraph()) if scene_graph else None
 
-    quadrotor, controller = _add_quadrotor_loop(builder, scenario, export_inputs)
+    # The arm plant is added before the quadrotor: the diagram's continuous
+    # state is then laid out [q, v, z] (the plant's positions and velocities,
+    # then the quadrotor's 12-state), which Drake's velocity_implicit_euler
+    # integrator assumes of the whole vector; with the quadrotor first it
+    # integrated the wrong entries as positions (tests/test_integrators.py).
     plant = _add_arm_plant(builder, scenario, scene_graph=scene)
+    quadrotor, controller = _add_quadrotor_loop(builder, scenario, export_inputs)
     planner, pd_gravity = _add_arm_control(builder, scenario, plant)
     monitor = builder.AddNamedSystem(
         CAPTURE_MONITOR,

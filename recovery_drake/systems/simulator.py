@@ -9,6 +9,7 @@ initial conditions and installs the divergence monitor.
 import math
 import re
 
+import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import Context, Diagram
 
@@ -76,6 +77,8 @@ def MakeSimulator(
                 "the scenario differs from the one the diagram was built from in "
                 f"{', '.join(differences)}: build the diagram from this scenario"
             )
+    if scenario.simulator_config.integration_scheme == "velocity_implicit_euler":
+        _check_q_v_z_layout(diagram)
     simulator = Simulator(diagram, context) if context is not None else Simulator(diagram)
     ApplySimulatorConfig(scenario.simulator_config, simulator)
     root_context = simulator.get_mutable_context()
@@ -97,6 +100,38 @@ _SIMULATION_FIELDS = (
     "log_period_s",
     "settle_tolerance_m",
 )
+
+
+def _check_q_v_z_layout(diagram: Diagram) -> None:
+    """Refuses velocity_implicit_euler on a diagram whose state is not [q, v, z].
+
+    Drake's VelocityImplicitEulerIntegrator (pydrake 1.51) reads the first
+    nq entries of the whole continuous state vector as the positions and the
+    next nv as the velocities.  A diagram concatenates its subsystems' states
+    in the order they were added, so a subsystem with only miscellaneous state
+    (the quadrotor's 12-state) added before the arm plant puts z first, and the
+    integrator then advances the wrong entries: a 9 m error on the paper run.
+    MakeRecoveryDiagram adds the plant first; a diagram of a user's own is
+    checked here by writing 0, 1, 2, ... into a context and reading back.
+    """
+    context = diagram.CreateDefaultContext()
+    state = context.get_mutable_continuous_state()
+    state.SetFromVector(np.arange(state.size(), dtype=float))
+    nq = state.get_generalized_position().size()
+    nv = state.get_generalized_velocity().size()
+    expected = np.arange(nq + nv, dtype=float)
+    actual = np.concatenate(
+        [
+            state.get_generalized_position().CopyToVector(),
+            state.get_generalized_velocity().CopyToVector(),
+        ]
+    )
+    if not np.array_equal(actual, expected):
+        raise ScenarioError(
+            "simulator_config.integration_scheme: velocity_implicit_euler needs the "
+            "diagram's continuous state laid out [q, v, z] (add the MultibodyPlant "
+            "before systems with other continuous state)"
+        )
 
 
 def _is_recovery_diagram(system) -> bool:
