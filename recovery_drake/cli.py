@@ -23,6 +23,8 @@ from pathlib import Path
 from recovery_drake._version import __version__
 
 EXIT_USAGE = 2
+# Signals that end a command as Ctrl+C does (cleaning up what it was writing).
+_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 EXIT_INTERRUPTED = 130
 EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE, what a shell reports for `yes | head`
 
@@ -176,18 +178,29 @@ def _serve_until_interrupted(meshcat) -> None:
 
 def _simulate(args) -> int:
     from recovery_drake.report.files import (
+        RUN_FILE_NAMES,
+        animation_in_folder,
         check_animation_path,
         check_output_folder,
-        write_animation_html,
-        write_run,
     )
+    from recovery_drake.report.output_set import output_lock
     from recovery_drake.scenario import scenario_from_argument
-    from recovery_drake.systems.simulation import run_scenario
 
     scenario = scenario_from_argument(args.scenario)
-    check_output_folder(args.output)
+    # An animation inside the output folder is part of the run's set.
+    animation_name = animation_in_folder(args.animation, args.output)
+    check_output_folder(args.output, RUN_FILE_NAMES + ((animation_name,) if animation_name else ()))
     if args.animation is not None:
         check_animation_path(args.animation)
+    with output_lock(args.output):
+        return _simulate_locked(args, scenario, animation_name)
+
+
+def _simulate_locked(args, scenario, animation_name) -> int:
+    """The run and its writes, while this process holds the output folder."""
+    from recovery_drake.report.files import write_animation_html, write_run
+    from recovery_drake.systems.simulation import run_scenario
+
     meshcat = None
     if args.meshcat or args.animation is not None:
         meshcat = _start_meshcat()
@@ -206,9 +219,15 @@ def _simulate(args) -> int:
     written = None
     try:
         with _sigint_deferred() as pressed:
-            written = write_run(result, args.output)
-            if args.animation is not None:
+            if args.animation is not None and animation_name is None:
+                # Outside the folder: in place before the set, so a failure
+                # here leaves the older results as they were.
                 write_animation_html(meshcat.StaticHtml(), args.animation)
+            written = write_run(
+                result,
+                args.output,
+                animation=(animation_name, meshcat.StaticHtml()) if animation_name else None,
+            )
         # Every file is in place.  With --meshcat, a Ctrl+C from here on, even
         # while the summary is printed, only stops the server; without it, the
         # command says that the results were written.
@@ -235,29 +254,39 @@ def _simulate(args) -> int:
 
 @contextlib.contextmanager
 def _sigint_deferred():
-    """Holds Ctrl+C while the block runs; yields a list that is non-empty if pressed.
+    """Holds Ctrl+C (and SIGTERM, SIGHUP) while the block runs; yields a list
+    that is non-empty if one came.
 
     Python runs signal handlers in the main thread whichever thread the signal
     reaches (Drake starts threads of its own), so a handler that only records
     the signal defers it reliably; the previous handler is put back after.
     """
     pressed = []
-    previous = signal.signal(signal.SIGINT, lambda number, frame: pressed.append(number))
+    previous = {
+        number: signal.signal(number, lambda number, frame: pressed.append(number))
+        for number in _STOP_SIGNALS
+    }
     try:
         yield pressed
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for number, handler in previous.items():
+            signal.signal(number, handler)
 
 
 def _analyze(args) -> None:
     from recovery_drake.analysis.analyze import analyze
     from recovery_drake.report.analysis_files import write_analysis
     from recovery_drake.report.analysis_text import summary_text
+    from recovery_drake.report.output_set import output_lock
     from recovery_drake.scenario import scenario_from_argument
 
     scenario = scenario_from_argument(args.scenario)
-    analysis = analyze(scenario, source=args.scenario)
-    write_analysis(analysis, args.output)
+    with output_lock(args.output):
+        analysis = analyze(scenario, source=args.scenario)
+        with _sigint_deferred() as pressed:
+            write_analysis(analysis, args.output)
+        if pressed:
+            raise KeyboardInterrupt
     print(summary_text(analysis))
     print(f"results written to {args.output}/")
 
@@ -272,6 +301,8 @@ def main(argv=None) -> int:
     # as the Python docs recommend: stdout is pointed at devnull so that the
     # interpreter's last flush cannot fail again.  The flush here makes the
     # error happen inside the try, also for --help and --version.
+    for number in _STOP_SIGNALS[1:]:  # SIGTERM, SIGHUP: cleaned up as for Ctrl+C
+        signal.signal(number, _raise_keyboard_interrupt)
     if sys.stdout is None:  # started with its stdout closed (`>&-`)
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 (lives as long as the process)
     try:
@@ -301,6 +332,10 @@ def main(argv=None) -> int:
         os.dup2(devnull, sys.stdout.fileno())
         os.close(devnull)
         return EXIT_USAGE
+
+
+def _raise_keyboard_interrupt(number, frame):
+    raise KeyboardInterrupt
 
 
 def _caused_by_interrupt(error: BaseException) -> bool:

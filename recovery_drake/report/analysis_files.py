@@ -10,7 +10,7 @@ from recovery_drake.report.analysis_figures import (
     figure_margins,
 )
 from recovery_drake.report.analysis_json import JSON_NAME, analysis_json
-from recovery_drake.report.files import staged_output
+from recovery_drake.report.output_set import output_set
 
 FIGURE_NAMES = ("closed_loop_eigenvalues.png", "loop_margins.png", "gain_sweep.png")
 
@@ -20,13 +20,13 @@ def write_analysis(analysis: StabilityAnalysis, output_dir: Path) -> dict:
 
     Args:
         analysis: the result of ``analyze``.
-        output_dir: the folder (created if missing; files of the same names are replaced).
+        output_dir: the folder (created if missing); it is replaced as one set.
 
     Returns:
         The JSON dictionary.
     """
     content = analysis_json(analysis)
-    with staged_output(Path(output_dir)) as staging:
+    with output_set(Path(output_dir), (JSON_NAME, *FIGURE_NAMES)) as staging:
         (staging / JSON_NAME).write_text(json.dumps(content, indent=1, allow_nan=False) + "\n")
         for name, make in zip(
             FIGURE_NAMES, (figure_eigenvalues, figure_margins, figure_gain_sweep), strict=True

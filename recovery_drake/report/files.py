@@ -1,8 +1,8 @@
-"""Writing a run's results: all files or none.
+"""Writing a run's results: the files of the set, and the animation page.
 
-Every file is first written into a staging folder beside the output folder;
-only when all of them are complete are they moved into place, each with an
-atomic ``os.replace``.  An error part-way leaves the output folder as it was.
+The set is written through report/output_set.py: into a staging folder that
+replaces the output folder in one step once every file is complete, so the
+folder holds one run's whole set or the previous one, never a mix.
 """
 
 import contextlib
@@ -17,15 +17,16 @@ from pathlib import Path
 
 import numpy as np
 
+from recovery_drake.report.output_set import (  # noqa: F401 (OutputError re-exported)
+    OutputError,
+    check_only_outputs,
+    output_set,
+)
 from recovery_drake.report.summary import summarize
 from recovery_drake.systems.names import RECOVERY_DIAGRAM
 from recovery_drake.systems.simulation import TRAJECTORY_COLUMNS, RunResult
 
 ANIMATION_SUFFIX = ".html"
-
-
-class OutputError(RuntimeError):
-    """The output folder or file cannot be written."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -56,46 +57,8 @@ RUN_FILE_NAMES = (
     "diagram.dot",
     "diagram.svg",
 )
-
-
-@contextlib.contextmanager
-def staged_output(output_dir: Path, replaces=()):
-    """Yields a staging folder; on success moves its files into output_dir.
-
-    Before anything is moved, every target is checked: a target that exists
-    and is not a plain file (a folder, say) stops the whole move with an
-    OutputError, so output_dir is never left with some files new and some old.
-    Each move is an atomic ``os.replace`` within one file system; then the
-    names of ``replaces`` that this set did not write are removed, so no file of
-    an older run stays beside it.  The staging folder is made inside output_dir.
-    """
-    output_dir = Path(output_dir)
-    try:
-        output_dir.mkdir(parents=True, exist_ok=True)
-        staging = Path(tempfile.mkdtemp(prefix=".staging-", dir=output_dir))
-    except OSError as error:
-        raise OutputError(f"{output_dir}: cannot create output folder: {error.strerror}") from None
-    try:
-        yield staging
-        staged = sorted(staging.iterdir())
-        for path in staged:
-            target = output_dir / path.name
-            if target.exists() and not target.is_file():
-                raise OutputError(f"{target}: exists and is not a file; nothing was written")
-        try:
-            for path in staged:
-                os.replace(path, output_dir / path.name)
-            # A file of the set this run did not write (diagram.svg without
-            # dot) must not stay behind from an older run.
-            for name in set(replaces) - {path.name for path in staged}:
-                with contextlib.suppress(FileNotFoundError):
-                    (output_dir / name).unlink()
-        except OSError as error:
-            raise OutputError(
-                f"{output_dir}: cannot write {error.filename}: {error.strerror}"
-            ) from None
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
+# Other files a run may have put into its folder: an animation page (--animation).
+RUN_FILE_PATTERNS = ("*.html",)
 
 
 def write_trajectory_csv(result: RunResult, path: Path) -> None:
@@ -203,8 +166,22 @@ def _check_writable_folder(folder: Path, what: str) -> None:
         raise OutputError(f"{what}: {error.strerror}") from None
 
 
-def check_output_folder(output_dir) -> Path:
+def animation_in_folder(animation: Path | None, output_dir: Path) -> str | None:
+    """The animation's file name when it is to be written inside ``output_dir``."""
+    if animation is None:
+        return None
+    if Path(animation).absolute().parent == Path(output_dir).absolute():
+        return Path(animation).name
+    return None
+
+
+def check_output_folder(output_dir, names=RUN_FILE_NAMES) -> Path:
     """Checks, before a run, that write_run can write into ``output_dir``.
+
+    Args:
+        output_dir: the folder.
+        names: the file names of the set (RUN_FILE_NAMES, and the animation
+            when it is written into the folder).
 
     Raises:
         OutputError: naming the folder and the reason.
@@ -214,8 +191,9 @@ def check_output_folder(output_dir) -> Path:
     output_dir = Path(output_dir)
     if output_dir.exists() and not output_dir.is_dir():
         raise OutputError(f"{output_dir}: cannot write the results: it is not a folder")
-    _check_writable_folder(output_dir, f"{output_dir}: cannot write the results")
-    for name in RUN_FILE_NAMES:
+    _check_writable_folder(output_dir.absolute().parent, f"{output_dir}: cannot write the results")
+    check_only_outputs(output_dir, names, RUN_FILE_PATTERNS)
+    for name in names:
         target = output_dir / name
         if target.exists() and not target.is_file():
             raise OutputError(f"{target}: exists and is not a file; nothing was written")
@@ -265,15 +243,17 @@ def write_animation_html(html: str, path: Path) -> Path:
     return path
 
 
-def write_run(result: RunResult, output_dir: Path) -> WrittenRun:
+def write_run(result: RunResult, output_dir: Path, *, animation: tuple | None = None) -> WrittenRun:
     """Writes trajectory.csv, summary.json, both figures and the diagram.
 
-    All or none (staged_output); a file of RUN_FILE_NAMES this run does not
-    write is removed from ``output_dir``.
+    As one set (report/output_set.py): the folder then holds this run's files
+    and nothing of an older one.
 
     Args:
         result: the run (run_scenario).
         output_dir: the folder (created if missing).
+        animation: ``(file name, html)`` of an animation page to write into
+            the folder as part of the set.
 
     Returns:
         The summary dictionary and a note for each file left out (diagram.svg
@@ -284,7 +264,10 @@ def write_run(result: RunResult, output_dir: Path) -> WrittenRun:
     from recovery_drake.report.figures import figure4_positions, figure5_angles
 
     summary = summarize(result)
-    with staged_output(output_dir, replaces=RUN_FILE_NAMES) as staging:
+    names = RUN_FILE_NAMES + ((animation[0],) if animation else ())
+    with output_set(output_dir, names, RUN_FILE_PATTERNS) as staging:
+        if animation:
+            (staging / animation[0]).write_text(animation[1], encoding="utf-8")
         write_trajectory_csv(result, staging / "trajectory.csv")
         write_summary_json(summary, staging / "summary.json")
         for name, make in (

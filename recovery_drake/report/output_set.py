@@ -1,0 +1,167 @@
+"""A run's output folder replaced as one unit, by one run at a time.
+
+The files of a run (or of an analysis) are written into a new hidden folder
+beside the output folder and, once all are complete, swapped in for it with a
+single ``renameat2(RENAME_EXCHANGE)`` (Linux; a pair of renames where the file
+system does not support it).  So a reader sees the old set or the new one,
+never a mix, whatever fails or kills the writer part-way: a full disk, an
+unwritable file, SIGKILL.  What a killed writer leaves (its hidden staging or
+the swapped-out old folder) is removed by the next run into that folder.
+
+``output_lock`` holds an exclusive ``flock`` on a hidden lock file beside the
+folder for the whole command, so a second run into the same folder is refused
+at once instead of silently replacing the first one's results.  The kernel
+releases the lock when a process dies, so no stale lock survives a kill.
+"""
+
+import contextlib
+import ctypes
+import errno
+import fcntl
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+_AT_FDCWD = -100
+_RENAME_EXCHANGE = 2
+
+
+class OutputError(RuntimeError):
+    """The output folder or file cannot be written."""
+
+
+def _hidden(output_dir: Path, kind: str) -> str:
+    return f".{output_dir.name}.{kind}"
+
+
+@contextlib.contextmanager
+def output_lock(output_dir):
+    """Holds the output folder for this process; a second holder is refused.
+
+    Raises:
+        OutputError: another process holds it, or the lock cannot be made.
+    """
+    output_dir = Path(output_dir).absolute()
+    try:
+        output_dir.parent.mkdir(parents=True, exist_ok=True)
+        handle = open(output_dir.parent / _hidden(output_dir, "lock"), "a")  # noqa: SIM115
+    except OSError as error:
+        raise OutputError(f"{output_dir}: cannot write the results: {error.strerror}") from None
+    try:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise OutputError(
+                f"{output_dir}: another run is writing into this folder; wait for it or "
+                "choose another --output"
+            ) from None
+        yield output_dir
+    finally:
+        handle.close()  # releases the lock
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swaps two paths atomically (renameat2); False where that is unsupported."""
+    try:
+        renameat2 = ctypes.CDLL(None, use_errno=True).renameat2
+    except AttributeError:
+        return False
+    result = renameat2(
+        _AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), ctypes.c_uint(_RENAME_EXCHANGE)
+    )
+    if result == 0:
+        return True
+    code = ctypes.get_errno()
+    if code in (errno.EINVAL, errno.ENOSYS, errno.EOPNOTSUPP):
+        return False
+    raise OSError(code, os.strerror(code), str(b))
+
+
+def remove_leftovers(output_dir: Path) -> None:
+    """Removes what killed writers left beside the folder (hold output_lock first)."""
+    for path in output_dir.parent.glob(_hidden(output_dir, "staging-*")):
+        shutil.rmtree(path, ignore_errors=True)
+
+
+def check_only_outputs(output_dir: Path, names, patterns=()) -> None:
+    """Refuses a folder holding files that are not part of an output set.
+
+    Swapping the folder would drop them, so they are named instead.
+
+    Args:
+        output_dir: the folder.
+        names: the file names a set may hold.
+        patterns: glob patterns of other names a set may hold (an older run's
+            animation page, ``*.html``), which the new set replaces.
+
+    Raises:
+        OutputError: naming the first few foreign entries.
+    """
+    if not output_dir.is_dir():
+        return
+    allowed = set(names)
+    foreign = sorted(
+        p.name
+        for p in output_dir.iterdir()
+        if p.name not in allowed and not any(p.match(pattern) for pattern in patterns)
+    )
+    if foreign:
+        shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
+        raise OutputError(
+            f"{output_dir}: holds files that are not this command's results ({shown}); "
+            "they would be replaced: choose another --output"
+        )
+
+
+@contextlib.contextmanager
+def output_set(output_dir, names, patterns=()):
+    """Yields a staging folder; on success it becomes ``output_dir`` in one step.
+
+    Args:
+        output_dir: the folder (created if missing).
+        names: every file name an output set may hold; a folder holding other
+            files is refused (check_only_outputs) before anything is written.
+        patterns: glob patterns of other names an older set may hold.
+
+    Raises:
+        OutputError: one line naming the folder and the reason (a full disk,
+            an unwritable folder, foreign files); ``output_dir`` is as it was.
+    """
+    output_dir = Path(output_dir).absolute()
+    if output_dir.exists() and not output_dir.is_dir():
+        raise OutputError(f"{output_dir}: cannot write the results: it is not a folder")
+    check_only_outputs(output_dir, names, patterns)
+    remove_leftovers(output_dir)
+    try:
+        output_dir.parent.mkdir(parents=True, exist_ok=True)
+        staging = Path(
+            tempfile.mkdtemp(prefix=_hidden(output_dir, "staging-"), dir=output_dir.parent)
+        )
+    except OSError as error:
+        raise OutputError(f"{output_dir}: cannot write the results: {error.strerror}") from None
+    try:
+        try:
+            yield staging
+        except OSError as error:
+            where = f" {Path(error.filename).name}" if error.filename else ""
+            raise OutputError(
+                f"{output_dir}: cannot write{where}: {error.strerror or error}; "
+                "the folder is as it was"
+            ) from None
+        staging.chmod(0o755)  # mkdtemp makes it 0700
+        try:
+            if output_dir.exists():
+                if not _exchange(staging, output_dir):
+                    old = staging.with_name(staging.name + ".old")
+                    os.rename(output_dir, old)
+                    os.rename(staging, output_dir)
+                    staging = old
+            else:
+                os.rename(staging, output_dir)
+        except OSError as error:
+            raise OutputError(
+                f"{output_dir}: cannot put the results in place: {error.strerror}"
+            ) from None
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
