@@ -158,3 +158,14 @@ def test_with_wind_the_settle_reference_is_the_hover():
     scenario = LoadScenario(scenario_name="paper", data="wind_force_N: [0.5, 0.0, 0.0]")
     summary = summarize(run_scenario(scenario, duration_s=0.5))
     assert summary["settle_reference"] == "hover" and summary["hover_offset_m"] > 0.1
+
+
+def test_a_quadrotor_starting_at_the_shoulder_runs():
+    """The reach mapping divides by the distance from the shoulder: not by zero."""
+    scenario = LoadScenario(
+        scenario_name="paper",
+        data="duration_s: 1.0\nquadrotor_initial_state: {position_m: [0.0, 0.0, 0.5]}",
+    )
+    result = run_scenario(scenario)
+    assert result.scope_entry_time_s == 0.0  # inside the reach from the start
+    assert np.all(np.isfinite(result.arm_state))

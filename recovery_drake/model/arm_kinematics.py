@@ -93,7 +93,13 @@ class ArmKinematics:
         """Maps a target to the nearest point of the reachable ball (correction 4)."""
         offset = np.asarray(p_AQ) - self.p_AS()
         distance = drake_math.sqrt(offset.dot(offset))
-        scale = select(distance > self.reach, self.reach / distance, 1.0 + 0.0 * distance)
+        # Only a target beyond the reach is scaled, so the floor on the divisor
+        # changes nothing but the division at the shoulder itself (distance 0).
+        scale = select(
+            distance > self.reach,
+            self.reach / clip(distance, _AXIS_TOLERANCE_M, np.inf),
+            1.0 + 0.0 * distance,
+        )
         return self.p_AS() + offset * scale
 
     def inverse(self, p_AQ, elbow_sign: float, q1_on_axis):
