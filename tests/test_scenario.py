@@ -214,3 +214,27 @@ def test_yaml_1_2_numbers_are_numbers():
 def test_a_special_file_is_not_a_scenario():
     with pytest.raises(ScenarioError, match="is not a regular file"):
         LoadScenario(filename="/dev/null")
+
+
+_ALIAS_BOMB = "".join(
+    f"{name}: &{name} [{', '.join([f'*{previous}'] * 9)}]\n"
+    for previous, name in zip("abcdefgh", "bcdefghi", strict=True)
+)
+
+
+@pytest.mark.parametrize(
+    "data, message",
+    [
+        ("a: &a [1, 1, 1, 1, 1, 1, 1, 1, 1]\n" + _ALIAS_BOMB, "anchors and aliases are not"),
+        ("rally_point_m: " + "[" * 3000 + "]" * 3000, "nested more than 32 levels deep"),
+        ("duration_s: " + "9" * 5000, "a value of 5000 characters"),
+        ("duration_s: " + "9" * 400, r"duration_s = 9{60}\.\.\. \(400 characters\) is beyond"),
+        ("elbow_branch: " + "x" * 100_000, "a value of 100000 characters"),
+        ("x: 1\n" * 300_000, "more than the 1000000 a scenario needs"),
+    ],
+)
+def test_a_hostile_document_is_refused_quickly_in_one_short_line(data, message):
+    """An alias bomb once cost 8.2 GB and a 522 MB message; now a line, at once."""
+    with pytest.raises(ScenarioError, match=message) as raised:
+        LoadScenario(data=data)
+    assert len(str(raised.value)) < 200 and "\n" not in str(raised.value)

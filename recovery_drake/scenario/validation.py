@@ -85,7 +85,8 @@ class _TagTolerantLoader(yaml.SafeLoader):
             key = self.construct_object(key_node, deep=deep)
             if key in seen:
                 raise ScenarioError(
-                    f"{key!r} is given twice in one mapping (line {key_node.start_mark.line + 1})"
+                    f"{_excerpt(key)} is given twice in one mapping "
+                    f"(line {key_node.start_mark.line + 1})"
                 )
             seen.add(key)
         return super().construct_mapping(node, deep=deep)
@@ -128,21 +129,28 @@ def _check_node(value, schema, dotted: str, where: str, *, from_yaml: bool = Tru
     origin = typing.get_origin(schema)
     if schema is float:
         if not (_is_yaml_number(value) if from_yaml else _is_python_number(value)):
-            raise ScenarioError(f"{where}: {dotted} must be a number, got {value!r}")
+            raise ScenarioError(f"{where}: {dotted} must be a number, got {_excerpt(value)}")
+        if isinstance(value, int) and abs(value) > MAX_MAGNITUDE:  # before float() overflows
+            raise ScenarioError(
+                f"{where}: {dotted} = {_excerpt(value)} is beyond the +-{MAX_MAGNITUDE:g} "
+                "this model is meant for"
+            )
     elif schema is str:
         if not isinstance(value, str):
-            raise ScenarioError(f"{where}: {dotted} must be a string, got {value!r}")
+            raise ScenarioError(f"{where}: {dotted} must be a string, got {_excerpt(value)}")
     elif origin is list:
         (item_type,) = typing.get_args(schema)
         if not isinstance(value, list if from_yaml else (list, tuple, np.ndarray)):
-            raise ScenarioError(f"{where}: {dotted} must be a list, got {value!r}")
+            raise ScenarioError(f"{where}: {dotted} must be a list, got {_excerpt(value)}")
         for i, item in enumerate(value):
             _check_node(item, item_type, f"{dotted}[{i}]", where, from_yaml=from_yaml)
     elif dataclasses.is_dataclass(schema):
         hints = typing.get_type_hints(schema)
         if from_yaml:
             if not isinstance(value, dict):
-                raise ScenarioError(f"{where}: {dotted} must be a mapping of keys, got {value!r}")
+                raise ScenarioError(
+                    f"{where}: {dotted} must be a mapping of keys, got {_excerpt(value)}"
+                )
             items = [(key, item) for key, item in value.items() if key in hints]
         else:
             if not isinstance(value, schema):
@@ -154,9 +162,62 @@ def _check_node(value, schema, dotted: str, where: str, *, from_yaml: bool = Tru
         for key, item in items:
             _check_node(item, hints[key], f"{dotted}.{key}", where, from_yaml=from_yaml)
     elif from_yaml and not isinstance(value, dict):  # Drake's structs: Transform, SimulatorConfig.
-        raise ScenarioError(f"{where}: {dotted} must be a mapping of keys, got {value!r}")
+        raise ScenarioError(f"{where}: {dotted} must be a mapping of keys, got {_excerpt(value)}")
     elif not from_yaml and isinstance(schema, type) and not isinstance(value, schema):
-        raise ScenarioError(f"{where}: {dotted} must be a {schema.__name__}, got {value!r}")
+        raise ScenarioError(f"{where}: {dotted} must be a {schema.__name__}, got {_excerpt(value)}")
+
+
+# Bounds on a scenario document, far beyond any real one: they keep a hostile
+# file (a "billion laughs" of aliases, a list nested thousands deep, a number
+# of thousands of digits) from costing memory, time or a traceback.
+MAX_DOCUMENT_CHARACTERS = 1_000_000
+MAX_NESTING_DEPTH = 32
+MAX_SCALAR_CHARACTERS = 1_000
+_EXCERPT_CHARACTERS = 60
+
+
+def _excerpt(value) -> str:
+    """A value for a message, cut to a short excerpt."""
+    text = repr(value) if not isinstance(value, BaseException) else str(value)
+    if len(text) <= _EXCERPT_CHARACTERS:
+        return text
+    return text[:_EXCERPT_CHARACTERS] + f"... ({len(text)} characters)"
+
+
+def _check_yaml_shape(text: str, where: str) -> None:
+    """Refuses aliases, deep nesting, long scalars and huge documents, streaming.
+
+    A scenario needs no YAML anchors or aliases; refusing them is what keeps
+    Drake's loader from expanding an alias bomb.
+    """
+    if len(text) > MAX_DOCUMENT_CHARACTERS:
+        raise ScenarioError(
+            f"{where}: the scenario is {len(text)} characters, more than the "
+            f"{MAX_DOCUMENT_CHARACTERS} a scenario needs"
+        )
+    depth = 0
+    try:
+        for event in yaml.parse(text, Loader=_TagTolerantLoader):
+            line = event.start_mark.line + 1
+            if isinstance(event, yaml.AliasEvent) or getattr(event, "anchor", None):
+                raise ScenarioError(
+                    f"{where}: line {line}: YAML anchors and aliases are not allowed in a scenario"
+                )
+            if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
+                depth += 1
+                if depth > MAX_NESTING_DEPTH:
+                    raise ScenarioError(
+                        f"{where}: line {line}: nested more than {MAX_NESTING_DEPTH} levels deep"
+                    )
+            elif isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
+                depth -= 1
+            elif isinstance(event, yaml.ScalarEvent) and len(event.value) > MAX_SCALAR_CHARACTERS:
+                raise ScenarioError(
+                    f"{where}: line {line}: a value of {len(event.value)} characters, more than "
+                    f"{MAX_SCALAR_CHARACTERS}"
+                )
+    except yaml.YAMLError:
+        return  # malformed: Drake's loader reports it with its position.
 
 
 def _check_yaml_types(text: str, where: str) -> None:
@@ -165,20 +226,25 @@ def _check_yaml_types(text: str, where: str) -> None:
     Drake's yaml_load_typed rejects such a file too, but its message does not
     always say which key; unknown keys and malformed YAML are left to it.
     """
+    _check_yaml_shape(text, where)
     try:
         document = yaml.load(text, Loader=_TagTolerantLoader)
     except yaml.YAMLError:
         return  # malformed: Drake's loader reports it with its position.
     except ScenarioError as error:  # a key given twice
         raise ScenarioError(f"{where}: {error}") from None
+    except ValueError as error:  # e.g. an integer past Python's digit limit
+        raise ScenarioError(f"{where}: a value cannot be read: {_excerpt(error)}") from None
     if document is None:
         raise ScenarioError(f"{where}: the scenario file is empty")
     if not isinstance(document, dict):
-        raise ScenarioError(f"{where}: a scenario must be a mapping of keys, got {document!r}")
+        raise ScenarioError(
+            f"{where}: a scenario must be a mapping of keys, got {_excerpt(document)}"
+        )
     hints = typing.get_type_hints(Scenario)
     for key, value in document.items():
         if not isinstance(key, str):
-            raise ScenarioError(f"{where}: keys must be field names, got {key!r}")
+            raise ScenarioError(f"{where}: keys must be field names, got {_excerpt(key)}")
         if key in hints:
             _check_node(value, hints[key], str(key), where)
 
@@ -223,7 +289,10 @@ def _all_numbers(value, prefix: str):
         for i, item in enumerate(value):
             yield from _all_numbers(item, f"{prefix[:-1]}[{i}].")
     elif _is_python_number(value):
-        yield prefix[:-1], float(value)
+        try:
+            yield prefix[:-1], float(value)
+        except OverflowError:  # an int of hundreds of digits
+            yield prefix[:-1], math.copysign(math.inf, value)
 
 
 def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
@@ -309,7 +378,9 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
     for name, choices in _CHOICES.items():
         value = getattr(scenario, name)
         if value not in choices:
-            raise ScenarioError(f"{where}: {name} must be one of {list(choices)}, got {value!r}")
+            raise ScenarioError(
+                f"{where}: {name} must be one of {list(choices)}, got {_excerpt(value)}"
+            )
     if config.max_step_size < MIN_STEP_S or scenario.log_period_s < MIN_STEP_S:
         raise ScenarioError(
             f"{where}: simulator_config.max_step_size and log_period_s must be at least "
