@@ -461,3 +461,15 @@ def test_a_closed_or_full_stdout_is_no_traceback(tmp_path):
     assert completed.stderr.strip().splitlines() == [
         "recovery-drake: error: No space left on device"
     ]
+
+
+@pytest.mark.parametrize(
+    "option, suffix", [("--scenario", ".yaml"), ("--animation", ".html"), ("--output", "")]
+)
+def test_a_name_longer_than_the_file_system_allows_is_one_line(tmp_path, option, suffix):
+    name = str(tmp_path / ("a" * 300 + suffix))
+    code, stdout, stderr = run(
+        "simulate", "--duration", "0.1", "--output", str(tmp_path / "o"), option, name
+    )
+    assert code == 2 and stdout == "" and "Traceback" not in stderr
+    assert stderr.splitlines() == [f"recovery-drake: error: File name too long: {name}"]
