@@ -11,11 +11,11 @@ from pydrake.systems.primitives import ConstantVectorSource
 from recovery_drake.model.state import QuadrotorState
 from recovery_drake.systems.arm_plant import MakeArmPlant
 from recovery_drake.systems.diagrams import (
-    DIAGRAM_NAME,
     EXPORTED_OUTPUTS,
     MakeRecoveryDiagram,
     SetInitialConditions,
 )
+from recovery_drake.systems.names import RECOVERY_DIAGRAM
 
 SUBSYSTEMS = (
     "quadrotor",
@@ -35,7 +35,7 @@ def diagram(paper_scenario):
 
 
 def test_named_subsystems_and_exports(diagram):
-    assert diagram.get_name() == DIAGRAM_NAME
+    assert diagram.get_name() == RECOVERY_DIAGRAM
     for name in SUBSYSTEMS:
         assert diagram.HasSubsystemNamed(name), name
     exported = {diagram.get_output_port(i).get_name() for i in range(diagram.num_output_ports())}

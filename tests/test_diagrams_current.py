@@ -21,14 +21,13 @@ from pydrake.systems.analysis import Simulator
 from recovery_drake.model.arm_kinematics import ArmKinematics
 from recovery_drake.report.files import graphviz_string
 from recovery_drake.systems.diagrams import (
-    ARM_CONTROL_DIAGRAM_NAME,
     ARM_CONTROL_OUTPUTS,
-    QUADROTOR_CONTROL_DIAGRAM_NAME,
     QUADROTOR_CONTROL_OUTPUTS,
     MakeArmControlDiagram,
     MakeQuadrotorControlDiagram,
     MakeRecoveryDiagram,
 )
+from recovery_drake.systems.names import ARM_CONTROL_DIAGRAM, QUADROTOR_CONTROL_DIAGRAM
 
 DIAGRAMS = Path(__file__).resolve().parent.parent / "diagrams"
 REQUIRED = ("recovery_system", "quadrotor_control", "arm_control")
@@ -96,7 +95,7 @@ def test_graphviz_text_does_not_depend_on_system_ids(paper_scenario):
 
 def test_quadrotor_control_diagram(paper_scenario, paper_run):
     diagram = MakeQuadrotorControlDiagram(paper_scenario)
-    assert diagram.get_name() == QUADROTOR_CONTROL_DIAGRAM_NAME
+    assert diagram.get_name() == QUADROTOR_CONTROL_DIAGRAM
     for name in ("quadrotor", "cascade_controller", "rally_point", "wind"):
         assert diagram.HasSubsystemNamed(name)
     assert not diagram.HasSubsystemNamed("arm_plant")
@@ -115,7 +114,7 @@ def test_quadrotor_control_diagram(paper_scenario, paper_run):
 
 def test_arm_control_diagram_reaches_a_hovering_target(paper_scenario):
     diagram = MakeArmControlDiagram(paper_scenario)
-    assert diagram.get_name() == ARM_CONTROL_DIAGRAM_NAME
+    assert diagram.get_name() == ARM_CONTROL_DIAGRAM
     for name in ("arm_plant", "ik_planner", "pd_gravity_controller"):
         assert diagram.HasSubsystemNamed(name)
     assert not diagram.HasSubsystemNamed("quadrotor")

@@ -24,14 +24,8 @@ from recovery_drake.analysis.symbolic import (
     symbolic_hover_linearization,
 )
 from recovery_drake.scenario import QuadrotorParameters
-from recovery_drake.systems.diagrams import (
-    ARM_PLANT,
-    IK_PLANNER,
-    PD_GRAVITY_CONTROLLER,
-    QUADROTOR,
-    MakeQuadrotorControlDiagram,
-    MakeRecoveryDiagram,
-)
+from recovery_drake.systems.diagrams import MakeQuadrotorControlDiagram, MakeRecoveryDiagram
+from recovery_drake.systems.names import ARM_PLANT, IK_PLANNER, PD_GRAVITY_CONTROLLER, QUADROTOR
 from recovery_drake.systems.simulation import run_scenario
 
 # A mild wind that the quadrotor can hold against inside the arm's reach.

@@ -21,7 +21,8 @@ from recovery_drake.analysis.operating_point import (
     solve_quadrotor_equilibrium,
 )
 from recovery_drake.scenario import ArmGains, Scenario
-from recovery_drake.systems.diagrams import CASCADE_CONTROLLER, MakeQuadrotorControlDiagram
+from recovery_drake.systems.diagrams import MakeQuadrotorControlDiagram
+from recovery_drake.systems.names import CASCADE_CONTROLLER
 
 DEFAULT_SWEEP_SCALES = np.logspace(-1.0, 1.0, 41)
 # Which broken loops bound each gain set's sweep (scaling the set scales their loop gain).

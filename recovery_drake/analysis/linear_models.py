@@ -33,11 +33,8 @@ from recovery_drake.model.state import JOINT_ANGLES, ArmState
 from recovery_drake.scenario import ArmGains, Scenario
 from recovery_drake.systems.arm_plant import MakeArmPlant
 from recovery_drake.systems.cascade_controller import CascadeController
-from recovery_drake.systems.diagrams import (
-    ARM_PLANT,
-    PD_GRAVITY_CONTROLLER,
-    MakeQuadrotorControlDiagram,
-)
+from recovery_drake.systems.diagrams import MakeQuadrotorControlDiagram
+from recovery_drake.systems.names import ARM_PLANT, PD_GRAVITY_CONTROLLER
 from recovery_drake.systems.quadrotor import Quadrotor
 
 # ---- the quadrotor ----------------------------------------------------------

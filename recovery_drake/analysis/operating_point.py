@@ -48,18 +48,19 @@ from recovery_drake.model.state import (
 from recovery_drake.scenario import ArmGains, Scenario
 from recovery_drake.systems.arm_plant import MakeArmPlant, link_lengths_from_plant
 from recovery_drake.systems.diagrams import (
+    AddPdGravityController,
+    MakeQuadrotorControlDiagram,
+    scenario_desired_state,
+)
+from recovery_drake.systems.names import (
+    ARM_CLOSED_LOOP_DIAGRAM,
     ARM_PLANT,
     CASCADE_CONTROLLER,
     PD_GRAVITY_CONTROLLER,
     QUADROTOR,
     WIND,
-    AddPdGravityController,
-    MakeQuadrotorControlDiagram,
-    scenario_desired_state,
 )
-from recovery_drake.systems.names import ARM_CLOSED_LOOP_DIAGRAM
 
-ARM_CLOSED_LOOP_NAME = ARM_CLOSED_LOOP_DIAGRAM
 # The constant target of the arm closed loop (the analysis's own subsystem).
 DESIRED_JOINT_STATE = "desired_joint_state"
 
@@ -292,7 +293,7 @@ def MakeArmClosedLoop(
     )
     builder.Connect(source.get_output_port(), pd_gravity.get_input_port_desired_state())
     diagram = builder.Build()
-    diagram.set_name(ARM_CLOSED_LOOP_NAME)
+    diagram.set_name(ARM_CLOSED_LOOP_DIAGRAM)
     return diagram
 
 

@@ -21,7 +21,7 @@ from recovery_drake.systems.arm_plant import MakeArmPlant, link_lengths_from_pla
 from recovery_drake.systems.capture_monitor import CaptureMonitor
 from recovery_drake.systems.cascade_controller import CascadeController
 from recovery_drake.systems.ik_planner import IkPlanner
-from recovery_drake.systems.names import (  # noqa: F401 (re-exported for lookups)
+from recovery_drake.systems.names import (
     ARM_CONTROL_DIAGRAM,
     ARM_PLANT,
     CAPTURE_MONITOR,
@@ -39,7 +39,6 @@ from recovery_drake.systems.quadrotor import Quadrotor
 from recovery_drake.visualization.quadrotor_geometry import QuadrotorGeometry
 from recovery_drake.visualization.scene import RegisterSceneGeometry
 
-DIAGRAM_NAME = RECOVERY_DIAGRAM
 # A recovery diagram carries the YAML of the scenario it was built from under
 # this attribute, so MakeSimulator can refuse a different one.
 BUILT_FROM_ATTRIBUTE = "recovery_drake_scenario"
@@ -59,10 +58,8 @@ EXPORTED_OUTPUTS = {
 
 
 # Exported output ports of the quadrotor-with-controller diagram.
-QUADROTOR_CONTROL_DIAGRAM_NAME = QUADROTOR_CONTROL_DIAGRAM
 QUADROTOR_CONTROL_OUTPUTS = ("quadrotor_state", "thrust_and_torques")
 # Exported ports of the arm-with-planner-and-controller diagram.
-ARM_CONTROL_DIAGRAM_NAME = ARM_CONTROL_DIAGRAM
 ARM_CONTROL_OUTPUTS = ("arm_state", "desired_joint_state", "joint_torque_command", "joint_torque")
 # Inputs exported by MakeRecoveryDiagram(export_inputs=True) in place of the
 # scenario's constant rally point and wind.
@@ -284,7 +281,7 @@ def MakeRecoveryDiagram(
     for name, port in exports.items():
         builder.ExportOutput(port, name)
     diagram = builder.Build()
-    diagram.set_name(DIAGRAM_NAME)
+    diagram.set_name(RECOVERY_DIAGRAM)
     setattr(diagram, BUILT_FROM_ATTRIBUTE, copy.deepcopy(scenario))
     return diagram
 
@@ -309,7 +306,7 @@ def MakeQuadrotorControlDiagram(scenario: Scenario) -> Diagram:
     builder.ExportOutput(quadrotor.get_state_output_port(), "quadrotor_state")
     builder.ExportOutput(controller.get_thrust_and_torques_output_port(), "thrust_and_torques")
     diagram = builder.Build()
-    diagram.set_name(QUADROTOR_CONTROL_DIAGRAM_NAME)
+    diagram.set_name(QUADROTOR_CONTROL_DIAGRAM)
     return diagram
 
 
@@ -339,7 +336,7 @@ def MakeArmControlDiagram(scenario: Scenario) -> Diagram:
     builder.ExportOutput(pd_gravity.get_output_port_actuation(), "joint_torque_command")
     builder.ExportOutput(plant.get_net_actuation_output_port(), "joint_torque")
     diagram = builder.Build()
-    diagram.set_name(ARM_CONTROL_DIAGRAM_NAME)
+    diagram.set_name(ARM_CONTROL_DIAGRAM)
     return diagram
 
 

@@ -7,7 +7,7 @@ from pydrake.systems.framework import Diagram, EventStatus
 
 from recovery_drake.model.state import ArmState, QuadrotorState
 from recovery_drake.scenario import Scenario
-from recovery_drake.systems.diagrams import ARM_PLANT, QUADROTOR
+from recovery_drake.systems.names import ARM_PLANT, QUADROTOR
 
 # Past these a run is stopped as diverged.  A joint rate five times the URDF's
 # velocity limit: the arm's loop has gone unstable (rad/s).

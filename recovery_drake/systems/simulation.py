@@ -22,12 +22,8 @@ from recovery_drake.scenario import (
     Scenario,
     validate_scenario,
 )
-from recovery_drake.systems.diagrams import (
-    DIAGRAM_NAME,
-    QUERY_OBJECT_OUTPUT,
-    MakeRecoveryDiagram,
-)
-from recovery_drake.systems.names import SIMULATION_DIAGRAM
+from recovery_drake.systems.diagrams import QUERY_OBJECT_OUTPUT, MakeRecoveryDiagram
+from recovery_drake.systems.names import RECOVERY_DIAGRAM, SIMULATION_DIAGRAM
 from recovery_drake.systems.simulator import MakeSimulator, advance, check_duration, event_times
 from recovery_drake.visualization.meshcat import (
     VISUALIZER_NAME,
@@ -36,7 +32,6 @@ from recovery_drake.visualization.meshcat import (
     visualizer_publish_period,
 )
 
-SIMULATION_DIAGRAM_NAME = SIMULATION_DIAGRAM
 # Recovery-diagram outputs that a run logs, with their trajectory.csv columns.
 LOGGED_OUTPUTS = {
     "quadrotor_state": QuadrotorState,
@@ -109,7 +104,7 @@ def MakeSimulationDiagram(
     builder = DiagramBuilder()
     if recovery_diagram is None:
         recovery_diagram = MakeRecoveryDiagram(scenario, scene_graph=meshcat is not None)
-    recovery = builder.AddNamedSystem(DIAGRAM_NAME, recovery_diagram)
+    recovery = builder.AddNamedSystem(RECOVERY_DIAGRAM, recovery_diagram)
     # One logger on a multiplexer of all logged outputs: one publish event per
     # sample instead of one per output.
     multiplexer = builder.AddNamedSystem(
@@ -129,7 +124,7 @@ def MakeSimulationDiagram(
             visualizer_publish_period(scenario.log_period_s),
         )
     diagram = builder.Build()
-    diagram.set_name(SIMULATION_DIAGRAM_NAME)
+    diagram.set_name(SIMULATION_DIAGRAM)
     return diagram, logger
 
 
@@ -160,7 +155,7 @@ def run_scenario(
     validate_scenario(scenario)
     duration = check_duration(scenario.duration_s if duration_s is None else duration_s, scenario)
     diagram, logger = MakeSimulationDiagram(scenario, meshcat=meshcat)
-    recovery = diagram.GetSubsystemByName(DIAGRAM_NAME)
+    recovery = diagram.GetSubsystemByName(RECOVERY_DIAGRAM)
     simulator = MakeSimulator(diagram, scenario, recovery_diagram=recovery)
     if realtime_rate is not None:
         simulator.set_target_realtime_rate(realtime_rate)

@@ -21,13 +21,9 @@ from recovery_drake.scenario import (
     scenario_differences,
     validate_scenario,
 )
-from recovery_drake.systems.diagrams import (
-    ARM_PLANT,
-    BUILT_FROM_ATTRIBUTE,
-    QUADROTOR,
-    SetInitialConditions,
-)
+from recovery_drake.systems.diagrams import BUILT_FROM_ATTRIBUTE, SetInitialConditions
 from recovery_drake.systems.divergence import DivergenceMonitor, SimulationDiverged
+from recovery_drake.systems.names import ARM_PLANT, QUADROTOR
 
 
 def MakeSimulator(
