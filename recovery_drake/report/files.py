@@ -189,10 +189,8 @@ def check_output_folder(output_dir, names=RUN_FILE_NAMES) -> Path:
     if str(output_dir) == "":
         raise OutputError("--output must name a folder, got ''")
     output_dir = Path(output_dir)
-    if output_dir.exists() and not output_dir.is_dir():
-        raise OutputError(f"{output_dir}: cannot write the results: it is not a folder")
-    _check_writable_folder(output_dir.absolute().parent, f"{output_dir}: cannot write the results")
     check_only_outputs(output_dir, names, RUN_FILE_PATTERNS)
+    _check_writable_folder(output_dir.absolute().parent, f"{output_dir}: cannot write the results")
     for name in names:
         target = output_dir / name
         if target.exists() and not target.is_file():

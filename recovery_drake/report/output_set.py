@@ -85,9 +85,9 @@ def remove_leftovers(output_dir: Path) -> None:
 
 
 def check_only_outputs(output_dir: Path, names, patterns=()) -> None:
-    """Refuses a folder holding files that are not part of an output set.
-
-    Swapping the folder would drop them, so they are named instead.
+    """Refuses a path that is not a folder, or a folder holding files that are
+    not part of an output set (swapping the folder would drop them, so they are
+    named instead).
 
     Args:
         output_dir: the folder.
@@ -98,6 +98,8 @@ def check_only_outputs(output_dir: Path, names, patterns=()) -> None:
     Raises:
         OutputError: naming the first few foreign entries.
     """
+    if output_dir.exists() and not output_dir.is_dir():
+        raise OutputError(f"{output_dir}: cannot write the results: it is not a folder")
     if not output_dir.is_dir():
         return
     allowed = set(names)
@@ -129,8 +131,6 @@ def output_set(output_dir, names, patterns=()):
             an unwritable folder, foreign files); ``output_dir`` is as it was.
     """
     output_dir = Path(output_dir).absolute()
-    if output_dir.exists() and not output_dir.is_dir():
-        raise OutputError(f"{output_dir}: cannot write the results: it is not a folder")
     check_only_outputs(output_dir, names, patterns)
     remove_leftovers(output_dir)
     try:

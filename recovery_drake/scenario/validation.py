@@ -111,12 +111,7 @@ def _construct_tagged(loader, tag_suffix, node):
 _TagTolerantLoader.add_multi_constructor("!", _construct_tagged)
 
 
-def _is_yaml_number(value) -> bool:
-    """A YAML number (the loader resolves YAML 1.2's ``1e-5`` as one); not a string."""
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
-
-
-def _is_python_number(value) -> bool:
+def _is_number(value) -> bool:
     return not isinstance(value, bool) and isinstance(value, (int, float, np.floating, np.integer))
 
 
@@ -128,7 +123,8 @@ def _check_node(value, schema, dotted: str, where: str, *, from_yaml: bool = Tru
     """
     origin = typing.get_origin(schema)
     if schema is float:
-        if not (_is_yaml_number(value) if from_yaml else _is_python_number(value)):
+        # The loader resolves YAML 1.2's ``1e-5`` as a number; a quoted one is a string.
+        if not _is_number(value):
             raise ScenarioError(f"{where}: {dotted} must be a number, got {_excerpt(value)}")
         if isinstance(value, int) and abs(value) > MAX_MAGNITUDE:  # before float() overflows
             raise ScenarioError(
@@ -288,7 +284,7 @@ def _all_numbers(value, prefix: str):
     elif isinstance(value, (list, tuple, np.ndarray)):
         for i, item in enumerate(value):
             yield from _all_numbers(item, f"{prefix[:-1]}[{i}].")
-    elif _is_python_number(value):
+    elif _is_number(value):
         try:
             yield prefix[:-1], float(value)
         except OverflowError:  # an int of hundreds of digits
