@@ -36,6 +36,7 @@ _EXPORTS = {
     "run_scenario": "recovery_drake.systems.simulation",
     "MakeSimulator": "recovery_drake.systems.simulator",
     "advance": "recovery_drake.systems.simulator",
+    "WallTimeExceeded": "recovery_drake.systems.simulator",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]

@@ -4,10 +4,10 @@ Every expected failure (bad arguments, a bad scenario, an unwritable output
 folder, a diverging simulation, an operating point that is no equilibrium or
 cannot be linearised) prints one line ``recovery-drake: error: ...``
 to stderr and exits with status 2, without a traceback.  Ctrl+C during a run
-exits with status 130; with ``--meshcat``, Ctrl+C once the results are written
-stops the replay server and exits with status 0.  A standard output closed
-early (``recovery-drake analyze | head``) ends the command quietly with status
-141, as a command killed by SIGPIPE.
+exits with status 130, also once the results are written (with ``--meshcat``,
+while the replay is served, it stops the server), as a command ended by SIGINT.
+A standard output closed early (``recovery-drake analyze | head``) ends the
+command quietly with status 141, as a command killed by SIGPIPE.
 """
 
 import argparse
@@ -96,6 +96,15 @@ def _build_parser() -> argparse.ArgumentParser:
         type=_positive_seconds,
         metavar="SECONDS",
         help="simulated time in seconds (default: the scenario's duration_s)",
+    )
+    simulate.add_argument(
+        "--max-wall-time",
+        type=_positive_seconds,
+        metavar="SECONDS",
+        help=(
+            "stop the run with an error once it has taken this long in wall-clock time "
+            "(default: no limit); a run longer than 2 s shows a progress bar on a terminal"
+        ),
     )
     simulate.add_argument(
         "--meshcat",
@@ -211,6 +220,8 @@ def _simulate_locked(args, scenario, animation_name) -> int:
         duration_s=args.duration,
         meshcat=meshcat,
         realtime_rate=1.0 if args.meshcat else None,
+        max_wall_time_s=args.max_wall_time,
+        progress=True,
     )
     # Ctrl+C is held while the results and the animation are written, so they
     # are written all or not at all; one pressed meanwhile is raised once every
@@ -243,12 +254,12 @@ def _simulate_locked(args, scenario, animation_name) -> int:
     except KeyboardInterrupt:
         if written is None:
             raise  # before the results were complete: "interrupted", nothing new
-        if not args.meshcat:
-            sys.stderr.write(
-                f"recovery-drake: interrupted; the results were written to {args.output}/\n"
-            )
-            return EXIT_INTERRUPTED
-        print("meshcat: stopped", flush=True)
+        if args.meshcat:
+            print("meshcat: stopped", flush=True)
+        sys.stderr.write(
+            f"recovery-drake: interrupted; the results were written to {args.output}/\n"
+        )
+        return EXIT_INTERRUPTED
     return 0
 
 
@@ -354,13 +365,20 @@ def _main(argv) -> int:
     from recovery_drake.report.files import OutputError
     from recovery_drake.scenario import ScenarioError
     from recovery_drake.systems.divergence import SimulationDiverged
+    from recovery_drake.systems.simulator import WallTimeExceeded
 
     args = _build_parser().parse_args(argv)
     try:
         if args.command == "simulate":
             return _simulate(args)
         _analyze(args)
-    except (ScenarioError, OutputError, SimulationDiverged, AnalysisError) as error:
+    except (
+        ScenarioError,
+        OutputError,
+        SimulationDiverged,
+        WallTimeExceeded,
+        AnalysisError,
+    ) as error:
         message = " ".join(str(error).split())
         sys.stderr.write(f"recovery-drake: error: {message}\n")
         return EXIT_USAGE

@@ -11,7 +11,7 @@ import pytest
 from pydrake.systems.controllers import LinearQuadraticRegulator
 
 from recovery_drake.cli import main
-from recovery_drake.scenario import paper_scenario_path
+from recovery_drake.scenario import LoadScenario, paper_scenario_path, scenario_to_yaml
 
 FIGURES = ("closed_loop_eigenvalues.png", "loop_margins.png", "gain_sweep.png")
 LOOPS = ("altitude", "x", "y", "roll", "pitch", "yaw", "joint1", "joint2", "joint3")
@@ -169,3 +169,35 @@ def test_bad_input_has_no_traceback(tmp_path):
     code, _, stderr = _run("analyze", "--scenario", str(path), "--output", str(tmp_path / "o"))
     assert code == 2 and "Traceback" not in stderr
     assert len(stderr.strip().splitlines()) == 1 and "leaves no hover" in stderr
+
+
+@pytest.mark.parametrize(
+    "edit, gain_set, loop, stable",
+    [
+        # An outer loop far faster than the attitude loop it commands: unstable.
+        ("cascade_gains: {K_xy: [1.0e6, 1.0e6]}", "K_xy", "x", False),
+        ("cascade_gains: {K_tau_roll: [1.0e6, 1.0e6]}", "K_tau_roll", "roll", True),
+        (
+            "arm_gains: {kp: [1.0e6, 1.0e6, 1.0e6], kd: [1.0e6, 1.0e6, 1.0e6]}",
+            "K_arm",
+            "joint1",
+            True,
+        ),
+    ],
+)
+def test_analyze_takes_gains_a_million_times_larger(tmp_path, capsys, edit, gain_set, loop, stable):
+    """Gains of [1e6, 1e6] gave a TypeError traceback (an LQR weight needing all 17
+    digits) and a numpy overflow warning; warnings are errors here."""
+    scenario = tmp_path / "stiff.yaml"
+    scenario.write_text(scenario_to_yaml(LoadScenario(scenario_name="paper", data=edit)))
+    code = main(["analyze", "--scenario", str(scenario), "--output", str(tmp_path / "out")])
+    _, stderr = capsys.readouterr()
+    assert (code, stderr) == (0, ""), stderr
+    content = json.loads((tmp_path / "out" / "linearization.json").read_text())
+    check = content["lqr_weights"][gain_set]
+    if check.get("exact"):
+        assert isinstance(check["significant_digits"], int)
+    margins = content["margins"][loop]
+    assert margins["closed_loop_stable"] is stable
+    # The loop is at least 100 times faster than the paper's (its crossover below).
+    assert margins["crossover_rad_s"] > 100 * {"x": 2.89, "roll": 104.3, "joint1": 6.065}[loop]

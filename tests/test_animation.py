@@ -110,7 +110,7 @@ def test_meshcat_serves_on_localhost_until_interrupted(tmp_path):
         process.wait()
         raise
     code, stdout, stderr = interrupt(process, timeout=20)
-    assert code == 0, stderr
+    assert code == 130, stderr
     assert "meshcat: stopped" in stdout and "Traceback" not in stderr
     assert (out / "summary.json").is_file()
 

@@ -158,7 +158,7 @@ def test_closed_stdout_for_help_is_quiet():
 def test_help_explains_every_option():
     code, stdout, _ = run("simulate", "--help")
     assert code == 0
-    for option in ("--scenario", "--output", "--duration"):
+    for option in ("--scenario", "--output", "--duration", "--max-wall-time"):
         assert option in stdout
 
 
@@ -340,20 +340,21 @@ def _interrupt_after(process, text, delay_s):
 
 
 def test_meshcat_ctrl_c_once_written_always_stops_serving(tmp_path):
-    """Ctrl+C at a random instant after the results are written: "stopped", exit 0.
+    """Ctrl+C at a random instant after the results are written: "stopped", exit 130.
 
     The signal is sent at random delays after the first summary line, the first
     line printed once every file is in place: while the summary is printed, while
     "press Ctrl+C" is printed, or while the replay is served.
     """
-    rng = random.Random()
+    rng = random.Random(349)  # seeded: the same instants on every run
     delays = [0.0, rng.uniform(0, 0.002), rng.uniform(0, 0.02), rng.uniform(0.02, 0.3)]
     for attempt, delay in enumerate(delays):
         out = tmp_path / f"out{attempt}"
         code, stdout, stderr = _interrupt_after(start_meshcat_run(out), "scope entry", delay)
-        assert code == 0, f"delay {delay:.4f} s: exit {code}\n{stdout}{stderr}"
+        assert code == 130, f"delay {delay:.4f} s: exit {code}\n{stdout}{stderr}"
         assert stdout.rstrip().endswith("meshcat: stopped"), stdout
-        assert stderr == "" and (out / "summary.json").is_file()
+        assert stderr == f"recovery-drake: interrupted; the results were written to {out}/\n"
+        assert (out / "summary.json").is_file()
 
 
 def test_meshcat_ctrl_c_during_the_run_is_an_interrupt(tmp_path):

@@ -3,6 +3,7 @@
 import dataclasses
 import pickle
 from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -238,3 +239,120 @@ def test_a_hostile_document_is_refused_quickly_in_one_short_line(data, message):
     with pytest.raises(ScenarioError, match=message) as raised:
         LoadScenario(data=data)
     assert len(str(raised.value)) < 200 and "\n" not in str(raised.value)
+
+
+# ---- issue 8, remaining classes ------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "number, yaml_1_1",
+    [
+        ("1:30", "90"),  # sexagesimal integer
+        ("-1:30", "-90"),
+        ("1:30.5", "90.5"),  # sexagesimal float
+        ("017", "15"),  # leading zero: octal in YAML 1.1
+        ("08", "a string"),  # leading zero that is no octal
+        ("0b11", "3"),  # binary
+        ("1_000", "1000"),  # digit separators
+        ("0.000_1", "0.0001"),
+    ],
+)
+@pytest.mark.parametrize(
+    "template, field",
+    [
+        ("quadrotor: {{mass_kg: {}}}", "quadrotor.mass_kg"),
+        ("rally_point_m: [0.5, {}, 0.5]", r"rally_point_m\[1\]"),
+        ("simulator_config: {{max_step_size: {}}}", "simulator_config.max_step_size"),
+        ("arm_mount: {{translation: [{}, 0, 0]}}", r"arm_mount.translation\[0\]"),
+    ],
+)
+def test_a_number_yaml_1_1_reads_differently_is_refused_naming_the_field(
+    number, yaml_1_1, template, field
+):
+    """``mass_kg: 1:30`` was a 90 kg quadrotor and ``017`` one of 15 kg, silently."""
+    with pytest.raises(ScenarioError, match=f"{field} = '{number}' is a YAML 1.1 number") as e:
+        LoadScenario(data=template.format(number))
+    assert f"reads as {yaml_1_1}:" in str(e.value)
+
+
+@pytest.mark.parametrize("number", ["0", "0.5", "-0.25", "+1.5", "1e-5", ".5", "5.", "10"])
+def test_plain_decimal_numbers_still_load(number):
+    scenario = LoadScenario(data=f"wind_force_N: [{number}, 0, 0]")
+    assert scenario.wind_force_N[0] == float(number)
+
+
+@pytest.mark.parametrize(
+    "moments, field",
+    [
+        ((1e-5, 0.044, 0.088), "Izz_kg_m2"),  # the hostile review's hanging run
+        ((0.2, 0.044, 0.088), "Ixx_kg_m2"),
+        ((0.044, 0.2, 0.088), "Iyy_kg_m2"),
+    ],
+)
+def test_moments_of_inertia_no_rigid_body_has_are_refused(moments, field):
+    scenario = LoadScenario(scenario_name="paper", data="duration_s: 0.05")
+    q = scenario.quadrotor
+    q.Ixx_kg_m2, q.Iyy_kg_m2, q.Izz_kg_m2 = moments
+    with pytest.raises(ScenarioError, match=f"quadrotor.{field} = .* more than the sum"):
+        run_scenario(scenario)
+
+
+def test_the_paper_flat_plate_inertia_is_the_accepted_limit():
+    scenario = LoadScenario(scenario_name="paper")
+    q = scenario.quadrotor
+    assert q.Ixx_kg_m2 + q.Iyy_kg_m2 == pytest.approx(q.Izz_kg_m2)  # exactly on the limit
+    LoadScenario(data="quadrotor: {Ixx_kg_m2: 0.03, Iyy_kg_m2: 0.05, Izz_kg_m2: 0.08}")
+
+
+@pytest.mark.parametrize("base_frame", ["world", "carrier", ""])
+def test_a_base_frame_is_refused_rather_than_ignored(base_frame):
+    with pytest.raises(ScenarioError, match="arm_mount.base_frame is not used"):
+        LoadScenario(data=f"arm_mount: {{base_frame: '{base_frame}', translation: [0, 0, 0]}}")
+
+
+@pytest.mark.parametrize(
+    "rally_point, message",
+    [
+        ([0.0, 0.0, 1.5], "on the edge of the arm's 1.000 m reach"),  # exactly on it
+        ([0.0, 0.0, 1.46], "on the edge"),  # within the capture radius of it
+        ([0.0, 0.0, 1.51], "out of the arm's reach"),
+    ],
+)
+def test_a_rally_point_the_arm_would_never_engage_is_refused(rally_point, message):
+    """[0, 0, 1.5] was accepted, and the arm never moved: the tip ended 1.414 m away."""
+    with pytest.raises(ScenarioError, match=message):
+        LoadScenario(data=f"rally_point_m: {rally_point}")
+
+
+def test_a_rally_point_just_inside_the_edge_is_entered_and_caught():
+    """The validation's edge and the planner's witness agree: inside by the capture
+    radius, the quadrotor enters the reach and is caught."""
+    scenario = LoadScenario(scenario_name="paper", data="rally_point_m: [0.0, 0.0, 1.449]")
+    run = run_scenario(scenario)
+    assert run.scope_entry_time_s is not None and run.capture_time_s is not None
+    assert run.capture_time_s < scenario.duration_s
+
+
+@pytest.mark.parametrize("argument", ["paper", b"paper", Path("paper.yaml")])
+def test_a_name_where_a_scenario_belongs_says_how_to_load_it(argument):
+    from recovery_drake import MakeRecoveryDiagram
+
+    for call in (run_scenario, MakeRecoveryDiagram):
+        with pytest.raises(ScenarioError, match="expected a Scenario, got .*LoadScenario"):
+            call(argument)
+
+
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (lambda s: setattr(s, "duration_s", "abc"), "duration_s must be a number, got 'abc'"),
+        (lambda s: setattr(s, "rally_point_m", None), "rally_point_m must be a list, got None"),
+        (lambda s: setattr(s.quadrotor, "mass_kg", True), "mass_kg must be a number, got True"),
+        (lambda s: setattr(s.quadrotor, "mass_kg", 0), "mass_kg must be positive"),
+    ],
+)
+def test_python_values_of_the_wrong_kind_are_named(edit, message):
+    scenario = Scenario()
+    edit(scenario)
+    with pytest.raises(ScenarioError, match=message):
+        run_scenario(scenario)

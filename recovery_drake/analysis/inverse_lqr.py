@@ -126,7 +126,8 @@ def inverse_lqr(model: LoopModel, *, decimals: int = PRINTED_DECIMALS) -> LqrChe
             )
         return not_exact(reason)
     q_fit = np.maximum(q_fit, 0.0)
-    Q, digits = q_fit, None
+    # Unrounded, the fitted Q carries a double's 17 significant digits.
+    Q, digits = q_fit, 17
     for candidate_digits in range(1, 16):
         candidate = _round_significant(q_fit, candidate_digits)
         if np.max(np.abs(_lqr_gain(A, B, candidate) - K)) <= tolerance:

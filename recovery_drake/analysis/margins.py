@@ -44,9 +44,14 @@ class Margins:
 def loop_margins(loop: BrokenLoop) -> Margins:
     """Gain, phase and delay margins of a broken loop (python-control, module doc)."""
     stable = bool(np.max(np.linalg.eigvals(loop.closed_loop_matrix()).real) < 0)
-    critical, phase_margins, _, phase_crossovers, gain_crossovers, _ = control.stability_margins(
-        loop.state_space(), returnall=True
-    )
+    # For a loop of 1e7 rad/s (gains of 1e6) python-control's search for the
+    # stability margin (the distance to -1, the output discarded here) overflows
+    # evaluating its polynomial at the candidate frequencies; the crossovers
+    # used here come from np.roots and are unaffected.
+    with np.errstate(over="ignore"):
+        critical, phase_margins, _, phase_crossovers, gain_crossovers, _ = (
+            control.stability_margins(loop.state_space(), returnall=True)
+        )
     upper = min((float(k) for k in critical if k > 1.0), default=math.inf)
     lower = max((float(k) for k in critical if k < 1.0), default=0.0)
     phase_margin, crossover, delay_margin = math.inf, math.nan, math.inf

@@ -9,6 +9,7 @@ bounds, lengths, signs, choices, the mount a rotation, the rally point in reach)
 
 import dataclasses
 import math
+import os
 import re
 import typing
 
@@ -98,6 +99,63 @@ _TagTolerantLoader.add_implicit_resolver(
     re.compile(r"^[-+]?([0-9]+(\.[0-9]*)?|\.[0-9]+)[eE][-+]?[0-9]+$"),
     list("-+.0123456789"),
 )
+
+
+# Plain numbers that YAML 1.1 (Drake's Python loader) and YAML 1.2 read
+# differently or that look like a typo: sexagesimal ``1:30`` (90), a leading
+# zero ``017`` (octal 15), binary ``0b11``, digit separators ``1_000``.  They
+# resolve, ahead of YAML's own number resolvers, to a marker that
+# _check_yaml_types refuses with the field's name.
+_YAML11_NUMBER_TAG = "tag:recovery-drake,2026:yaml-1.1-number"
+_YAML11_NUMBER = re.compile(
+    r"""^[-+]?(?:
+        [0-9][0-9_]*(?::[0-5]?[0-9])+(?:\.[0-9_]*)?   # sexagesimal
+      | 0[0-9_]+                                   # leading zero (1.1 octal)
+      | 0b[01_]+                                   # binary
+      | (?=[0-9_.]*[0-9])[0-9_.]*_[0-9_.]*(?:[eE][-+]?[0-9]+)?  # digit separators
+    )$""",
+    re.X,
+)
+
+
+class _Yaml11Number(str):
+    """A plain scalar of _YAML11_NUMBER; ``yaml11`` is what YAML 1.1 makes of it."""
+
+    yaml11 = None
+
+
+def _construct_yaml11_number(loader, node):
+    value = _Yaml11Number(node.value)
+    try:
+        value.yaml11 = yaml.safe_load(node.value)
+    except yaml.YAMLError:
+        value.yaml11 = node.value
+    return value
+
+
+_TagTolerantLoader.add_implicit_resolver(_YAML11_NUMBER_TAG, _YAML11_NUMBER, list("-+0123456789_."))
+for _first in "-+0123456789_.":  # ahead of YAML's own int and float resolvers
+    _resolvers = _TagTolerantLoader.yaml_implicit_resolvers[_first]
+    _resolvers.insert(0, _resolvers.pop())
+_TagTolerantLoader.add_constructor(_YAML11_NUMBER_TAG, _construct_yaml11_number)
+
+
+def _refuse_yaml11_numbers(value, dotted: str, where: str) -> None:
+    """Refuses every _Yaml11Number in a parsed document, naming its field."""
+    if isinstance(value, _Yaml11Number):
+        reading = value.yaml11
+        reading = "a string" if isinstance(reading, str) else _excerpt(reading)
+        raise ScenarioError(
+            f"{where}: {dotted} = {_excerpt(str(value))} is a YAML 1.1 number form "
+            f"(sexagesimal, leading zero, binary or digit separators) that Drake's loader "
+            f"reads as {reading}: write the number in plain decimal"
+        )
+    if isinstance(value, dict):
+        for key, item in value.items():
+            _refuse_yaml11_numbers(item, f"{dotted}.{key}" if dotted else str(key), where)
+    elif isinstance(value, list):
+        for i, item in enumerate(value):
+            _refuse_yaml11_numbers(item, f"{dotted}[{i}]", where)
 
 
 def _construct_tagged(loader, tag_suffix, node):
@@ -241,6 +299,7 @@ def _check_yaml_types(text: str, where: str) -> None:
     for key, value in document.items():
         if not isinstance(key, str):
             raise ScenarioError(f"{where}: keys must be field names, got {_excerpt(key)}")
+        _refuse_yaml11_numbers(value, key, where)
         if key in hints:
             _check_node(value, hints[key], str(key), where)
 
@@ -305,7 +364,11 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
         ScenarioError: naming ``where`` and the offending field.
     """
     if not isinstance(scenario, Scenario):
-        raise ScenarioError(f"{where}: expected a Scenario, got {type(scenario).__name__}")
+        hint = ""
+        if isinstance(scenario, (str, bytes, os.PathLike)):
+            hint = f" {_excerpt(scenario)}: load it first with LoadScenario(filename=...)"
+            hint += " or scenario_from_argument(name)"
+        raise ScenarioError(f"{where}: expected a Scenario, got {type(scenario).__name__}{hint}")
     for name, hint in typing.get_type_hints(Scenario).items():
         _check_node(getattr(scenario, name), hint, name, where, from_yaml=False)
     for name, number in _all_numbers(scenario, ""):
@@ -316,6 +379,12 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
                 f"{where}: {name} = {number!r} is beyond the +-{MAX_MAGNITUDE:g} this model "
                 "is meant for"
             )
+    if scenario.arm_mount.base_frame is not None:
+        # The mount is X_NA, always relative to the carrier frame N (frames.py).
+        raise ScenarioError(
+            f"{where}: arm_mount.base_frame is not used (the mount is relative to the "
+            f"carrier frame N): remove it, got {_excerpt(scenario.arm_mount.base_frame)}"
+        )
     if not scenario.arm_mount.IsDeterministic():
         raise ScenarioError(f"{where}: arm_mount must be a fixed pose, not a random one")
     try:
@@ -367,6 +436,20 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
             f"{where}: simulator_config.integration_scheme must be one of "
             f"{list(accepted_integration_schemes())}, got {scheme!r}"
         )
+    quadrotor = scenario.quadrotor
+    moments = {"Ixx_kg_m2": quadrotor.Ixx_kg_m2, "Iyy_kg_m2": quadrotor.Iyy_kg_m2}
+    moments["Izz_kg_m2"] = quadrotor.Izz_kg_m2
+    for name, value in moments.items():
+        # A rigid body's principal moments obey the triangle inequality
+        # (each at most the sum of the other two; a flat plate, the paper's
+        # 0.044 + 0.044 = 0.088, is the limit).  Past it no body has them, and
+        # Appendix 1's (Iyy - Izz) q r / Ixx grows without bound.
+        others = sum(moments.values()) - value
+        if value > others * (1 + 1e-9):
+            raise ScenarioError(
+                f"{where}: quadrotor.{name} = {value:g} is more than the sum of the other two "
+                f"moments of inertia ({others:g}): no rigid body has such moments"
+            )
     if scenario.quadrotor.Jr_kg_m2 < 0:
         raise ScenarioError(f"{where}: quadrotor.Jr_kg_m2 must be non-negative")
     if not 0 < scenario.cascade_gains.min_cos_tilt < 1:
@@ -392,8 +475,21 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
         raise ScenarioError(f"{where}: log_period_s must not exceed duration_s")
     kinematics = ArmKinematics()
     distance = kinematics.distance_from_shoulder(X_NA, scenario.rally_point_m)
+    # The arm engages when the quadrotor enters its reach (the planner's
+    # witness), and a quadrotor settles onto its rally point from outside: a
+    # rally point on the boundary is never entered.  So it must lie inside by
+    # the capture radius, which the quadrotor then crosses in finite time.
+    inner = kinematics.reach - scenario.capture_radius_m
     if distance > kinematics.reach:
         raise ScenarioError(
             f"{where}: rally_point_m {list(scenario.rally_point_m)} is out of the arm's "
             f"reach: {distance:.3f} m from the shoulder, reach {kinematics.reach:.3f} m"
+        )
+    if distance > inner:
+        raise ScenarioError(
+            f"{where}: rally_point_m {list(scenario.rally_point_m)} is {distance:.3f} m from "
+            f"the shoulder, on the edge of the arm's {kinematics.reach:.3f} m reach: the arm "
+            "engages only once the quadrotor is inside it, so the rally point must be at "
+            f"least capture_radius_m ({scenario.capture_radius_m:g} m) inside, at most "
+            f"{max(inner, 0.0):.3f} m from the shoulder"
         )

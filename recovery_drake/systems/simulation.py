@@ -24,7 +24,13 @@ from recovery_drake.scenario import (
 )
 from recovery_drake.systems.diagrams import QUERY_OBJECT_OUTPUT, MakeRecoveryDiagram
 from recovery_drake.systems.names import RECOVERY_DIAGRAM, SIMULATION_DIAGRAM
-from recovery_drake.systems.simulator import MakeSimulator, advance, check_duration, event_times
+from recovery_drake.systems.simulator import (
+    MakeSimulator,
+    advance,
+    check_duration,
+    check_wall_time,
+    event_times,
+)
 from recovery_drake.visualization.meshcat import (
     VISUALIZER_NAME,
     AddRecoveryVisualizer,
@@ -134,6 +140,8 @@ def run_scenario(
     *,
     meshcat: Meshcat = None,
     realtime_rate: float = None,
+    max_wall_time_s: float = None,
+    progress: bool = False,
 ) -> RunResult:
     """Simulates a scenario with its SimulatorConfig and logs it.
 
@@ -146,14 +154,20 @@ def run_scenario(
             The camera is set to frame the scene (PrepareMeshcatScene).
         realtime_rate: overrides the SimulatorConfig's target_realtime_rate
             (e.g. 1.0 to watch a run live).
+        max_wall_time_s: stop with WallTimeExceeded once the run has taken
+            this long in wall-clock time (None: no limit).
+        progress: a progress bar on stderr once the run has taken 2 s, when
+            stderr is a terminal.
 
     Raises:
         ScenarioError: the scenario is invalid, or the duration is shorter than
             one log period.
         SimulationDiverged: naming the time and the quantity.
+        WallTimeExceeded: the run took longer than ``max_wall_time_s``.
     """
     validate_scenario(scenario)
     duration = check_duration(scenario.duration_s if duration_s is None else duration_s, scenario)
+    check_wall_time(max_wall_time_s)
     diagram, logger = MakeSimulationDiagram(scenario, meshcat=meshcat)
     recovery = diagram.GetSubsystemByName(RECOVERY_DIAGRAM)
     simulator = MakeSimulator(diagram, scenario, recovery_diagram=recovery)
@@ -167,7 +181,7 @@ def run_scenario(
         visualizer.DeleteRecording()
         visualizer.StartRecording()
     try:
-        advance(simulator, duration)
+        advance(simulator, duration, max_wall_time_s=max_wall_time_s, progress=progress)
     finally:
         if visualizer is not None:
             # Published even when a run stops early: the replay shows how.

@@ -8,10 +8,13 @@ initial conditions and installs the divergence monitor.
 
 import math
 import re
+import sys
+import time
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.framework import Context, Diagram
+from pydrake.systems.framework import Context, Diagram, EventStatus
+from tqdm import tqdm
 
 from recovery_drake.model.state import EventState
 from recovery_drake.scenario import (
@@ -179,24 +182,122 @@ def check_duration(duration_s, scenario: Scenario) -> float:
 _MONITOR_MESSAGE = re.compile(r'because .*? failed with message: "(.*)"')
 
 
-def advance(simulator: Simulator, duration_s: float) -> None:
+class WallTimeExceeded(RuntimeError):
+    """A run stopped because it took longer than its wall-clock limit."""
+
+
+def check_wall_time(max_wall_time_s) -> float | None:
+    """A wall-clock limit as a positive finite float, or None for no limit.
+
+    Raises:
+        ScenarioError: naming the limit.
+    """
+    if max_wall_time_s is None:
+        return None
+    try:
+        limit = float(max_wall_time_s)
+    except (TypeError, ValueError):
+        limit = math.nan
+    if isinstance(max_wall_time_s, bool) or not (math.isfinite(limit) and limit > 0):
+        raise ScenarioError(
+            "the wall-time limit must be a positive finite number of seconds, "
+            f"got {max_wall_time_s!r}"
+        )
+    return limit
+
+
+class _RunGuard:
+    """Wraps a Simulator's monitor with a progress bar and a wall-clock limit.
+
+    The bar (tqdm, on stderr) appears only once a run has taken
+    PROGRESS_DELAY_S and only when stderr is a terminal.  Neither changes the
+    steps the integrator takes: a guarded run is the same run.
+    """
+
+    def __init__(self, simulator, duration_s, max_wall_time_s, progress):
+        self._inner = simulator.get_monitor()
+        self._system = simulator.get_system()
+        self._duration = duration_s
+        self._limit = max_wall_time_s
+        self._start = time.monotonic()
+        self.stopped_at = None
+        self._bar = tqdm(
+            total=duration_s,
+            unit="s",
+            desc="simulated",
+            bar_format="{desc}: {n:.2f}/{total:g} s |{bar}| {elapsed} elapsed, {remaining} left",
+            file=sys.stderr,
+            delay=PROGRESS_DELAY_S,
+            leave=False,
+            disable=None if progress else True,  # None: off unless stderr is a terminal
+        )
+
+    def __call__(self, root_context):
+        status = self._inner(root_context) if self._inner is not None else None
+        if status is not None and status.severity() == EventStatus.Severity.kFailed:
+            return status
+        now = root_context.get_time()
+        self._bar.update(now - self._bar.n)
+        if self._limit is not None and time.monotonic() - self._start > self._limit:
+            self.stopped_at = now
+            return EventStatus.Failed(self._system, "wall-time limit")
+        return status if status is not None else EventStatus.Succeeded()
+
+    def close(self):
+        self._bar.close()
+
+    def message(self) -> str:
+        elapsed = time.monotonic() - self._start
+        return (
+            f"stopped at t = {self.stopped_at:.4f} s of {self._duration:g} s: the run took "
+            f"longer than its wall-time limit of {self._limit:g} s ("
+            f"{self.stopped_at / elapsed:.3g}x real time); a very stiff loop (a large gain, "
+            "a small inertia) makes the integrator take tiny steps, and "
+            "simulator_config.integration_scheme: implicit_euler copes with it better"
+        )
+
+
+# How long a run goes before its progress bar appears (s).
+PROGRESS_DELAY_S = 2.0
+
+
+def advance(
+    simulator: Simulator,
+    duration_s: float,
+    *,
+    max_wall_time_s: float = None,
+    progress: bool = False,
+) -> None:
     """Initializes a MakeSimulator Simulator and advances it to ``duration_s``.
 
     Args:
         simulator: a Simulator from MakeSimulator (its monitor's failures are
             recognised in Drake's message).
         duration_s: the time to advance to (s).
+        max_wall_time_s: stop with WallTimeExceeded once the run has taken
+            this long in wall-clock time (None: no limit).
+        progress: show a progress bar on stderr once the run has taken 2 s,
+            when stderr is a terminal.
 
     Raises:
         SimulationDiverged: naming the time and the quantity, for the divergence
             monitor's reasons and Drake's own failures (e.g. the integrator's
             step size underflowing).
+        WallTimeExceeded: the run took longer than ``max_wall_time_s``.
+        ScenarioError: ``max_wall_time_s`` is not a positive number.
     """
     context = simulator.get_context()
+    limit = check_wall_time(max_wall_time_s)
+    guard = None
+    if limit is not None or progress:
+        guard = _RunGuard(simulator, duration_s, limit, progress)
+        simulator.set_monitor(guard)
     try:
         simulator.Initialize()
         simulator.AdvanceTo(duration_s)
     except RuntimeError as error:
+        if guard is not None and guard.stopped_at is not None:
+            raise WallTimeExceeded(guard.message()) from None
         text = " ".join(str(error).split())
         # A monitor's failure reaches Python inside Drake's message.
         reason = _MONITOR_MESSAGE.search(text)
@@ -206,6 +307,13 @@ def advance(simulator: Simulator, duration_s: float) -> None:
         raise SimulationDiverged(
             f"simulation failed at t = {context.get_time():.4f} s: {first_line}"
         ) from None
+    finally:
+        if guard is not None:
+            guard.close()
+            if guard._inner is not None:
+                simulator.set_monitor(guard._inner)
+            else:
+                simulator.clear_monitor()
 
 
 def event_times(recovery_diagram: Diagram, context: Context) -> tuple:
