@@ -84,6 +84,11 @@ class _TagTolerantLoader(yaml.SafeLoader):
         seen = set()
         for key_node, _ in node.value:
             key = self.construct_object(key_node, deep=deep)
+            if not isinstance(key, (str, int, float, bool, type(None))):
+                raise ScenarioError(
+                    f"keys must be field names, got {_excerpt(key)} "
+                    f"(line {key_node.start_mark.line + 1})"
+                )
             if key in seen:
                 raise ScenarioError(
                     f"{_excerpt(key)} is given twice in one mapping "
@@ -158,12 +163,55 @@ def _refuse_yaml11_numbers(value, dotted: str, where: str) -> None:
             _refuse_yaml11_numbers(item, f"{dotted}[{i}]", where)
 
 
+class _TaggedMapping(dict):
+    """A mapping read with a tag (``!Rpy {...}``); ``tag`` is the tag without "!"."""
+
+    tag = None
+
+
 def _construct_tagged(loader, tag_suffix, node):
     if isinstance(node, yaml.MappingNode):
-        return loader.construct_mapping(node, deep=True)
+        mapping = _TaggedMapping(loader.construct_mapping(node, deep=True))
+        mapping.tag = tag_suffix
+        return mapping
     if isinstance(node, yaml.SequenceNode):
         return loader.construct_sequence(node, deep=True)
     return loader.construct_scalar(node)
+
+
+# The rotations a scenario's mount may use, by tag, with their fields' types
+# (Drake's schema.Rotation; !Uniform is random, and refused by validate_scenario).
+_ROTATION_FIELDS = {
+    "Identity": {},
+    "Rpy": {"deg": "vector3"},
+    "AngleAxis": {"angle_deg": "number", "axis": "vector3"},
+    "Uniform": {},
+}
+_ROTATION_FORMS = "!Rpy { deg: [roll, pitch, yaw] } or !AngleAxis { angle_deg: a, axis: [x, y, z] }"
+
+
+def _check_rotation(value, dotted: str, where: str) -> None:
+    if not isinstance(value, _TaggedMapping) or value.tag not in _ROTATION_FIELDS:
+        got = f"!{value.tag}" if isinstance(value, _TaggedMapping) else _excerpt(value)
+        raise ScenarioError(f"{where}: {dotted} must be {_ROTATION_FORMS}, got {got}")
+    fields = _ROTATION_FIELDS[value.tag]
+    for key, item in value.items():
+        name = f"{dotted}.{key}"
+        if key not in fields:
+            raise ScenarioError(
+                f"{where}: {dotted} (!{value.tag}) has no field {_excerpt(key)}; "
+                f"it takes {', '.join(fields) or 'none'}"
+            )
+        if fields[key] == "number":
+            _check_node(item, float, name, where)
+            numbers = [item]
+        else:
+            if not (isinstance(item, list) and len(item) == 3):
+                raise ScenarioError(f"{where}: {name} must be 3 numbers, got {_excerpt(item)}")
+            _check_node(item, list[float], name, where)
+            numbers = item
+        if not all(math.isfinite(number) for number in numbers):
+            raise ScenarioError(f"{where}: {name} must hold finite numbers, got {_excerpt(item)}")
 
 
 _TagTolerantLoader.add_multi_constructor("!", _construct_tagged)
@@ -217,8 +265,38 @@ def _check_node(value, schema, dotted: str, where: str, *, from_yaml: bool = Tru
             _check_node(item, hints[key], f"{dotted}.{key}", where, from_yaml=from_yaml)
     elif from_yaml and not isinstance(value, dict):  # Drake's structs: Transform, SimulatorConfig.
         raise ScenarioError(f"{where}: {dotted} must be a mapping of keys, got {_excerpt(value)}")
+    elif from_yaml:
+        _check_drake_struct(value, schema, dotted, where)
     elif not from_yaml and isinstance(schema, type) and not isinstance(value, schema):
         raise ScenarioError(f"{where}: {dotted} must be a {schema.__name__}, got {_excerpt(value)}")
+
+
+def _check_drake_struct(value: dict, schema, dotted: str, where: str) -> None:
+    """Checks the fields of a Drake struct read from YAML (SimulatorConfig,
+    Transform), whose loader's messages do not name the field, or, for a
+    translation given as one number, silently read it as zero."""
+    for spec in getattr(schema, "__fields__", ()):
+        if spec.name not in value:
+            continue
+        item, name = value[spec.name], f"{dotted}.{spec.name}"
+        if spec.type is bool:
+            if not isinstance(item, bool):
+                raise ScenarioError(f"{where}: {name} must be true or false, got {_excerpt(item)}")
+        elif spec.type in (float, str):
+            _check_node(item, spec.type, name, where)
+        elif schema is Transform and spec.name == "translation":
+            if isinstance(item, _TaggedMapping):
+                continue  # a distribution: validate_scenario refuses a random mount
+            if not (isinstance(item, list) and len(item) == 3):
+                raise ScenarioError(
+                    f"{where}: {name} must be a list of 3 numbers, got {_excerpt(item)}"
+                )
+            _check_node(item, list[float], name, where)
+        elif schema is Transform and spec.name == "rotation":
+            _check_rotation(item, name, where)
+        elif schema is Transform and spec.name == "base_frame":
+            if item is not None and not isinstance(item, str):
+                raise ScenarioError(f"{where}: {name} must be a string, got {_excerpt(item)}")
 
 
 # Bounds on a scenario document, far beyond any real one: they keep a hostile
