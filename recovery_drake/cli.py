@@ -31,7 +31,7 @@ EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE, what a shell reports for `yes | head`
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):
-        sys.stderr.write(f"recovery-drake: error: {message}\n")
+        _say(f"recovery-drake: error: {message}")
         raise SystemExit(EXIT_USAGE)
 
 
@@ -200,7 +200,7 @@ def _simulate(args) -> int:
     animation_name = animation_in_folder(args.animation, args.output)
     check_output_folder(args.output, RUN_FILE_NAMES + ((animation_name,) if animation_name else ()))
     if args.animation is not None:
-        check_animation_path(args.animation)
+        check_animation_path(args.animation, args.output)
     with output_lock(args.output):
         return _simulate_locked(args, scenario, animation_name)
 
@@ -245,7 +245,7 @@ def _simulate_locked(args, scenario, animation_name) -> int:
         if pressed:
             raise KeyboardInterrupt
         for note in written.notes:
-            sys.stderr.write(f"recovery-drake: note: {note}\n")
+            _say(f"recovery-drake: note: {note}")
         _print_summary(written.summary, args.output)
         if args.animation is not None:
             print(f"animation written to {args.animation}", flush=True)
@@ -254,11 +254,10 @@ def _simulate_locked(args, scenario, animation_name) -> int:
     except KeyboardInterrupt:
         if written is None:
             raise  # before the results were complete: "interrupted", nothing new
+        _ignore_stop_signals()  # a second Ctrl+C must not interrupt this message
         if args.meshcat:
             print("meshcat: stopped", flush=True)
-        sys.stderr.write(
-            f"recovery-drake: interrupted; the results were written to {args.output}/\n"
-        )
+        _say(f"recovery-drake: interrupted; the results were written to {args.output}/")
         return EXIT_INTERRUPTED
     return 0
 
@@ -284,22 +283,29 @@ def _sigint_deferred():
             signal.signal(number, handler)
 
 
-def _analyze(args) -> None:
+def _analyze(args) -> int:
     from recovery_drake.analysis.analyze import analyze
-    from recovery_drake.report.analysis_files import write_analysis
+    from recovery_drake.report.analysis_files import check_analysis_folder, write_analysis
     from recovery_drake.report.analysis_text import summary_text
     from recovery_drake.report.output_set import output_lock
     from recovery_drake.scenario import scenario_from_argument
 
     scenario = scenario_from_argument(args.scenario)
+    check_analysis_folder(args.output)
     with output_lock(args.output):
         analysis = analyze(scenario, source=args.scenario)
         with _sigint_deferred() as pressed:
             write_analysis(analysis, args.output)
+    try:
         if pressed:
             raise KeyboardInterrupt
-    print(summary_text(analysis))
-    print(f"results written to {args.output}/")
+        print(summary_text(analysis))
+        print(f"results written to {args.output}/")
+    except KeyboardInterrupt:
+        _ignore_stop_signals()
+        _say(f"recovery-drake: interrupted; the results were written to {args.output}/")
+        return EXIT_INTERRUPTED
+    return 0
 
 
 def main(argv=None) -> int:
@@ -316,6 +322,8 @@ def main(argv=None) -> int:
         signal.signal(number, _raise_keyboard_interrupt)
     if sys.stdout is None:  # started with its stdout closed (`>&-`)
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 (lives as long as the process)
+    if sys.stderr is None:  # started with its stderr closed (`2>&-`)
+        sys.stderr = open(os.devnull, "w")  # noqa: SIM115 (lives as long as the process)
     try:
         try:
             return _main(argv)
@@ -327,18 +335,20 @@ def main(argv=None) -> int:
         os.close(devnull)
         return EXIT_BROKEN_PIPE
     except KeyboardInterrupt:  # before the run: while Drake is imported, say
-        sys.stderr.write("recovery-drake: interrupted\n")
+        _ignore_stop_signals()
+        _say("recovery-drake: interrupted")
         return EXIT_INTERRUPTED
     except ImportError as error:
         # A Ctrl+C inside a compiled module's initialisation (pydrake's)
         # reaches Python as "ImportError: initialization failed".
         if not _caused_by_interrupt(error):
             raise
-        sys.stderr.write("recovery-drake: interrupted\n")
+        _ignore_stop_signals()
+        _say("recovery-drake: interrupted")
         return EXIT_INTERRUPTED
     except OSError as error:  # e.g. stdout on a full disk (`> /dev/full`)
         where = f": {error.filename}" if error.filename else ""
-        sys.stderr.write(f"recovery-drake: error: {error.strerror or error}{where}\n")
+        _say(f"recovery-drake: error: {error.strerror or error}{where}")
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         os.close(devnull)
@@ -347,6 +357,22 @@ def main(argv=None) -> int:
 
 def _raise_keyboard_interrupt(number, frame):
     raise KeyboardInterrupt
+
+
+def _ignore_stop_signals() -> None:
+    """From here on the command only reports and exits: Ctrl+C, SIGTERM and
+    SIGHUP are ignored, so a second one cannot cut its message or exit status."""
+    for number in _STOP_SIGNALS:
+        signal.signal(number, signal.SIG_IGN)
+
+
+def _say(line: str) -> None:
+    """Writes one line to stderr; a closed or full stderr is no second error."""
+    try:
+        sys.stderr.write(line + "\n")
+        sys.stderr.flush()
+    except (OSError, ValueError, AttributeError):
+        pass
 
 
 def _caused_by_interrupt(error: BaseException) -> bool:
@@ -371,7 +397,7 @@ def _main(argv) -> int:
     try:
         if args.command == "simulate":
             return _simulate(args)
-        _analyze(args)
+        return _analyze(args)
     except (
         ScenarioError,
         OutputError,
@@ -380,13 +406,13 @@ def _main(argv) -> int:
         AnalysisError,
     ) as error:
         message = " ".join(str(error).split())
-        sys.stderr.write(f"recovery-drake: error: {message}\n")
+        _say(f"recovery-drake: error: {message}")
         return EXIT_USAGE
     except KeyboardInterrupt:
-        # Ctrl+C during a live --meshcat run: the staged outputs are discarded.
-        sys.stderr.write("recovery-drake: interrupted\n")
+        # Ctrl+C during a run or an analysis: the staged outputs are discarded.
+        _ignore_stop_signals()
+        _say("recovery-drake: interrupted")
         return EXIT_INTERRUPTED
-    return 0
 
 
 def run_command() -> int:
@@ -394,10 +420,12 @@ def run_command() -> int:
 
     Python resets SIGINT to the operating system's default while it finalizes,
     so a Ctrl+C after the command has finished (while Drake's modules unload)
-    would kill the process by the signal; the command is over, so it is ignored.
+    would kill the process by the signal; the command is over, so it is
+    ignored, and so are SIGTERM and SIGHUP, whose handlers would otherwise
+    raise into the interpreter's exit.
     """
     status = main()
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _ignore_stop_signals()
     return status
 
 

@@ -201,3 +201,23 @@ def test_analyze_takes_gains_a_million_times_larger(tmp_path, capsys, edit, gain
     assert margins["closed_loop_stable"] is stable
     # The loop is at least 100 times faster than the paper's (its crossover below).
     assert margins["crossover_rad_s"] > 100 * {"x": 2.89, "roll": 104.3, "joint1": 6.065}[loop]
+
+
+@pytest.mark.parametrize(
+    "edit, gain_set",
+    [
+        ("cascade_gains: {K_tau_roll: [1.0e-9, 1.0e-9]}", "K_tau_roll"),
+        ("arm_gains: {kp: [1.0e-9, 20.0, 20.0]}", "K_arm"),
+    ],
+)
+def test_analyze_takes_gains_a_billion_times_smaller(tmp_path, capsys, edit, gain_set):
+    """Gains of 1e-9 made Drake's Riccati solver raise out of the LQR check."""
+    scenario = tmp_path / "limp.yaml"
+    scenario.write_text(scenario_to_yaml(LoadScenario(scenario_name="paper", data=edit)))
+    code = main(["analyze", "--scenario", str(scenario), "--output", str(tmp_path / "out")])
+    _, stderr = capsys.readouterr()
+    assert (code, stderr) == (0, ""), stderr
+    content = json.loads((tmp_path / "out" / "linearization.json").read_text())
+    check = content["lqr_weights"][gain_set]
+    assert check["exact"] is False
+    assert "Riccati equation has no stabilising solution" in check["reason"]

@@ -5,6 +5,7 @@ import json
 import os
 import random
 import shutil
+import signal
 import subprocess
 import time
 import tomllib
@@ -474,3 +475,67 @@ def test_a_name_longer_than_the_file_system_allows_is_one_line(tmp_path, option,
     )
     assert code == 2 and stdout == "" and "Traceback" not in stderr
     assert stderr.splitlines() == [f"recovery-drake: error: File name too long: {name}"]
+
+
+# ---- found by the hostile review of issue 8 --------------------------------------
+
+
+@pytest.mark.parametrize("signal_number", [signal.SIGTERM, signal.SIGHUP])
+@pytest.mark.parametrize("delay_s", [0.0, 0.05])
+def test_a_stop_signal_as_the_command_finishes_is_no_traceback(tmp_path, signal_number, delay_s):
+    """SIGTERM just after the last line gave an atexit traceback (exit 0) or killed
+    the process silently (143)."""
+    out = tmp_path / "out"
+    process = subprocess.Popen(
+        command("simulate", "--duration", "0.3", "--output", str(out)),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
+    lines = []
+    try:
+        read_until(process, "results written to", lines)
+        time.sleep(delay_s)
+        process.send_signal(signal_number)
+        stdout, stderr = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+    assert process.returncode in (0, EXIT_INTERRUPTED), (process.returncode, stderr)
+    assert "Traceback" not in stderr and "Exception ignored" not in stderr, stderr
+    assert stderr.count("\n") <= 1
+    assert (out / "summary.json").is_file()
+
+
+@pytest.mark.parametrize("redirect", ["2>&-", "2>/dev/full"])
+def test_a_closed_or_full_stderr_still_exits_2(redirect, tmp_path):
+    script = " ".join(command("simulate", "--scenario", str(tmp_path / "missing.yaml")))
+    completed = subprocess.run(["sh", "-c", f"{script} {redirect}"], capture_output=True)
+    assert completed.returncode == 2
+
+
+def test_a_duration_past_the_logged_sample_limit_is_refused(tmp_path):
+    code, stdout, stderr = run("simulate", "--duration", "999999", "--output", str(tmp_path / "o"))
+    assert (code, stdout) == (2, "")
+    assert "logged samples, more than the 1e+06 a run keeps in memory" in stderr
+    assert not (tmp_path / "o").exists()
+
+
+def test_two_ctrl_c_while_serving_print_one_message(tmp_path):
+    out = tmp_path / "out"
+    process = start_meshcat_run(out)
+    lines = []
+    try:
+        read_until(process, "press Ctrl+C", lines)
+        process.send_signal(signal.SIGINT)
+        time.sleep(0.01)
+        process.send_signal(signal.SIGINT)
+        stdout, stderr = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+    assert process.returncode == EXIT_INTERRUPTED
+    assert stderr == f"recovery-drake: interrupted; the results were written to {out}/\n"

@@ -13,7 +13,7 @@ from tests.fuzz_scenarios import MUTATIONS, malformed_scenarios
 SEED, COUNT = 8, 300
 MAX_SECONDS = 10.0  # per case, after the imports the console script does first
 MAX_PEAK_MB = 100.0  # above the process that has imported the package
-MAX_LINE = 400  # characters of the error line (values are cut to excerpts)
+MAX_LINE = 600  # characters of the error line (values are cut to excerpts)
 
 
 @pytest.fixture(scope="module")

@@ -76,10 +76,11 @@ def test_a_bad_max_wall_time_option_is_a_usage_error(value, tmp_path):
     assert stderr.count("\n") == 1
 
 
-def test_a_slow_run_shows_a_progress_bar_on_a_terminal(tmp_path):
+@pytest.mark.parametrize("columns", [100, 0])  # 0: a terminal that reports no size
+def test_a_slow_run_shows_a_progress_bar_on_a_terminal(tmp_path, columns):
     scenario = _scenario_file(tmp_path, SLOW)
     controller, terminal = pty.openpty()
-    fcntl.ioctl(terminal, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))
+    fcntl.ioctl(terminal, termios.TIOCSWINSZ, struct.pack("HHHH", 24, columns, 0, 0))
     process = subprocess.Popen(
         command(
             "simulate",
@@ -118,3 +119,32 @@ def test_a_slow_run_shows_a_progress_bar_on_a_terminal(tmp_path):
     bars = [line for line in shown.decode().split("\r") if line.startswith("simulated: ")]
     assert bars, shown
     assert "/5 s |" in bars[-1] and "elapsed" in bars[-1]
+
+
+@pytest.mark.parametrize("until", [-1.0, float("nan"), float("inf"), "abc", None, True])
+def test_advance_to_a_bad_time_is_a_scenario_error_not_an_exit(until):
+    """Drake's own check of a time in the past raised SystemExit into the caller."""
+    from recovery_drake import MakeRecoveryDiagram, MakeSimulator, advance
+
+    scenario = LoadScenario(scenario_name="paper")
+    simulator = MakeSimulator(MakeRecoveryDiagram(scenario), scenario)
+    with pytest.raises(ScenarioError, match="the time to advance to must be a finite number"):
+        advance(simulator, until)
+    with pytest.raises(TypeError, match="simulator must be a Drake Simulator"):
+        advance(None, 1.0)
+
+
+@pytest.mark.parametrize(
+    "arguments, message",
+    [
+        ({"realtime_rate": "x"}, "realtime_rate must be a non-negative finite number"),
+        ({"realtime_rate": -1.0}, "realtime_rate must be a non-negative finite number"),
+        ({"meshcat": "x"}, "meshcat must be a pydrake Meshcat"),
+        ({"duration_s": "0.2"}, "the duration must be a number of seconds, got '0.2'"),
+        ({"duration_s": True}, "the duration must be a number of seconds, got True"),
+        ({"duration_s": 999999}, "logged samples, more than"),
+    ],
+)
+def test_run_scenario_arguments_are_checked(arguments, message):
+    with pytest.raises(ScenarioError, match=message):
+        run_scenario(LoadScenario(scenario_name="paper"), **arguments)

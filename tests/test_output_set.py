@@ -145,3 +145,92 @@ def test_a_kill_at_any_instant_leaves_one_whole_set(tmp_path, signal_number):
             assert b"Traceback" not in stderr, stderr
             assert not _leftovers(tmp_path)  # cleaned up on the way out
     assert outcomes <= {0.3, 1.5}
+
+
+# ---- found by the hostile review of issue 8 --------------------------------------
+
+
+def _simulate_in_process(capsys, *args):
+    from recovery_drake.cli import main
+
+    code = main(["simulate", "--duration", "0.2", *args])
+    stdout, stderr = capsys.readouterr()
+    return code, stdout, stderr
+
+
+def test_a_symbolic_link_to_a_folder_gets_the_results_in_its_target(tmp_path, capsys):
+    target = tmp_path / "target"
+    target.mkdir()
+    link = tmp_path / "link"
+    link.symlink_to(target)
+    for _ in range(2):  # the second run replaces the first's set, through the link
+        code, _, stderr = _simulate_in_process(capsys, "--output", str(link))
+        assert code == 0, stderr
+    assert link.is_symlink() and os.readlink(link) == str(target)
+    assert _is_one_run(target)
+    assert not [p.name for p in tmp_path.iterdir() if p.name.startswith(".link.staging")]
+    assert not _leftovers(tmp_path)
+
+
+def test_a_dangling_symbolic_link_is_refused_before_the_run(tmp_path, capsys):
+    link = tmp_path / "link"
+    link.symlink_to(tmp_path / "nowhere")
+    code, stdout, stderr = _simulate_in_process(capsys, "--output", str(link))
+    assert (code, stdout) == (2, "")
+    assert stderr.startswith("recovery-drake: error: ") and "does not exist" in stderr
+    code, _, stderr = run("analyze", "--output", str(link))
+    assert code == 2 and "does not exist" in stderr and stderr.count("\n") == 1
+
+
+def test_a_folder_named_with_glob_characters_leaves_other_folders_alone(tmp_path, capsys):
+    other = tmp_path / ".other.staging-abc"
+    other.mkdir()
+    (other / "trajectory.csv").write_text("another run's, in progress")
+    code, _, stderr = _simulate_in_process(capsys, "--output", str(tmp_path / "o*"))
+    assert code == 0, stderr
+    assert (other / "trajectory.csv").is_file()
+    assert _is_one_run(tmp_path / "o*")
+
+
+def test_an_animation_in_a_subfolder_of_the_output_is_refused_before_the_run(tmp_path, capsys):
+    out = tmp_path / "res"
+    code, _, _ = _simulate_in_process(capsys, "--output", str(out))
+    assert code == 0
+    code, stdout, stderr = _simulate_in_process(
+        capsys, "--output", str(out), "--animation", str(out / "anim" / "a.html")
+    )
+    assert (code, stdout) == (2, "") and "in a subfolder of the output folder" in stderr
+    assert _is_one_run(out) and not (out / "anim").exists()
+
+
+def test_a_read_only_folder_keeps_its_permissions(tmp_path, capsys):
+    out = tmp_path / "out"
+    code, _, _ = _simulate_in_process(capsys, "--output", str(out))
+    out.chmod(0o555)
+    try:
+        code, _, stderr = _simulate_in_process(capsys, "--output", str(out))
+        assert code == 0, stderr
+        assert out.stat().st_mode & 0o777 == 0o555
+        assert not _leftovers(tmp_path)
+    finally:
+        out.chmod(0o755)
+
+
+def test_analyze_checks_its_folder_before_the_analysis(tmp_path, capsys, monkeypatch):
+    import recovery_drake.analysis.analyze
+    from recovery_drake.cli import main
+
+    def must_not_run(*args, **kwargs):
+        raise AssertionError("the analysis ran before the folder was checked")
+
+    monkeypatch.setattr(recovery_drake.analysis.analyze, "analyze", must_not_run)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    assert main(["analyze", "--output", str(out)]) == 2
+    assert "notes.txt" in capsys.readouterr().err
+    (out / "notes.txt").unlink()
+    out.rmdir()
+    out.write_text("a file")
+    assert main(["analyze", "--output", str(out)]) == 2
+    assert "it is not a folder" in capsys.readouterr().err

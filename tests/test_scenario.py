@@ -139,7 +139,10 @@ def test_numbers_anywhere_in_a_scenario_are_bounded(edit, message):
 @pytest.mark.parametrize(
     "mount, message",
     [
-        ("{rotation: !AngleAxis {angle_deg: 10, axis: [0, 0, 0]}}", "not a rotation"),
+        (
+            "{rotation: !AngleAxis {angle_deg: 10, axis: [0, 0, 0]}}",
+            "axis must be a vector of length",
+        ),
         ("{rotation: !Rpy {deg: [.inf, 0, 0]}}", "finite"),
         ("{rotation: !AngleAxis {angle_deg: .nan, axis: [0, 0, 1]}}", "finite"),
         ("{translation: [1.0e300, 0, 0]}", "arm_mount.translation"),
@@ -270,7 +273,7 @@ def test_a_number_yaml_1_1_reads_differently_is_refused_naming_the_field(
     number, yaml_1_1, template, field
 ):
     """``mass_kg: 1:30`` was a 90 kg quadrotor and ``017`` one of 15 kg, silently."""
-    with pytest.raises(ScenarioError, match=f"{field} = '{number}' is a YAML 1.1 number") as e:
+    with pytest.raises(ScenarioError, match=f"{field} = '{number}' is a YAML 1.1 form") as e:
         LoadScenario(data=template.format(number))
     assert f"reads as {yaml_1_1}:" in str(e.value)
 
@@ -356,3 +359,99 @@ def test_python_values_of_the_wrong_kind_are_named(edit, message):
     edit(scenario)
     with pytest.raises(ScenarioError, match=message):
         run_scenario(scenario)
+
+
+# ---- found by the hostile review of issue 8 --------------------------------------
+
+
+@pytest.mark.parametrize(
+    "data, message",
+    [
+        ("duration_s: !!int 017", "explicit YAML type tags"),
+        ("duration_s: !!float 1:30", "explicit YAML type tags"),
+        ("arm_mount: {rotation: !Rpy {deg: [!!int 010, 0, 0]}}", "explicit YAML type tags"),
+        ("duration_s: !!python/object/apply:os.system ['true']", "explicit YAML type tags"),
+        ("duration_s: 0x1_0", "duration_s = '0x1_0' is a YAML 1.1 form"),
+        ("duration_s: 0b_", "duration_s = '0b_' is a YAML 1.1 form"),
+        ("simulator_config: {use_error_control: off}", "use_error_control = 'off' is a YAML"),
+        ("simulator_config: {use_error_control: Yes}", "use_error_control = 'Yes' is a YAML"),
+        ("quadrotor: {foo: 1}", "quadrotor.foo is not a field of quadrotor; its fields are"),
+        ("simulator_config: {foo: 1}", "simulator_config.foo is not a field of simulator_config"),
+        ("arm_mount: {translation: [0, 0, 0], foo: 2}", "arm_mount.foo is not a field"),
+        ("rally_pont_m: [0, 0, 0]", "rally_pont_m is not a scenario field; did you mean rally_po"),
+        ("quadrotor: !Foo {mass_kg: 2}", "quadrotor takes no tag, got !Foo"),
+        ("arm_mount: !Rpy {translation: [0, 0, 0]}", "arm_mount takes no tag, got !Rpy"),
+        (
+            "arm_mount: {rotation: !Rpy {deg: [3.6e9, 0, 0]}}",
+            r"rotation.deg\[0\] = 3600000000.0 is",
+        ),
+        ("arm_mount: {rotation: !AngleAxis {angle_deg: 3.6e9, axis: [0, 0, 1]}}", "angle_deg = "),
+        ("arm_mount: {rotation: !AngleAxis {angle_deg: 3, axis: [1e300, 0, 0]}}", r"axis\[0\]"),
+        ("arm_mount: {rotation: !AngleAxis {angle_deg: 3, axis: [1e-200, 0, 0]}}", "length at"),
+        ("arm_mount: {rotation: !Rpy {deg: [1, 2]}}", "rotation.deg must be 3 numbers"),
+        ("arm_mount: {rotation: !Rpy {deg: [.inf, 0, 0]}}", "rotation.deg must hold finite"),
+        ("arm_mount: {rotation: !Unknown {deg: [0, 0, 0]}}", "rotation must be !Rpy"),
+        ("arm_mount: {translation: 3}", "arm_mount.translation must be a list of 3 numbers"),
+        ("arm_mount: {translation: [0, 0]}", "arm_mount.translation must be a list of 3 numbers"),
+        ("simulator_config: {use_error_control: 1}", "use_error_control must be true or false"),
+        ("simulator_config: {max_step_size: abc}", "max_step_size must be a number, got 'abc'"),
+        ("{}: 1", "keys must be field names"),
+    ],
+)
+def test_what_the_review_found_is_refused_naming_the_field(data, message):
+    with pytest.raises(ScenarioError, match=message) as raised:
+        LoadScenario(data=data)
+    assert "\n" not in str(raised.value)
+
+
+def test_a_small_nonzero_axis_is_a_rotation():
+    scenario = LoadScenario(
+        data="arm_mount: {rotation: !AngleAxis {angle_deg: 30, axis: [1.0e-3, 0, 0]}}"
+    )
+    R = scenario.arm_mount.GetDeterministicValue().rotation().matrix()
+    np.testing.assert_allclose(R[0], [1, 0, 0], atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("rally_point_m", np.array([0.5, 0.5, 0.5])),
+        ("rally_point_m", (0.5, 0.5, 0.5)),
+        ("wind_force_N", np.zeros(3, dtype=np.float32)),
+    ],
+)
+def test_numpy_arrays_and_tuples_are_the_same_values_as_lists(field, value):
+    """An array gave a ValueError from scenario comparison, a tuple "differs from the
+    one the diagram was built from"."""
+    scenario = Scenario(duration_s=0.2)
+    setattr(scenario, field, value)
+    assert scenario == Scenario(duration_s=0.2)
+    as_list = run_scenario(Scenario(duration_s=0.2))
+    run = run_scenario(scenario)
+    np.testing.assert_array_equal(run.quadrotor_state, as_list.quadrotor_state)
+
+
+def test_a_drake_transform_object_as_mount_is_one_line():
+    from pydrake.math import RigidTransform
+
+    scenario = Scenario()
+    scenario.arm_mount = RigidTransform()
+    with pytest.raises(ScenarioError, match="arm_mount must be a Transform") as raised:
+        run_scenario(scenario)
+    assert "\n" not in str(raised.value)
+
+
+def test_a_huge_file_is_refused_without_reading_it(tmp_path):
+    import resource
+    import time
+
+    path = tmp_path / "huge.yaml"
+    with path.open("wb") as file:  # sparse: 1.5 GB that take no disk
+        file.truncate(1_500_000_000)
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    start = time.monotonic()
+    with pytest.raises(ScenarioError, match="larger than the 4000000 bytes"):
+        LoadScenario(filename=path)
+    assert time.monotonic() - start < 2
+    grown_mb = (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before) / 1024
+    assert grown_mb < 50

@@ -73,8 +73,13 @@ def _solve_inverse_lqr(A, B, K):
     return solution[len(basis) :], residual
 
 
-def _lqr_gain(A, B, Q_diagonal) -> np.ndarray:
-    K, _ = LinearQuadraticRegulator(A, B, np.diag(Q_diagonal), np.eye(B.shape[1]))
+def _lqr_gain(A, B, Q_diagonal):
+    """Drake's LQR gain, or None where its Riccati equation has no stabilising
+    solution (a weight of zero on a mode, e.g. for gains of 1e-9)."""
+    try:
+        K, _ = LinearQuadraticRegulator(A, B, np.diag(Q_diagonal), np.eye(B.shape[1]))
+    except RuntimeError:
+        return None
     return K
 
 
@@ -130,10 +135,16 @@ def inverse_lqr(model: LoopModel, *, decimals: int = PRINTED_DECIMALS) -> LqrChe
     Q, digits = q_fit, 17
     for candidate_digits in range(1, 16):
         candidate = _round_significant(q_fit, candidate_digits)
-        if np.max(np.abs(_lqr_gain(A, B, candidate) - K)) <= tolerance:
+        candidate_gains = _lqr_gain(A, B, candidate)
+        if candidate_gains is not None and np.max(np.abs(candidate_gains - K)) <= tolerance:
             Q, digits = candidate, candidate_digits
             break
     gains = _lqr_gain(A, B, Q)
+    if gains is None:
+        return not_exact(
+            "Drake's LQR fails for the fitted Q: its Riccati equation has no stabilising "
+            "solution (a mode is left unweighted)"
+        )
     error = float(np.max(np.abs(gains - K)))
     if error > tolerance:
         return not_exact(

@@ -21,6 +21,7 @@ from recovery_drake.report.output_set import (  # noqa: F401 (OutputError re-exp
     OutputError,
     check_only_outputs,
     output_set,
+    resolve_output_folder,
 )
 from recovery_drake.report.summary import summarize
 from recovery_drake.systems.names import RECOVERY_DIAGRAM
@@ -170,26 +171,30 @@ def animation_in_folder(animation: Path | None, output_dir: Path) -> str | None:
     """The animation's file name when it is to be written inside ``output_dir``."""
     if animation is None:
         return None
-    if Path(animation).absolute().parent == Path(output_dir).absolute():
+    if os.path.realpath(Path(animation).absolute().parent) == os.path.realpath(output_dir):
         return Path(animation).name
     return None
 
 
-def check_output_folder(output_dir, names=RUN_FILE_NAMES) -> Path:
+def check_output_folder(output_dir, names=RUN_FILE_NAMES, patterns=None) -> Path:
     """Checks, before a run, that write_run can write into ``output_dir``.
 
     Args:
         output_dir: the folder.
         names: the file names of the set (RUN_FILE_NAMES, and the animation
             when it is written into the folder).
+        patterns: glob patterns of other names an older set may hold
+            (default RUN_FILE_PATTERNS).
 
     Raises:
         OutputError: naming the folder and the reason.
     """
     if str(output_dir) == "":
         raise OutputError("--output must name a folder, got ''")
+    resolve_output_folder(output_dir)  # a dangling symbolic link is refused
     output_dir = Path(output_dir)
-    check_only_outputs(output_dir, names, RUN_FILE_PATTERNS)
+    patterns = RUN_FILE_PATTERNS if patterns is None else patterns
+    check_only_outputs(resolve_output_folder(output_dir), names, patterns)
     _check_writable_folder(output_dir.absolute().parent, f"{output_dir}: cannot write the results")
     for name in names:
         target = output_dir / name
@@ -198,11 +203,13 @@ def check_output_folder(output_dir, names=RUN_FILE_NAMES) -> Path:
     return output_dir
 
 
-def check_animation_path(path: Path) -> Path:
+def check_animation_path(path: Path, output_dir: Path = None) -> Path:
     """Checks, before a run, that an animation can be written at ``path``.
 
     The folders on the way may be missing (write_animation_html creates
-    them); the nearest one that exists must be a writable folder.
+    them); the nearest one that exists must be a writable folder.  With
+    ``output_dir``, the path must not lie in a subfolder of it: the run's set
+    replaces that folder's contents, and a subfolder is no part of the set.
 
     Returns:
         The path.
@@ -211,6 +218,15 @@ def check_animation_path(path: Path) -> Path:
         OutputError: naming the path and the reason.
     """
     path = Path(path)
+    if output_dir is not None:
+        folder = os.path.realpath(output_dir)
+        parent = os.path.realpath(path.absolute().parent)
+        if parent != folder and parent.startswith(folder.rstrip(os.sep) + os.sep):
+            raise OutputError(
+                f"{path}: the animation would be in a subfolder of the output folder "
+                f"{output_dir}, whose contents each run replaces: write it directly in "
+                f"{output_dir}/ or outside it"
+            )
     if path.suffix.lower() != ANIMATION_SUFFIX:
         raise OutputError(f"{path}: the animation file name must end in {ANIMATION_SUFFIX}")
     if path.is_dir():

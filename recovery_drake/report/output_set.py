@@ -18,8 +18,10 @@ import contextlib
 import ctypes
 import errno
 import fcntl
+import glob
 import os
 import shutil
+import stat
 import tempfile
 from pathlib import Path
 
@@ -35,6 +37,36 @@ def _hidden(output_dir: Path, kind: str) -> str:
     return f".{output_dir.name}.{kind}"
 
 
+def resolve_output_folder(output_dir) -> Path:
+    """The absolute folder a set is swapped into: a symbolic link to a folder is
+    followed (the results go into its target, and the link stays); a dangling
+    one is refused.
+
+    Raises:
+        OutputError: a dangling symbolic link.
+    """
+    output_dir = Path(output_dir).absolute()
+    if output_dir.is_symlink():
+        if not output_dir.exists():
+            raise OutputError(
+                f"{output_dir}: is a symbolic link to {os.readlink(output_dir)}, which does "
+                "not exist"
+            )
+        output_dir = output_dir.resolve()
+    return output_dir
+
+
+def _remove(path: Path) -> None:
+    """Removes a folder tree, or a file or symbolic link, ignoring errors."""
+    if path.is_symlink() or not path.is_dir():
+        with contextlib.suppress(OSError):
+            path.unlink()
+    else:
+        with contextlib.suppress(OSError):  # a read-only old folder (mode 555)
+            path.chmod(0o700)
+        shutil.rmtree(path, ignore_errors=True)
+
+
 @contextlib.contextmanager
 def output_lock(output_dir):
     """Holds the output folder for this process; a second holder is refused.
@@ -42,7 +74,7 @@ def output_lock(output_dir):
     Raises:
         OutputError: another process holds it, or the lock cannot be made.
     """
-    output_dir = Path(output_dir).absolute()
+    output_dir = resolve_output_folder(output_dir)
     try:
         output_dir.parent.mkdir(parents=True, exist_ok=True)
         handle = open(output_dir.parent / _hidden(output_dir, "lock"), "a")  # noqa: SIM115
@@ -80,8 +112,10 @@ def _exchange(a: Path, b: Path) -> bool:
 
 def remove_leftovers(output_dir: Path) -> None:
     """Removes what killed writers left beside the folder (hold output_lock first)."""
-    for path in output_dir.parent.glob(_hidden(output_dir, "staging-*")):
-        shutil.rmtree(path, ignore_errors=True)
+    # The name is escaped: an output folder named "o*" must not match others'.
+    pattern = glob.escape(_hidden(output_dir, "staging-")) + "*"
+    for path in output_dir.parent.glob(pattern):
+        _remove(path)
 
 
 def check_only_outputs(output_dir: Path, names, patterns=()) -> None:
@@ -130,7 +164,7 @@ def output_set(output_dir, names, patterns=()):
         OutputError: one line naming the folder and the reason (a full disk,
             an unwritable folder, foreign files); ``output_dir`` is as it was.
     """
-    output_dir = Path(output_dir).absolute()
+    output_dir = resolve_output_folder(output_dir)
     check_only_outputs(output_dir, names, patterns)
     remove_leftovers(output_dir)
     try:
@@ -149,7 +183,9 @@ def output_set(output_dir, names, patterns=()):
                 f"{output_dir}: cannot write{where}: {error.strerror or error}; "
                 "the folder is as it was"
             ) from None
-        staging.chmod(0o755)  # mkdtemp makes it 0700
+        # mkdtemp makes it 0700: the new folder gets the old one's permissions.
+        mode = stat.S_IMODE(output_dir.stat().st_mode) if output_dir.is_dir() else 0o755
+        staging.chmod(mode)
         try:
             if output_dir.exists():
                 if not _exchange(staging, output_dir):
@@ -164,4 +200,4 @@ def output_set(output_dir, names, patterns=()):
                 f"{output_dir}: cannot put the results in place: {error.strerror}"
             ) from None
     finally:
-        shutil.rmtree(staging, ignore_errors=True)
+        _remove(staging)

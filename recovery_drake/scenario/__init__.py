@@ -32,6 +32,7 @@ from recovery_drake.scenario.schema import (
     scenario_to_yaml,
 )
 from recovery_drake.scenario.validation import (
+    MAX_LOG_SAMPLES,
     MAX_MAGNITUDE,
     MIN_POSITIVE,
     accepted_integration_schemes,
@@ -39,6 +40,7 @@ from recovery_drake.scenario.validation import (
 )
 
 __all__ = [
+    "MAX_LOG_SAMPLES",
     "MAX_MAGNITUDE",
     "MIN_POSITIVE",
     "PAPER_SCENARIO",

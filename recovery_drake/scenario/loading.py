@@ -7,7 +7,11 @@ from pathlib import Path
 from pydrake.common.yaml import yaml_load_typed
 
 from recovery_drake.scenario.schema import Scenario, ScenarioError
-from recovery_drake.scenario.validation import _check_yaml_types, validate_scenario
+from recovery_drake.scenario.validation import (
+    MAX_DOCUMENT_CHARACTERS,
+    _check_yaml_types,
+    validate_scenario,
+)
 
 PAPER_SCENARIO = "paper"
 
@@ -43,9 +47,21 @@ def _read_text(path: Path) -> str:
         raise ScenarioError(f"{path}: scenario file not found")
     if not path.is_file():
         raise ScenarioError(f"{path}: is not a regular file")
+    # Read no more than the longest document validation accepts could take
+    # (4 bytes a character in UTF-8), so a huge file costs no memory.
+    limit = 4 * MAX_DOCUMENT_CHARACTERS
     try:
-        return path.read_text()
-    except (OSError, UnicodeDecodeError) as error:
+        with path.open("rb") as file:
+            data = file.read(limit + 1)
+    except OSError as error:
+        raise ScenarioError(f"{path}: cannot read scenario: {error.strerror}") from None
+    if len(data) > limit:
+        raise ScenarioError(
+            f"{path}: the scenario is larger than the {limit} bytes a scenario may take"
+        )
+    try:
+        return data.decode()
+    except UnicodeDecodeError as error:
         raise ScenarioError(f"{path}: cannot read scenario: {error}") from None
 
 
@@ -55,7 +71,13 @@ def _load_layer(text: str, where: str, defaults: Scenario) -> Scenario:
         return yaml_load_typed(schema=Scenario, data=text, defaults=defaults)
     except Exception as error:  # Drake raises RuntimeError; yaml.YAMLError too.
         message = " ".join(str(error).split())
+        if len(message) > _MAX_LOADER_MESSAGE:
+            message = message[:_MAX_LOADER_MESSAGE] + "..."
         raise ScenarioError(f"{where}: {message}") from None
+
+
+# Drake's loader's messages, which may quote the document, are cut to this.
+_MAX_LOADER_MESSAGE = 200
 
 
 def LoadScenario(

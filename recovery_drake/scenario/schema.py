@@ -184,8 +184,20 @@ def scenario_differences(a: Scenario, b: Scenario, *, ignore=()) -> list:
                 if not np.array_equal(*poses):
                     differences.append(entry.name)
                 continue
-        if isinstance(left, (Transform, SimulatorConfig)) or dataclasses.is_dataclass(left):
+        if isinstance(left, (Transform, SimulatorConfig)):
             left, right = yaml_dump_typed(left), yaml_dump_typed(right)
-        if left != right:
+        if _plain(left) != _plain(right):
             differences.append(entry.name)
     return differences
+
+
+def _plain(value):
+    """A value with its sequences as lists of plain numbers, for comparison: a
+    numpy array or a tuple holding the same numbers as a list is the same value."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [_plain(item) for item in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value

@@ -8,6 +8,7 @@ bounds, lengths, signs, choices, the mount a rotation, the rally point in reach)
 """
 
 import dataclasses
+import difflib
 import math
 import os
 import re
@@ -117,10 +118,14 @@ _YAML11_NUMBER = re.compile(
         [0-9][0-9_]*(?::[0-5]?[0-9])+(?:\.[0-9_]*)?   # sexagesimal
       | 0[0-9_]+                                   # leading zero (1.1 octal)
       | 0b[01_]+                                   # binary
+      | 0x[0-9a-fA-F_]*_[0-9a-fA-F_]*              # hexadecimal with separators
       | (?=[0-9_.]*[0-9])[0-9_.]*_[0-9_.]*(?:[eE][-+]?[0-9]+)?  # digit separators
     )$""",
     re.X,
 )
+
+
+_UNREADABLE = object()
 
 
 class _Yaml11Number(str):
@@ -133,13 +138,16 @@ def _construct_yaml11_number(loader, node):
     value = _Yaml11Number(node.value)
     try:
         value.yaml11 = yaml.safe_load(node.value)
-    except yaml.YAMLError:
-        value.yaml11 = node.value
+    except Exception:  # e.g. "0b_": int("", 2) fails inside PyYAML
+        value.yaml11 = _UNREADABLE
     return value
 
 
+# YAML 1.1's booleans that YAML 1.2 reads as strings.
+_YAML11_BOOL = re.compile(r"^(?:yes|Yes|YES|no|No|NO|on|On|ON|off|Off|OFF)$")
 _TagTolerantLoader.add_implicit_resolver(_YAML11_NUMBER_TAG, _YAML11_NUMBER, list("-+0123456789_."))
-for _first in "-+0123456789_.":  # ahead of YAML's own int and float resolvers
+_TagTolerantLoader.add_implicit_resolver(_YAML11_NUMBER_TAG, _YAML11_BOOL, list("yYnNoO"))
+for _first in "-+0123456789_.yYnNoO":  # ahead of YAML's own resolvers
     _resolvers = _TagTolerantLoader.yaml_implicit_resolvers[_first]
     _resolvers.insert(0, _resolvers.pop())
 _TagTolerantLoader.add_constructor(_YAML11_NUMBER_TAG, _construct_yaml11_number)
@@ -149,11 +157,14 @@ def _refuse_yaml11_numbers(value, dotted: str, where: str) -> None:
     """Refuses every _Yaml11Number in a parsed document, naming its field."""
     if isinstance(value, _Yaml11Number):
         reading = value.yaml11
-        reading = "a string" if isinstance(reading, str) else _excerpt(reading)
+        if reading is _UNREADABLE:
+            reading = "nothing (its parser fails)"
+        else:
+            reading = "a string" if isinstance(reading, str) else _excerpt(reading)
         raise ScenarioError(
-            f"{where}: {dotted} = {_excerpt(str(value))} is a YAML 1.1 number form "
-            f"(sexagesimal, leading zero, binary or digit separators) that Drake's loader "
-            f"reads as {reading}: write the number in plain decimal"
+            f"{where}: {dotted} = {_excerpt(str(value))} is a YAML 1.1 form (sexagesimal, "
+            f"leading zero, binary, digit separators, yes/no/on/off) that Drake's loader "
+            f"reads as {reading}: write plain decimal numbers, true or false"
         )
     if isinstance(value, dict):
         for key, item in value.items():
@@ -253,6 +264,7 @@ def _check_node(value, schema, dotted: str, where: str, *, from_yaml: bool = Tru
                 raise ScenarioError(
                     f"{where}: {dotted} must be a mapping of keys, got {_excerpt(value)}"
                 )
+            _refuse_tag_and_unknown_keys(value, hints, dotted, where)
             items = [(key, item) for key, item in value.items() if key in hints]
         else:
             if not isinstance(value, schema):
@@ -271,10 +283,27 @@ def _check_node(value, schema, dotted: str, where: str, *, from_yaml: bool = Tru
         raise ScenarioError(f"{where}: {dotted} must be a {schema.__name__}, got {_excerpt(value)}")
 
 
+def _refuse_tag_and_unknown_keys(value: dict, fields, dotted: str, where: str) -> None:
+    """A mapping read for a dataclass or a Drake struct takes no tag and no key
+    that is not one of its fields (Drake's message names neither the mapping
+    nor, in full, the field)."""
+    if isinstance(value, _TaggedMapping):
+        raise ScenarioError(f"{where}: {dotted} takes no tag, got !{_cut(value.tag)}")
+    unknown = [key for key in value if key not in fields]
+    if unknown:
+        raise ScenarioError(
+            f"{where}: {dotted}.{_cut(unknown[0])} is not a field of {dotted}; "
+            f"its fields are {', '.join(fields)}"
+        )
+
+
 def _check_drake_struct(value: dict, schema, dotted: str, where: str) -> None:
     """Checks the fields of a Drake struct read from YAML (SimulatorConfig,
     Transform), whose loader's messages do not name the field, or, for a
     translation given as one number, silently read it as zero."""
+    _refuse_tag_and_unknown_keys(
+        value, [spec.name for spec in getattr(schema, "__fields__", ())], dotted, where
+    )
     for spec in getattr(schema, "__fields__", ()):
         if spec.name not in value:
             continue
@@ -311,6 +340,15 @@ _EXCERPT_CHARACTERS = 60
 def _excerpt(value) -> str:
     """A value for a message, cut to a short excerpt."""
     text = repr(value) if not isinstance(value, BaseException) else str(value)
+    text = " ".join(text.split())  # one line, whatever the value's repr
+    if len(text) <= _EXCERPT_CHARACTERS:
+        return text
+    return text[:_EXCERPT_CHARACTERS] + f"... ({len(text)} characters)"
+
+
+def _cut(text) -> str:
+    """A name or text for a message, on one line, cut to a short excerpt."""
+    text = " ".join(str(text).split())
     if len(text) <= _EXCERPT_CHARACTERS:
         return text
     return text[:_EXCERPT_CHARACTERS] + f"... ({len(text)} characters)"
@@ -331,6 +369,12 @@ def _check_yaml_shape(text: str, where: str) -> None:
     try:
         for event in yaml.parse(text, Loader=_TagTolerantLoader):
             line = event.start_mark.line + 1
+            if (getattr(event, "tag", None) or "").startswith("tag:yaml.org,2002:"):
+                # !!int 017 is 15 to Drake's loader; !!python/... is no scenario.
+                raise ScenarioError(
+                    f"{where}: line {line}: explicit YAML type tags (!!int, !!float, ...) "
+                    "are not allowed in a scenario"
+                )
             if isinstance(event, yaml.AliasEvent) or getattr(event, "anchor", None):
                 raise ScenarioError(
                     f"{where}: line {line}: YAML anchors and aliases are not allowed in a scenario"
@@ -378,6 +422,10 @@ def _check_yaml_types(text: str, where: str) -> None:
         if not isinstance(key, str):
             raise ScenarioError(f"{where}: keys must be field names, got {_excerpt(key)}")
         _refuse_yaml11_numbers(value, key, where)
+        if key not in hints:
+            close = difflib.get_close_matches(key, list(hints), n=1)
+            hint = f"did you mean {close[0]}?" if close else f"the fields are {', '.join(hints)}"
+            raise ScenarioError(f"{where}: {_cut(key)} is not a scenario field; {hint}")
         if key in hints:
             _check_node(value, hints[key], str(key), where)
 
@@ -418,6 +466,13 @@ def _all_numbers(value, prefix: str):
     elif isinstance(value, Transform):
         if value.IsDeterministic():  # a random one is refused by validate_scenario
             yield from _all_numbers(np.asarray(value.translation), f"{prefix}translation.")
+            rotation = value.rotation.value
+            for name in ("deg", "angle_deg", "axis"):
+                if hasattr(rotation, name):
+                    numbers = np.asarray(getattr(rotation, name), float)
+                    yield from _all_numbers(
+                        numbers if numbers.ndim else float(numbers), f"{prefix}rotation.{name}."
+                    )
     elif isinstance(value, (list, tuple, np.ndarray)):
         for i, item in enumerate(value):
             yield from _all_numbers(item, f"{prefix[:-1]}[{i}].")
@@ -465,6 +520,12 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
         )
     if not scenario.arm_mount.IsDeterministic():
         raise ScenarioError(f"{where}: arm_mount must be a fixed pose, not a random one")
+    axis = getattr(scenario.arm_mount.rotation.value, "axis", None)
+    if axis is not None and not np.linalg.norm(np.asarray(axis, float)) >= MIN_POSITIVE:
+        raise ScenarioError(
+            f"{where}: arm_mount.rotation.axis must be a vector of length at least "
+            f"{MIN_POSITIVE:g}, got {_excerpt(np.asarray(axis, float).tolist())}"
+        )
     try:
         X_NA = scenario.arm_mount.GetDeterministicValue()
     except RuntimeError:  # Drake refuses a NaN angle or axis.

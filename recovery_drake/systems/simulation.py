@@ -4,6 +4,7 @@
 with a logger, returning the logged trajectories and the event times.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,6 +21,7 @@ from recovery_drake.model.state import (
 )
 from recovery_drake.scenario import (
     Scenario,
+    ScenarioError,
     validate_scenario,
 )
 from recovery_drake.systems.diagrams import QUERY_OBJECT_OUTPUT, MakeRecoveryDiagram
@@ -134,6 +136,10 @@ def MakeSimulationDiagram(
     return diagram, logger
 
 
+def _is_real(value) -> bool:
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+
+
 def run_scenario(
     scenario: Scenario,
     duration_s: float = None,
@@ -168,6 +174,14 @@ def run_scenario(
     validate_scenario(scenario)
     duration = check_duration(scenario.duration_s if duration_s is None else duration_s, scenario)
     check_wall_time(max_wall_time_s)
+    if meshcat is not None and not isinstance(meshcat, Meshcat):
+        raise ScenarioError(f"meshcat must be a pydrake Meshcat or None, got {meshcat!r}")
+    if realtime_rate is not None:
+        rate = realtime_rate if _is_real(realtime_rate) else math.nan
+        if not (math.isfinite(rate) and rate >= 0):
+            raise ScenarioError(
+                f"realtime_rate must be a non-negative finite number or None, got {realtime_rate!r}"
+            )
     diagram, logger = MakeSimulationDiagram(scenario, meshcat=meshcat)
     recovery = diagram.GetSubsystemByName(RECOVERY_DIAGRAM)
     simulator = MakeSimulator(diagram, scenario, recovery_diagram=recovery)

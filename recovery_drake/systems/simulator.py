@@ -8,6 +8,7 @@ initial conditions and installs the divergence monitor.
 
 import math
 import re
+import shutil
 import sys
 import time
 
@@ -18,6 +19,7 @@ from tqdm import tqdm
 
 from recovery_drake.model.state import EventState
 from recovery_drake.scenario import (
+    MAX_LOG_SAMPLES,
     MAX_MAGNITUDE,
     Scenario,
     ScenarioError,
@@ -160,11 +162,16 @@ def check_duration(duration_s, scenario: Scenario) -> float:
     Raises:
         ScenarioError: naming the duration and the bound.
     """
-    try:
-        duration = float(duration_s)
-    except (TypeError, ValueError):
+    if isinstance(duration_s, (bool, str, bytes)) or duration_s is None:
+        duration = math.nan  # "0.2" or True is no number of seconds
+    else:
+        try:
+            duration = float(duration_s)
+        except (TypeError, ValueError):
+            duration = math.nan
+    if math.isnan(duration):
         message = f"the duration must be a number of seconds, got {duration_s!r}"
-        raise ScenarioError(message) from None
+        raise ScenarioError(message)
     if not math.isfinite(duration) or duration > MAX_MAGNITUDE:
         raise ScenarioError(
             f"the duration must be a finite number of seconds up to {MAX_MAGNITUDE:g}, "
@@ -174,6 +181,13 @@ def check_duration(duration_s, scenario: Scenario) -> float:
         raise ScenarioError(
             f"the duration {duration:g} s is shorter than log_period_s = "
             f"{scenario.log_period_s:g} s"
+        )
+    samples = duration / scenario.log_period_s
+    if samples > MAX_LOG_SAMPLES:
+        raise ScenarioError(
+            f"the duration {duration:g} s over log_period_s = {scenario.log_period_s:g} s is "
+            f"{samples:.3g} logged samples, more than the {MAX_LOG_SAMPLES:g} a run keeps "
+            "in memory"
         )
     return duration
 
@@ -220,6 +234,7 @@ class _RunGuard:
         self._duration = duration_s
         self._limit = max_wall_time_s
         self._start = time.monotonic()
+        self._paced = simulator.get_target_realtime_rate()
         self.stopped_at = None
         self._bar = tqdm(
             total=duration_s,
@@ -227,6 +242,8 @@ class _RunGuard:
             desc="simulated",
             bar_format="{desc}: {n:.2f}/{total:g} s |{bar}| {elapsed} elapsed, {remaining} left",
             file=sys.stderr,
+            # A terminal that reports no width (0 columns) would show nothing.
+            ncols=shutil.get_terminal_size().columns or 80,
             delay=PROGRESS_DELAY_S,
             leave=False,
             disable=None if progress else True,  # None: off unless stderr is a terminal
@@ -248,11 +265,15 @@ class _RunGuard:
 
     def message(self) -> str:
         elapsed = time.monotonic() - self._start
-        return (
+        text = (
             f"stopped at t = {self.stopped_at:.4f} s of {self._duration:g} s: the run took "
             f"longer than its wall-time limit of {self._limit:g} s ("
-            f"{self.stopped_at / elapsed:.3g}x real time); a very stiff loop (a large gain, "
-            "a small inertia) makes the integrator take tiny steps, and "
+            f"{self.stopped_at / elapsed:.3g}x real time"
+        )
+        if self._paced:
+            return text + f", paced at {self._paced:g}x real time)"
+        return text + (
+            "); if the run is stiff (a very large gain, a small inertia), "
             "simulator_config.integration_scheme: implicit_euler copes with it better"
         )
 
@@ -286,7 +307,22 @@ def advance(
         WallTimeExceeded: the run took longer than ``max_wall_time_s``.
         ScenarioError: ``max_wall_time_s`` is not a positive number.
     """
+    if not isinstance(simulator, Simulator):
+        raise TypeError(f"simulator must be a Drake Simulator, got {type(simulator).__name__}")
     context = simulator.get_context()
+    if isinstance(duration_s, (bool, str, bytes)) or duration_s is None:
+        until = math.nan
+    else:
+        try:
+            until = float(duration_s)
+        except (TypeError, ValueError):
+            until = math.nan
+    if not (math.isfinite(until) and until >= context.get_time()):
+        # Drake's own check of a time in the past ends the Python program.
+        raise ScenarioError(
+            f"advance: the time to advance to must be a finite number of seconds, no "
+            f"earlier than the context's {context.get_time():g} s, got {duration_s!r}"
+        )
     limit = check_wall_time(max_wall_time_s)
     guard = None
     if limit is not None or progress:
@@ -294,7 +330,7 @@ def advance(
         simulator.set_monitor(guard)
     try:
         simulator.Initialize()
-        simulator.AdvanceTo(duration_s)
+        simulator.AdvanceTo(until)
     except RuntimeError as error:
         if guard is not None and guard.stopped_at is not None:
             raise WallTimeExceeded(guard.message()) from None
