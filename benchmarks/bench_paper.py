@@ -5,8 +5,10 @@ Run ``python benchmarks/bench_paper.py`` (``make bench``).  It prints:
 1. the Drake run (recovery_drake.simulation.run_scenario, 15 s simulated):
    wall time of the best of 3 runs, split into building the diagram and the
    rest, and the real-time factor (simulated seconds per wall second);
-2. scipy ``solve_ivp`` (benchmarks/scipy_reference.py, the same closed-loop
-   equations without Drake) with LSODA, BDF and RK45 at the Drake run's
+2. scipy ``solve_ivp`` of the same closed loop written in plain ``math``
+   (benchmarks/scipy_peer.py, what a user would write for speed; and, as an
+   equation check, through the package's own model functions,
+   tests/oracles/scipy_reference.py) with LSODA, BDF and RK45 at the Drake run's
    accuracy (``rtol = atol = simulator_config.accuracy``) and at 1e-7, each
    compared with the Drake run's state at t = 15 s and at its logged samples,
    and all of them (Drake included) with a tight DOP853 solution
@@ -27,10 +29,11 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.scipy_peer import PlainClosedLoop
 from recovery_drake.model.state import POSITION as QUADROTOR_POSITION
 from recovery_drake.scenario import LoadScenario
 from recovery_drake.systems.simulation import MakeSimulationDiagram, run_scenario
-from tests.oracles.scipy_reference import POSITIONS, simulate
+from tests.oracles.scipy_reference import POSITIONS, ClosedLoopModel, simulate
 
 REPEATS = 3
 METHODS = ("LSODA", "BDF", "RK45")
@@ -103,15 +106,21 @@ def main():
     samples = drake_run.times
     drake_trajectory = np.hstack([drake_run.quadrotor_state, drake_run.arm_state])
 
-    def run_scipy(method, tolerance):
-        return simulate(scenario, method, tolerance, tolerance, t_eval=samples)
+    def run_scipy(method, tolerance, model_class=PlainClosedLoop):
+        return simulate(
+            scenario, method, tolerance, tolerance, t_eval=samples, model_class=model_class
+        )
 
     tight = run_scipy("DOP853", TIGHT_TOLERANCE)
-    rows = []
+    rows, oracle_rows = [], []
     for tolerance in (accuracy, EXTRA_TOLERANCE):
         for method in METHODS:
             wall, result = best_of(lambda m=method, t=tolerance: run_scipy(m, t))
             rows.append((f"scipy {method}", tolerance, wall, result))
+            wall, result = best_of(
+                lambda m=method, t=tolerance: run_scipy(m, t, ClosedLoopModel), repeats=1
+            )
+            oracle_rows.append((f"oracle {method}", tolerance, wall, result))
 
     print()
     header = (
@@ -137,9 +146,9 @@ def main():
     print(f"{'  diagram':<14}{'':>7}{build_wall:>8.3f}")
     print(f"{'  simulate':<14}{'':>7}{simulate_wall:>8.3f}{duration / simulate_wall:>7.1f}")
     worst = 0.0
-    for name, tolerance, wall, result in rows + [
-        ("scipy DOP853", TIGHT_TOLERANCE, tight.wall_time_s, tight)
-    ]:
+    for name, tolerance, wall, result in (
+        rows + oracle_rows + [("scipy DOP853", TIGHT_TOLERANCE, tight.wall_time_s, tight)]
+    ):
         if not np.array_equal(result.times, samples):
             raise RuntimeError(f"{name}: the samples differ from the Drake log's")
         dp, dq = max_differences(result.state, drake_state)[:2]
@@ -158,6 +167,9 @@ def main():
         f"run at t = {duration:g} s (final) and over its {samples.size} logged samples (max).",
         "The DOP853 run (tol 1e-11) is the accurate solution: its row is the Drake run's own",
         "error.  error: max of |dp|, |dq| over the samples from DOP853.",
+        "scipy: the closed loop in plain math (benchmarks/scipy_peer.py), what a user",
+        "would write for speed; oracle: the same through the package's own model",
+        "functions (tests/oracles/scipy_reference.py, one run each), an equation check.",
         f"wall: best of {REPEATS} (DOP853: one run).  RTF: simulated s / wall s.",
     )
     print("\n".join("  " + line for line in notes))

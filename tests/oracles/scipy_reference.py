@@ -191,6 +191,7 @@ def simulate(
     atol: float = None,
     duration_s: float = None,
     t_eval=None,
+    model_class=None,
 ) -> ReferenceResult:
     """Integrates the closed loop of ``scenario`` with ``solve_ivp``.
 
@@ -201,6 +202,8 @@ def simulate(
         duration_s: overrides scenario.duration_s.
         t_eval: optional sample times in [0, duration] at which to also
             return the state (``times``, ``trajectory``).
+        model_class: the right-hand side's class (default ClosedLoopModel;
+            benchmarks/scipy_peer.PlainClosedLoop is the same in plain math).
 
     Returns:
         The ReferenceResult at ``t = duration``.
@@ -209,7 +212,7 @@ def simulate(
     rtol = accuracy if rtol is None else rtol
     atol = accuracy if atol is None else atol
     duration = scenario.duration_s if duration_s is None else float(duration_s)
-    model = ClosedLoopModel(scenario)
+    model = (ClosedLoopModel if model_class is None else model_class)(scenario)
 
     def enters_reach(t, y):
         return model.distance_outside_reach(t, y)
