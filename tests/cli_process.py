@@ -45,7 +45,15 @@ def interrupt(process: subprocess.Popen, timeout: float = 60):
         process.send_signal(signal.SIGINT)
         stdout, stderr = process.communicate(timeout=timeout)
     finally:
-        if process.poll() is None:
-            process.kill()
-            process.wait()
+        reap(process)
     return process.returncode, stdout, stderr
+
+
+def reap(process: subprocess.Popen) -> None:
+    """Kills the process if it still runs, and closes its pipes."""
+    if process.poll() is None:
+        process.kill()
+    process.wait()
+    for stream in (process.stdin, process.stdout, process.stderr):
+        if stream is not None:
+            stream.close()

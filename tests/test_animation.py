@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from recovery_drake.visualization.meshcat import MakeMeshcat, PrepareMeshcatScene
-from tests.cli_process import interrupt, read_until, run, start_meshcat_run
+from tests.cli_process import interrupt, read_until, reap, run, start_meshcat_run
 from tools.screenshot import find_chromium, screenshot_html
 
 SCREEN = (1280, 800)
@@ -106,8 +106,7 @@ def test_meshcat_serves_on_localhost_until_interrupted(tmp_path):
         assert any("results written to" in line for line in lines)
         assert process.poll() is None  # still serving
     except BaseException:
-        process.kill()
-        process.wait()
+        reap(process)
         raise
     code, stdout, stderr = interrupt(process, timeout=20)
     assert code == 130, stderr

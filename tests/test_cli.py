@@ -19,7 +19,7 @@ from recovery_drake.cli import EXIT_BROKEN_PIPE, EXIT_INTERRUPTED, main
 from recovery_drake.report import files
 from recovery_drake.scenario import LoadScenario, ScenarioError, paper_scenario_path
 from recovery_drake.systems.simulation import TRAJECTORY_COLUMNS
-from tests.cli_process import command, interrupt, read_until, run, start_meshcat_run
+from tests.cli_process import command, interrupt, read_until, reap, run, start_meshcat_run
 
 EXPECTED_COLUMNS = (
     "t phi theta psi p q r x y z vx vy vz q1 q2 q3 w1 w2 w3 tip_x tip_y tip_z tau1 tau2 tau3"
@@ -333,8 +333,7 @@ def _interrupt_after(process, text, delay_s):
         read_until(process, text, lines)
         time.sleep(delay_s)
     except BaseException:
-        process.kill()
-        process.wait()
+        reap(process)
         raise
     code, stdout, stderr = interrupt(process)
     return code, "".join(lines) + stdout, stderr
@@ -500,9 +499,7 @@ def test_a_stop_signal_as_the_command_finishes_is_no_traceback(tmp_path, signal_
         process.send_signal(signal_number)
         stdout, stderr = process.communicate(timeout=60)
     finally:
-        if process.poll() is None:
-            process.kill()
-            process.wait()
+        reap(process)
     assert process.returncode in (0, EXIT_INTERRUPTED), (process.returncode, stderr)
     assert "Traceback" not in stderr and "Exception ignored" not in stderr, stderr
     assert stderr.count("\n") <= 1
@@ -534,8 +531,6 @@ def test_two_ctrl_c_while_serving_print_one_message(tmp_path):
         process.send_signal(signal.SIGINT)
         stdout, stderr = process.communicate(timeout=60)
     finally:
-        if process.poll() is None:
-            process.kill()
-            process.wait()
+        reap(process)
     assert process.returncode == EXIT_INTERRUPTED
     assert stderr == f"recovery-drake: interrupted; the results were written to {out}/\n"

@@ -15,7 +15,7 @@ import pytest
 
 from recovery_drake import LoadScenario, ScenarioError, WallTimeExceeded, run_scenario
 from recovery_drake.scenario import scenario_to_yaml
-from tests.cli_process import command, run
+from tests.cli_process import command, reap, run
 
 # Gains that made a run hang without a word: a roll loop at 2e7 rad/s.
 STIFF = "cascade_gains: {K_tau_roll: [1.0e6, 1.0e6]}"
@@ -112,8 +112,7 @@ def test_a_slow_run_shows_a_progress_bar_on_a_terminal(tmp_path, columns):
         stdout = process.communicate(timeout=120)[0].decode()
     finally:
         os.close(controller)
-        if process.poll() is None:
-            process.kill()
+        reap(process)
     assert process.returncode == 0, shown.decode(errors="replace")
     assert "results written to" in stdout
     bars = [line for line in shown.decode().split("\r") if line.startswith("simulated: ")]

@@ -6,6 +6,7 @@ context's accuracy (witness functions isolate their events to it), sets the
 initial conditions and installs the divergence monitor.
 """
 
+import contextlib
 import math
 import re
 import shutil
@@ -162,14 +163,11 @@ def check_duration(duration_s, scenario: Scenario) -> float:
     Raises:
         ScenarioError: naming the duration and the bound.
     """
-    if isinstance(duration_s, (bool, str, bytes)) or duration_s is None:
-        duration = math.nan  # "0.2" or True is no number of seconds
-    else:
-        try:
+    duration = None  # "0.2" or True is no number of seconds
+    if not (isinstance(duration_s, (bool, str, bytes)) or duration_s is None):
+        with contextlib.suppress(TypeError, ValueError):
             duration = float(duration_s)
-        except (TypeError, ValueError):
-            duration = math.nan
-    if math.isnan(duration):
+    if duration is None:
         message = f"the duration must be a number of seconds, got {duration_s!r}"
         raise ScenarioError(message)
     if not math.isfinite(duration) or duration > MAX_MAGNITUDE:
