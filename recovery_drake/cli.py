@@ -27,15 +27,26 @@ EXIT_USAGE = 2
 _STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 EXIT_INTERRUPTED = 130
 EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE, what a shell reports for `yes | head`
+# Set once a command's results are in place (the folder; whether --meshcat
+# serves), so an interrupt from then on, wherever it lands, says so.
+_WRITTEN = {}
 
 
 class _Parser(argparse.ArgumentParser):
+    def _print_message(self, message, file=None):
+        # argparse drops a failed write (--version > /dev/full would exit 0);
+        # here it reaches main's OSError handler: one line, exit 2.
+        if message:
+            (file or sys.stderr).write(message)
+
     def error(self, message):
         _say(f"recovery-drake: error: {message}")
         raise SystemExit(EXIT_USAGE)
 
 
 def _positive_seconds(text: str) -> float:
+    if "_" in text:  # Python's float() reads "1_0" as 10
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}")
     try:
         value = float(text)
     except ValueError:
@@ -239,6 +250,7 @@ def _simulate_locked(args, scenario, animation_name) -> int:
                 args.output,
                 animation=(animation_name, meshcat.StaticHtml()) if animation_name else None,
             )
+            _WRITTEN.update(output=args.output, meshcat=args.meshcat)
         # Every file is in place.  With --meshcat, a Ctrl+C from here on, even
         # while the summary is printed, only stops the server; without it, the
         # command says that the results were written.
@@ -254,11 +266,7 @@ def _simulate_locked(args, scenario, animation_name) -> int:
     except KeyboardInterrupt:
         if written is None:
             raise  # before the results were complete: "interrupted", nothing new
-        _ignore_stop_signals()  # a second Ctrl+C must not interrupt this message
-        if args.meshcat:
-            print("meshcat: stopped", flush=True)
-        _say(f"recovery-drake: interrupted; the results were written to {args.output}/")
-        return EXIT_INTERRUPTED
+        return _interrupted()
     return 0
 
 
@@ -296,28 +304,42 @@ def _analyze(args) -> int:
         analysis = analyze(scenario, source=args.scenario)
         with _sigint_deferred() as pressed:
             write_analysis(analysis, args.output)
+            _WRITTEN.update(output=args.output, meshcat=False)
     try:
         if pressed:
             raise KeyboardInterrupt
         print(summary_text(analysis))
         print(f"results written to {args.output}/")
     except KeyboardInterrupt:
-        _ignore_stop_signals()
-        _say(f"recovery-drake: interrupted; the results were written to {args.output}/")
-        return EXIT_INTERRUPTED
+        return _interrupted()
     return 0
 
 
 def main(argv=None) -> int:
     """Entry point of the ``recovery-drake`` console script.
 
+    The process's handlers of SIGINT, SIGTERM and SIGHUP are as they were when
+    it returns (a caller in the same process, or the processes it starts,
+    must not inherit them ignored); run_command then ignores them for the exit.
+
     Returns:
         The exit status: 0, EXIT_USAGE, EXIT_INTERRUPTED or EXIT_BROKEN_PIPE.
     """
+    saved = {number: signal.getsignal(number) for number in _STOP_SIGNALS}
+    try:
+        return _run(argv)
+    finally:
+        for number, handler in saved.items():
+            if handler is not None:  # None: installed outside Python, left alone
+                signal.signal(number, handler)
+
+
+def _run(argv) -> int:
     # A reader that closes the pipe early (`| head`) ends the command quietly,
     # as the Python docs recommend: stdout is pointed at devnull so that the
     # interpreter's last flush cannot fail again.  The flush here makes the
     # error happen inside the try, also for --help and --version.
+    _WRITTEN.clear()
     for number in _STOP_SIGNALS[1:]:  # SIGTERM, SIGHUP: cleaned up as for Ctrl+C
         signal.signal(number, _raise_keyboard_interrupt)
     if sys.stdout is None:  # started with its stdout closed (`>&-`)
@@ -334,20 +356,16 @@ def main(argv=None) -> int:
         os.dup2(devnull, sys.stdout.fileno())
         os.close(devnull)
         return EXIT_BROKEN_PIPE
-    except KeyboardInterrupt:  # before the run: while Drake is imported, say
-        _ignore_stop_signals()
-        _say("recovery-drake: interrupted")
-        return EXIT_INTERRUPTED
+    except KeyboardInterrupt:  # while Drake is imported, say, or as the command ends
+        return _interrupted()
     except ImportError as error:
         # A Ctrl+C inside a compiled module's initialisation (pydrake's)
         # reaches Python as "ImportError: initialization failed".
         if not _caused_by_interrupt(error):
             raise
-        _ignore_stop_signals()
-        _say("recovery-drake: interrupted")
-        return EXIT_INTERRUPTED
+        return _interrupted()
     except OSError as error:  # e.g. stdout on a full disk (`> /dev/full`)
-        where = f": {error.filename}" if error.filename else ""
+        where = f": {error.filename}" if error.filename else ": standard output"
         _say(f"recovery-drake: error: {error.strerror or error}{where}")
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
@@ -359,11 +377,27 @@ def _raise_keyboard_interrupt(number, frame):
     raise KeyboardInterrupt
 
 
+def _interrupted() -> int:
+    """Reports an interrupt once: that the results were written, if they were."""
+    _ignore_stop_signals()  # a second signal must not cut this message
+    if not _WRITTEN:
+        _say("recovery-drake: interrupted")
+        return EXIT_INTERRUPTED
+    if _WRITTEN["meshcat"]:
+        with contextlib.suppress(OSError, ValueError):
+            print("meshcat: stopped", flush=True)
+    _say(f"recovery-drake: interrupted; the results were written to {_WRITTEN['output']}/")
+    return EXIT_INTERRUPTED
+
+
 def _ignore_stop_signals() -> None:
     """From here on the command only reports and exits: Ctrl+C, SIGTERM and
     SIGHUP are ignored, so a second one cannot cut its message or exit status."""
+    # Blocked first, so none lands between two of the three changes.
+    signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
     for number in _STOP_SIGNALS:
         signal.signal(number, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
 
 
 def _say(line: str) -> None:
@@ -393,7 +427,12 @@ def _main(argv) -> int:
     from recovery_drake.systems.divergence import SimulationDiverged
     from recovery_drake.systems.simulator import WallTimeExceeded
 
-    args = _build_parser().parse_args(argv)
+    try:
+        args = _build_parser().parse_args(argv)
+    except SystemExit as exit_:
+        if exit_.code == 0:  # --help, --version: their text must reach stdout
+            sys.stdout.flush()
+        raise
     try:
         if args.command == "simulate":
             return _simulate(args)
@@ -409,10 +448,9 @@ def _main(argv) -> int:
         _say(f"recovery-drake: error: {message}")
         return EXIT_USAGE
     except KeyboardInterrupt:
-        # Ctrl+C during a run or an analysis: the staged outputs are discarded.
-        _ignore_stop_signals()
-        _say("recovery-drake: interrupted")
-        return EXIT_INTERRUPTED
+        # Ctrl+C during a run or an analysis: the staged outputs are discarded
+        # (or, once in place, kept and said to be).
+        return _interrupted()
 
 
 def run_command() -> int:
@@ -424,9 +462,16 @@ def run_command() -> int:
     ignored, and so are SIGTERM and SIGHUP, whose handlers would otherwise
     raise into the interpreter's exit.
     """
-    status = main()
-    _ignore_stop_signals()
-    return status
+    status = None
+    while True:  # a stop signal may land anywhere, even in _ignore_stop_signals
+        try:
+            if status is None:
+                status = main()
+            _ignore_stop_signals()
+            return status
+        except KeyboardInterrupt:
+            if status is None:
+                status = _interrupted()
 
 
 if __name__ == "__main__":

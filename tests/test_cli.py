@@ -460,7 +460,7 @@ def test_a_closed_or_full_stdout_is_no_traceback(tmp_path):
         )
     assert completed.returncode == 2
     assert completed.stderr.strip().splitlines() == [
-        "recovery-drake: error: No space left on device"
+        "recovery-drake: error: No space left on device: standard output"
     ]
 
 
@@ -534,3 +534,59 @@ def test_two_ctrl_c_while_serving_print_one_message(tmp_path):
         reap(process)
     assert process.returncode == EXIT_INTERRUPTED
     assert stderr == f"recovery-drake: interrupted; the results were written to {out}/\n"
+
+
+def test_a_stop_signal_between_main_and_exit_is_absorbed(monkeypatch):
+    """A SIGTERM landing after main() returned, while the handlers are switched off."""
+    from recovery_drake import cli
+
+    calls = []
+
+    def interrupted_once():
+        calls.append(1)
+        if len(calls) == 1:
+            raise KeyboardInterrupt  # the signal, as its handler raises it
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+    monkeypatch.setattr(cli, "main", lambda: 0)
+    monkeypatch.setattr(cli, "_ignore_stop_signals", interrupted_once)
+    assert cli.run_command() == 0 and len(calls) == 2
+
+
+def test_an_interrupt_once_the_results_are_in_place_says_so(tmp_path, monkeypatch, capsys):
+    """Wherever it lands after the set is in place, even as the folder is released."""
+    import contextlib
+
+    from recovery_drake.report import output_set
+
+    real_lock = output_set.output_lock
+
+    @contextlib.contextmanager
+    def lock_released_by_a_signal(folder):
+        with real_lock(folder) as held:
+            yield held
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(output_set, "output_lock", lock_released_by_a_signal)
+    out = tmp_path / "out"
+    code = main(["simulate", "--duration", "0.2", "--output", str(out)])
+    stderr = capsys.readouterr().err
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    assert code == EXIT_INTERRUPTED
+    assert stderr == f"recovery-drake: interrupted; the results were written to {out}/\n"
+    assert (out / "summary.json").is_file()
+
+
+@pytest.mark.parametrize("args", [["--version"], ["--help"], ["simulate", "--help"]])
+def test_help_and_version_to_a_full_disk_exit_2(args):
+    completed = subprocess.run(
+        ["sh", "-c", " ".join(command(*args)) + " >/dev/full"], capture_output=True, text=True
+    )
+    assert completed.returncode == 2, completed.stderr
+    assert completed.stderr.startswith("recovery-drake: error: No space left on device")
+
+
+@pytest.mark.parametrize("value", ["1_0", "0x10"])
+def test_a_duration_python_reads_but_a_user_would_not_write_is_refused(value, tmp_path):
+    code, _, stderr = run("simulate", "--duration", value, "--output", str(tmp_path / "o"))
+    assert code == 2 and "--duration" in stderr

@@ -147,3 +147,18 @@ def test_advance_to_a_bad_time_is_a_scenario_error_not_an_exit(until):
 def test_run_scenario_arguments_are_checked(arguments, message):
     with pytest.raises(ScenarioError, match=message):
         run_scenario(LoadScenario(scenario_name="paper"), **arguments)
+
+
+def test_advance_past_the_time_bound_is_refused():
+    from recovery_drake import MakeRecoveryDiagram, MakeSimulator, advance
+
+    scenario = LoadScenario(scenario_name="paper")
+    simulator = MakeSimulator(MakeRecoveryDiagram(scenario), scenario)
+    with pytest.raises(ScenarioError, match="at most 1e"):
+        advance(simulator, 1e300)
+
+
+@pytest.mark.parametrize("limit", ["0.001", b"1"])
+def test_a_wall_time_limit_given_as_text_is_refused(limit):
+    with pytest.raises(ScenarioError, match="wall-time limit must be a positive finite number"):
+        run_scenario(LoadScenario(scenario_name="paper"), max_wall_time_s=limit)

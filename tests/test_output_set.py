@@ -95,7 +95,7 @@ def test_foreign_files_are_refused_before_the_run(tmp_path):
 
 def test_a_killed_writers_leftovers_are_removed(tmp_path):
     out = tmp_path / "out"
-    stale = tmp_path / ".out.staging-killed"
+    stale = tmp_path / ".out.staging-k1lled_x"  # mkdtemp's 8 random characters
     stale.mkdir()
     (stale / "trajectory.csv").write_text("half")
     code, _, _ = run("simulate", "--duration", "0.2", "--output", str(out))
@@ -234,3 +234,33 @@ def test_analyze_checks_its_folder_before_the_analysis(tmp_path, capsys, monkeyp
     out.write_text("a file")
     assert main(["analyze", "--output", str(out)]) == 2
     assert "it is not a folder" in capsys.readouterr().err
+
+
+def test_a_folder_whose_name_extends_another_keeps_its_lock_and_staging(tmp_path, capsys):
+    """A run into x removed .x.staging-foo.lock, the lock of the folder x.staging-foo."""
+    sibling_lock = tmp_path / ".x.staging-foo.lock"
+    sibling_lock.write_text("")
+    sibling_staging = tmp_path / ".x.staging-foo.staging-abcdefgh"
+    sibling_staging.mkdir()
+    code, _, stderr = _simulate_in_process(capsys, "--output", str(tmp_path / "x"))
+    assert code == 0, stderr
+    assert sibling_lock.exists() and sibling_staging.is_dir()
+
+
+def test_an_animation_symbolic_link_is_followed(tmp_path, capsys):
+    pages = tmp_path / "pages"
+    pages.mkdir()
+    (pages / "real.html").write_text("old")
+    link = tmp_path / "link.html"
+    link.symlink_to(pages / "real.html")
+    code, _, stderr = _simulate_in_process(
+        capsys, "--output", str(tmp_path / "out"), "--animation", str(link)
+    )
+    assert code == 0, stderr
+    assert link.is_symlink() and "<html" in (pages / "real.html").read_text().lower()
+    dangling = tmp_path / "dangling.html"
+    dangling.symlink_to(tmp_path / "nowhere" / "a.html")
+    code, _, stderr = _simulate_in_process(
+        capsys, "--output", str(tmp_path / "out"), "--animation", str(dangling)
+    )
+    assert code == 2 and "does not exist" in stderr and dangling.is_symlink()

@@ -396,6 +396,10 @@ def test_python_values_of_the_wrong_kind_are_named(edit, message):
         ("simulator_config: {use_error_control: 1}", "use_error_control must be true or false"),
         ("simulator_config: {max_step_size: abc}", "max_step_size must be a number, got 'abc'"),
         ("{}: 1", "keys must be field names"),
+        ("!Foo {duration_s: 5.0}", "a scenario takes no tag, got !Foo"),
+        ("horizontal_model: !Foo as_printed", "horizontal_model takes no tag, got !Foo"),
+        ("rally_point_m: [!Foo 0.5, 0.5, 0.5]", r"rally_point_m\[0\] takes no tag, got !Foo"),
+        ("duration_s: +0x10", "duration_s = '\\+0x10' is a YAML 1.1 form"),
     ],
 )
 def test_what_the_review_found_is_refused_naming_the_field(data, message):

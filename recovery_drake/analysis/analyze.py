@@ -61,7 +61,7 @@ class StabilityAnalysis:
     sweeps: dict  # gain set -> GainSweep
 
 
-def _require_closed_loops(scenario: Scenario) -> None:
+def _require_closed_loops(scenario: Scenario, source: str) -> None:
     """Every gain of every loop must be positive for the PD analysis to apply."""
     gain_sets = {
         f"cascade_gains.{name}": getattr(scenario.cascade_gains, name)
@@ -72,7 +72,7 @@ def _require_closed_loops(scenario: Scenario) -> None:
     for name, gains in gain_sets.items():
         if not min(gains) > 0:
             raise AnalysisError(
-                f"{name} = {list(gains)} has a gain that is not positive: that loop is "
+                f"{source}: {name} = {list(gains)} has a gain that is not positive: that loop is "
                 "not a closed PD loop, so it has no LQR design, margins or sweep to analyse"
             )
 
@@ -111,7 +111,7 @@ def analyze(
             gain (an open loop has no LQR design or margins), or a failed
             linearisation.
     """
-    _require_closed_loops(scenario)
+    _require_closed_loops(scenario, source)
     quadrotor_point = find_quadrotor_equilibrium(scenario)
     arm_point = _arm_operating_point(scenario, quadrotor_point)
     open_loop = linear_models.quadrotor_open_loop(scenario, quadrotor_point)

@@ -218,6 +218,13 @@ def check_animation_path(path: Path, output_dir: Path = None) -> Path:
         OutputError: naming the path and the reason.
     """
     path = Path(path)
+    if path.is_symlink():
+        # Followed, as --output is: the page goes where the link points.
+        if not path.exists():
+            raise OutputError(
+                f"{path}: is a symbolic link to {os.readlink(path)}, which does not exist"
+            )
+        path = path.resolve()
     if output_dir is not None:
         folder = os.path.realpath(output_dir)
         parent = os.path.realpath(path.absolute().parent)

@@ -20,6 +20,7 @@ import errno
 import fcntl
 import glob
 import os
+import re
 import shutil
 import stat
 import tempfile
@@ -112,10 +113,14 @@ def _exchange(a: Path, b: Path) -> bool:
 
 def remove_leftovers(output_dir: Path) -> None:
     """Removes what killed writers left beside the folder (hold output_lock first)."""
-    # The name is escaped: an output folder named "o*" must not match others'.
-    pattern = glob.escape(_hidden(output_dir, "staging-")) + "*"
-    for path in output_dir.parent.glob(pattern):
-        _remove(path)
+    # Only this folder's stagings: mkdtemp's 8 random characters, and ".old"
+    # for a swapped-out set; the name is escaped, so that "o*" or a folder
+    # named "x.staging-foo" (whose lock is ".x.staging-foo.lock") match nothing else.
+    prefix = _hidden(output_dir, "staging-")
+    own = re.compile(re.escape(prefix) + r"[a-z0-9_]{8}(\.old)?")
+    for path in output_dir.parent.glob(glob.escape(prefix) + "*"):
+        if own.fullmatch(path.name):
+            _remove(path)
 
 
 def check_only_outputs(output_dir: Path, names, patterns=()) -> None:

@@ -114,12 +114,13 @@ _TagTolerantLoader.add_implicit_resolver(
 # _check_yaml_types refuses with the field's name.
 _YAML11_NUMBER_TAG = "tag:recovery-drake,2026:yaml-1.1-number"
 _YAML11_NUMBER = re.compile(
-    r"""^[-+]?(?:
-        [0-9][0-9_]*(?::[0-5]?[0-9])+(?:\.[0-9_]*)?   # sexagesimal
-      | 0[0-9_]+                                   # leading zero (1.1 octal)
-      | 0b[01_]+                                   # binary
-      | 0x[0-9a-fA-F_]*_[0-9a-fA-F_]*              # hexadecimal with separators
-      | (?=[0-9_.]*[0-9])[0-9_.]*_[0-9_.]*(?:[eE][-+]?[0-9]+)?  # digit separators
+    r"""^(?:
+        [-+]?[0-9][0-9_]*(?::[0-5]?[0-9])+(?:\.[0-9_]*)?   # sexagesimal
+      | [-+]?0[0-9_]+                                   # leading zero (1.1 octal)
+      | [-+]?0b[01_]+                                   # binary
+      | [-+]?0x[0-9a-fA-F_]*_[0-9a-fA-F_]*              # hexadecimal with separators
+      | [-+]0x[0-9a-fA-F]+                              # signed hexadecimal
+      | [-+]?(?=[0-9_.]*[0-9])[0-9_.]*_[0-9_.]*(?:[eE][-+]?[0-9]+)?  # digit separators
     )$""",
     re.X,
 )
@@ -187,7 +188,15 @@ def _construct_tagged(loader, tag_suffix, node):
         return mapping
     if isinstance(node, yaml.SequenceNode):
         return loader.construct_sequence(node, deep=True)
-    return loader.construct_scalar(node)
+    scalar = _TaggedScalar(loader.construct_scalar(node))
+    scalar.tag = tag_suffix
+    return scalar
+
+
+class _TaggedScalar(str):
+    """A scalar read with a tag (``!Foo 0.5``): no scenario field takes one."""
+
+    tag = None
 
 
 # The rotations a scenario's mount may use, by tag, with their fields' types
@@ -239,6 +248,8 @@ def _check_node(value, schema, dotted: str, where: str, *, from_yaml: bool = Tru
     numbers may be YAML 1.2 strings); else a value set in Python.
     """
     origin = typing.get_origin(schema)
+    if isinstance(value, _TaggedScalar):
+        raise ScenarioError(f"{where}: {dotted} takes no tag, got !{_cut(value.tag)}")
     if schema is float:
         # The loader resolves YAML 1.2's ``1e-5`` as a number; a quoted one is a string.
         if not _is_number(value):
@@ -417,6 +428,8 @@ def _check_yaml_types(text: str, where: str) -> None:
         raise ScenarioError(
             f"{where}: a scenario must be a mapping of keys, got {_excerpt(document)}"
         )
+    if isinstance(document, _TaggedMapping):
+        raise ScenarioError(f"{where}: a scenario takes no tag, got !{_cut(document.tag)}")
     hints = typing.get_type_hints(Scenario)
     for key, value in document.items():
         if not isinstance(key, str):
@@ -607,7 +620,7 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
     samples = scenario.duration_s / scenario.log_period_s
     if samples > MAX_LOG_SAMPLES:
         raise ScenarioError(
-            f"{where}: duration_s / log_period_s = {samples:.3g} logged samples, more than the "
+            f"{where}: duration_s / log_period_s = {samples:.7g} logged samples, more than the "
             f"{MAX_LOG_SAMPLES:g} a run keeps in memory"
         )
     if scenario.log_period_s > scenario.duration_s:

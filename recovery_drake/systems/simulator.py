@@ -184,7 +184,7 @@ def check_duration(duration_s, scenario: Scenario) -> float:
     if samples > MAX_LOG_SAMPLES:
         raise ScenarioError(
             f"the duration {duration:g} s over log_period_s = {scenario.log_period_s:g} s is "
-            f"{samples:.3g} logged samples, more than the {MAX_LOG_SAMPLES:g} a run keeps "
+            f"{samples:.7g} logged samples, more than the {MAX_LOG_SAMPLES:g} a run keeps "
             "in memory"
         )
     return duration
@@ -206,11 +206,11 @@ def check_wall_time(max_wall_time_s) -> float | None:
     """
     if max_wall_time_s is None:
         return None
-    try:
-        limit = float(max_wall_time_s)
-    except (TypeError, ValueError):
-        limit = math.nan
-    if isinstance(max_wall_time_s, bool) or not (math.isfinite(limit) and limit > 0):
+    limit = math.nan  # "0.001", b"1" or True is no number of seconds
+    if not isinstance(max_wall_time_s, (bool, str, bytes)):
+        with contextlib.suppress(TypeError, ValueError):
+            limit = float(max_wall_time_s)
+    if not (math.isfinite(limit) and limit > 0):
         raise ScenarioError(
             "the wall-time limit must be a positive finite number of seconds, "
             f"got {max_wall_time_s!r}"
@@ -315,11 +315,12 @@ def advance(
             until = float(duration_s)
         except (TypeError, ValueError):
             until = math.nan
-    if not (math.isfinite(until) and until >= context.get_time()):
+    if not (math.isfinite(until) and context.get_time() <= until <= MAX_MAGNITUDE):
         # Drake's own check of a time in the past ends the Python program.
         raise ScenarioError(
             f"advance: the time to advance to must be a finite number of seconds, no "
-            f"earlier than the context's {context.get_time():g} s, got {duration_s!r}"
+            f"earlier than the context's {context.get_time():g} s and at most "
+            f"{MAX_MAGNITUDE:g}, got {duration_s!r}"
         )
     limit = check_wall_time(max_wall_time_s)
     guard = None
