@@ -159,7 +159,7 @@ def test_bad_input_is_one_line_exit_2(case, tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["analyze", "--scenario", str(path), "--output", str(out)]) == 2
     lines = capsys.readouterr().err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("recovery-drake: error:")
+    assert len(lines) == 1 and lines[0].startswith(f"recovery-drake: error: {path}")
     assert expected in lines[0]
     assert not out.exists() or not any(out.iterdir())
 

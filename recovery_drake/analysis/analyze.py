@@ -61,7 +61,7 @@ class StabilityAnalysis:
     sweeps: dict  # gain set -> GainSweep
 
 
-def _require_closed_loops(scenario: Scenario, source: str) -> None:
+def _require_closed_loops(scenario: Scenario) -> None:
     """Every gain of every loop must be positive for the PD analysis to apply."""
     gain_sets = {
         f"cascade_gains.{name}": getattr(scenario.cascade_gains, name)
@@ -72,7 +72,7 @@ def _require_closed_loops(scenario: Scenario, source: str) -> None:
     for name, gains in gain_sets.items():
         if not min(gains) > 0:
             raise AnalysisError(
-                f"{source}: {name} = {list(gains)} has a gain that is not positive: that loop is "
+                f"{name} = {list(gains)} has a gain that is not positive: that loop is "
                 "not a closed PD loop, so it has no LQR design, margins or sweep to analyse"
             )
 
@@ -109,9 +109,16 @@ def analyze(
     Raises:
         AnalysisError: no hover, no arm equilibrium, a gain set with a zero
             gain (an open loop has no LQR design or margins), or a failed
-            linearisation.
+            linearisation; its message starts with ``source``.
     """
-    _require_closed_loops(scenario, source)
+    try:
+        return _analyze(scenario, source, sweep_scales)
+    except AnalysisError as error:
+        raise AnalysisError(f"{source}: {error}") from None
+
+
+def _analyze(scenario: Scenario, source: str, sweep_scales) -> StabilityAnalysis:
+    _require_closed_loops(scenario)
     quadrotor_point = find_quadrotor_equilibrium(scenario)
     arm_point = _arm_operating_point(scenario, quadrotor_point)
     open_loop = linear_models.quadrotor_open_loop(scenario, quadrotor_point)
