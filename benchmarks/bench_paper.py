@@ -17,13 +17,17 @@ Run ``python benchmarks/bench_paper.py`` (``make bench``).  It prints:
    equal tolerance and at matched accuracy.  Drake's step is capped by
    max_step_size and the 0.01 s logging period, so at a loose accuracy it is
    far more accurate than a scipy run at the same tolerance;
-4. a cProfile of one Drake run: the top 15 functions by total (own) time and
+4. the paper run for 15, 60 and 600 s simulated, each in a fresh process:
+   wall time and peak memory (linear cost, flat memory);
+5. a cProfile of one Drake run: the top 15 functions by total (own) time and
    by cumulative time.
 """
 
 import cProfile
 import math
 import pstats
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -81,6 +85,36 @@ def profile_table(stats: pstats.Stats, sort_key: str, rows: int):
     for key, (_, ncalls, tottime, cumtime, _) in entries[:rows]:
         lines.append(f"  {ncalls:>9} {tottime:>8.3f} {cumtime:>8.3f}  {short_name(key)}")
     return lines
+
+
+# Simulated durations of the scaling rows: the cost should grow linearly, the
+# memory stay flat (the log grows by 25 doubles per 0.01 s: 30 MB at 600 s).
+SCALING_DURATIONS = (15.0, 60.0, 600.0)
+_SCALING_CHILD = """
+import resource, sys, time
+from recovery_drake import LoadScenario, run_scenario
+scenario = LoadScenario(scenario_name="paper")
+run_scenario(scenario, duration_s=0.1)  # imports and first-call costs out of the timing
+start = time.perf_counter()
+run_scenario(scenario, duration_s=float(sys.argv[1]))
+wall = time.perf_counter() - start
+print(wall, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+"""
+
+
+def scaling(durations):
+    """(simulated s, wall s, peak RSS MB) of the paper run, each in a new process."""
+    rows = []
+    for seconds in durations:
+        completed = subprocess.run(
+            [sys.executable, "-c", _SCALING_CHILD, str(seconds)],
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+        wall, peak_mb = (float(v) for v in completed.stdout.split())
+        rows.append((seconds, wall, peak_mb))
+    return rows
 
 
 def count_calls(stats: pstats.Stats, function_name: str) -> int:
@@ -201,6 +235,14 @@ def main():
         f"max final |dp|, |dq| of LSODA/BDF/RK45 vs Drake: {worst:.1e} "
         f"({'within' if worst <= AGREEMENT_GOAL else 'ABOVE'} the {AGREEMENT_GOAL:g} goal)"
     )
+
+    print()
+    print("cost against simulated time (each in a fresh process: wall of the run alone, peak RSS)")
+    for seconds, wall, peak_mb in scaling(SCALING_DURATIONS):
+        print(
+            f"  {seconds:>5g} s simulated: {wall:7.2f} s wall, {seconds / wall:6.1f}x real time, "
+            f"{wall / seconds * 15:6.3f} s per 15 s, peak {peak_mb:5.0f} MB"
+        )
 
     profiler = cProfile.Profile()
     start = time.perf_counter()
