@@ -30,7 +30,7 @@ from recovery_drake.model.arm_kinematics import ELBOW_SIGN, ArmKinematics
 from recovery_drake.model.quadrotor_dynamics import HORIZONTAL_SIGN
 from recovery_drake.scenario import Scenario
 from tests.oracles import arm_closed_form
-from tests.oracles.scipy_reference import urdf_effort_limits
+from tests.oracles.scipy_reference import ClosedLoopModel, urdf_effort_limits
 
 
 class PlainClosedLoop:
@@ -90,15 +90,8 @@ class PlainClosedLoop:
         )
         self.min_cos_tilt = k.min_cos_tilt
 
-    def initial_state(self) -> np.ndarray:
-        s = self.scenario
-        return np.concatenate(
-            [
-                s.quadrotor_initial_state.to_vector(),
-                s.arm_initial_positions_rad,
-                s.arm_initial_velocities_rad_per_s,
-            ]
-        ).astype(float)
+    # The start is no part of the right-hand side: the oracle's, shared.
+    initial_state = ClosedLoopModel.initial_state
 
     def _p_A(self, x, y, z):
         R, p = self._R_AN, self._p_AN

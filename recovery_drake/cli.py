@@ -427,12 +427,7 @@ def _main(argv) -> int:
     from recovery_drake.systems.divergence import SimulationDiverged
     from recovery_drake.systems.simulator import WallTimeExceeded
 
-    try:
-        args = _build_parser().parse_args(argv)
-    except SystemExit as exit_:
-        if exit_.code == 0:  # --help, --version: their text must reach stdout
-            sys.stdout.flush()
-        raise
+    args = _build_parser().parse_args(argv)
     try:
         if args.command == "simulate":
             return _simulate(args)

@@ -171,6 +171,17 @@ def test_bad_input_has_no_traceback(tmp_path):
     assert len(stderr.strip().splitlines()) == 1 and "leaves no hover" in stderr
 
 
+def _analyze_edited_paper(tmp_path, capsys, edit: str) -> dict:
+    """``analyze`` of the paper scenario with ``edit`` over it: exit 0, silent
+    stderr; returns linearization.json."""
+    scenario = tmp_path / "edited.yaml"
+    scenario.write_text(scenario_to_yaml(LoadScenario(scenario_name="paper", data=edit)))
+    code = main(["analyze", "--scenario", str(scenario), "--output", str(tmp_path / "out")])
+    _, stderr = capsys.readouterr()
+    assert (code, stderr) == (0, ""), stderr
+    return json.loads((tmp_path / "out" / "linearization.json").read_text())
+
+
 @pytest.mark.parametrize(
     "edit, gain_set, loop, stable",
     [
@@ -188,12 +199,7 @@ def test_bad_input_has_no_traceback(tmp_path):
 def test_analyze_takes_gains_a_million_times_larger(tmp_path, capsys, edit, gain_set, loop, stable):
     """Gains of [1e6, 1e6] gave a TypeError traceback (an LQR weight needing all 17
     digits) and a numpy overflow warning; warnings are errors here."""
-    scenario = tmp_path / "stiff.yaml"
-    scenario.write_text(scenario_to_yaml(LoadScenario(scenario_name="paper", data=edit)))
-    code = main(["analyze", "--scenario", str(scenario), "--output", str(tmp_path / "out")])
-    _, stderr = capsys.readouterr()
-    assert (code, stderr) == (0, ""), stderr
-    content = json.loads((tmp_path / "out" / "linearization.json").read_text())
+    content = _analyze_edited_paper(tmp_path, capsys, edit)
     check = content["lqr_weights"][gain_set]
     if check.get("exact"):
         assert isinstance(check["significant_digits"], int)
@@ -212,12 +218,6 @@ def test_analyze_takes_gains_a_million_times_larger(tmp_path, capsys, edit, gain
 )
 def test_analyze_takes_gains_a_billion_times_smaller(tmp_path, capsys, edit, gain_set):
     """Gains of 1e-9 made Drake's Riccati solver raise out of the LQR check."""
-    scenario = tmp_path / "limp.yaml"
-    scenario.write_text(scenario_to_yaml(LoadScenario(scenario_name="paper", data=edit)))
-    code = main(["analyze", "--scenario", str(scenario), "--output", str(tmp_path / "out")])
-    _, stderr = capsys.readouterr()
-    assert (code, stderr) == (0, ""), stderr
-    content = json.loads((tmp_path / "out" / "linearization.json").read_text())
-    check = content["lqr_weights"][gain_set]
+    check = _analyze_edited_paper(tmp_path, capsys, edit)["lqr_weights"][gain_set]
     assert check["exact"] is False
     assert "Riccati equation has no stabilising solution" in check["reason"]

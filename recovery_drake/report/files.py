@@ -191,11 +191,13 @@ def check_output_folder(output_dir, names=RUN_FILE_NAMES, patterns=None) -> Path
     """
     if str(output_dir) == "":
         raise OutputError("--output must name a folder, got ''")
-    resolve_output_folder(output_dir)  # a dangling symbolic link is refused
+    # The folder the set is swapped into: a symbolic link's target (a dangling
+    # link is refused), whose parent takes the staging.
+    folder = resolve_output_folder(output_dir)
     output_dir = Path(output_dir)
     patterns = RUN_FILE_PATTERNS if patterns is None else patterns
-    check_only_outputs(resolve_output_folder(output_dir), names, patterns)
-    _check_writable_folder(output_dir.absolute().parent, f"{output_dir}: cannot write the results")
+    check_only_outputs(folder, names, patterns)
+    _check_writable_folder(folder.parent, f"{output_dir}: cannot write the results")
     for name in names:
         target = output_dir / name
         if target.exists() and not target.is_file():

@@ -349,12 +349,8 @@ _EXCERPT_CHARACTERS = 60
 
 
 def _excerpt(value) -> str:
-    """A value for a message, cut to a short excerpt."""
-    text = repr(value) if not isinstance(value, BaseException) else str(value)
-    text = " ".join(text.split())  # one line, whatever the value's repr
-    if len(text) <= _EXCERPT_CHARACTERS:
-        return text
-    return text[:_EXCERPT_CHARACTERS] + f"... ({len(text)} characters)"
+    """A value (its repr; an exception's text) for a message, as _cut cuts it."""
+    return _cut(repr(value) if not isinstance(value, BaseException) else str(value))
 
 
 def _cut(text) -> str:
@@ -589,8 +585,11 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
             f"{list(accepted_integration_schemes())}, got {scheme!r}"
         )
     quadrotor = scenario.quadrotor
-    moments = {"Ixx_kg_m2": quadrotor.Ixx_kg_m2, "Iyy_kg_m2": quadrotor.Iyy_kg_m2}
-    moments["Izz_kg_m2"] = quadrotor.Izz_kg_m2
+    moments = {
+        "Ixx_kg_m2": quadrotor.Ixx_kg_m2,
+        "Iyy_kg_m2": quadrotor.Iyy_kg_m2,
+        "Izz_kg_m2": quadrotor.Izz_kg_m2,
+    }
     for name, value in moments.items():
         # A rigid body's principal moments obey the triangle inequality
         # (each at most the sum of the other two; a flat plate, the paper's

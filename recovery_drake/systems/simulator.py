@@ -6,7 +6,6 @@ context's accuracy (witness functions isolate their events to it), sets the
 initial conditions and installs the divergence monitor.
 """
 
-import contextlib
 import math
 import re
 import shutil
@@ -157,16 +156,24 @@ def _find_recovery_diagram(diagram: Diagram) -> Diagram:
     return found[0]
 
 
+def _seconds(value) -> float | None:
+    """``float(value)``, or None where value is no number of seconds: text
+    ("0.2"), bytes, a bool, None, or anything float() refuses."""
+    if isinstance(value, (bool, str, bytes)) or value is None:
+        return None
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return None
+
+
 def check_duration(duration_s, scenario: Scenario) -> float:
     """A run's duration as a float, between one log period and MAX_MAGNITUDE s.
 
     Raises:
         ScenarioError: naming the duration and the bound.
     """
-    duration = None  # "0.2" or True is no number of seconds
-    if not (isinstance(duration_s, (bool, str, bytes)) or duration_s is None):
-        with contextlib.suppress(TypeError, ValueError):
-            duration = float(duration_s)
+    duration = _seconds(duration_s)
     if duration is None:
         message = f"the duration must be a number of seconds, got {duration_s!r}"
         raise ScenarioError(message)
@@ -206,11 +213,8 @@ def check_wall_time(max_wall_time_s) -> float | None:
     """
     if max_wall_time_s is None:
         return None
-    limit = math.nan  # "0.001", b"1" or True is no number of seconds
-    if not isinstance(max_wall_time_s, (bool, str, bytes)):
-        with contextlib.suppress(TypeError, ValueError):
-            limit = float(max_wall_time_s)
-    if not (math.isfinite(limit) and limit > 0):
+    limit = _seconds(max_wall_time_s)
+    if limit is None or not (math.isfinite(limit) and limit > 0):
         raise ScenarioError(
             "the wall-time limit must be a positive finite number of seconds, "
             f"got {max_wall_time_s!r}"
@@ -308,14 +312,8 @@ def advance(
     if not isinstance(simulator, Simulator):
         raise TypeError(f"simulator must be a Drake Simulator, got {type(simulator).__name__}")
     context = simulator.get_context()
-    if isinstance(duration_s, (bool, str, bytes)) or duration_s is None:
-        until = math.nan
-    else:
-        try:
-            until = float(duration_s)
-        except (TypeError, ValueError):
-            until = math.nan
-    if not (math.isfinite(until) and context.get_time() <= until <= MAX_MAGNITUDE):
+    until = _seconds(duration_s)
+    if until is None or not (math.isfinite(until) and context.get_time() <= until <= MAX_MAGNITUDE):
         # Drake's own check of a time in the past ends the Python program.
         raise ScenarioError(
             f"advance: the time to advance to must be a finite number of seconds, no "
