@@ -21,6 +21,10 @@ Frames:
   ``p_AS = (0, 0, l1)``.  The arm reaches the sphere of radius ``l2 + l3``
   about S.
 - **T**, the tip point: 0.5 m along ``+x`` of link 3.
+- **G**, the turbulence axes (MIL-F-8785C at low altitude): ``x_G`` along the
+  horizontal part of the air's velocity through N, ``z_G = z_N`` (down),
+  ``y_G = z_G x x_G``; the Dryden components (u_g, v_g, w_g) are along them
+  (R_NG_turbulence_axes).
 
 The paper (section 2.2) says the arm uses ENU and the multicopter NED with a
 shared origin, but its numbers only make sense with the arm *hanging* beneath
@@ -143,3 +147,21 @@ def R_NB_matrix(phi, theta, psi) -> np.ndarray:
             [-s_theta, c_theta * s_phi, c_theta * c_phi],
         ]
     )
+
+
+def R_NG_turbulence_axes(v_air_N) -> np.ndarray:
+    """R_NG: the turbulence axes G in N, for the air's mean velocity v_air_N through N.
+
+    ``x_G`` is the unit horizontal part of v_air_N (the direction the frozen
+    turbulence field streams past the carrier), ``z_G = z_N``, ``y_G = z_G x x_G``.
+
+    Raises:
+        ValueError: v_air_N has no horizontal part (validation refuses it first).
+    """
+    horizontal = np.array([v_air_N[0], v_air_N[1], 0.0], dtype=float)
+    norm = float(np.linalg.norm(horizontal))
+    if norm == 0.0:
+        raise ValueError("the turbulence axes need a horizontal air velocity")
+    x_G = horizontal / norm
+    z_G = np.array([0.0, 0.0, 1.0])
+    return np.column_stack([x_G, np.cross(z_G, x_G), z_G])

@@ -23,6 +23,7 @@ from recovery_drake.scenario.loading import (
 )
 from recovery_drake.scenario.schema import (
     SYSTEMS_BACKENDS,
+    TURBULENCE_INTENSITIES,
     AirParameters,
     ArmGains,
     CascadeGains,
@@ -31,6 +32,7 @@ from recovery_drake.scenario.schema import (
     QuadrotorParameters,
     Scenario,
     ScenarioError,
+    Turbulence,
     scenario_differences,
     scenario_to_yaml,
 )
@@ -48,6 +50,7 @@ __all__ = [
     "MIN_POSITIVE",
     "PAPER_SCENARIO",
     "SYSTEMS_BACKENDS",
+    "TURBULENCE_INTENSITIES",
     "AirParameters",
     "ArmGains",
     "CascadeGains",
@@ -57,6 +60,7 @@ __all__ = [
     "QuadrotorParameters",
     "Scenario",
     "ScenarioError",
+    "Turbulence",
     "accepted_integration_schemes",
     "paper_scenario_path",
     "scenario_differences",

@@ -56,6 +56,32 @@ class Gust:
     direction: List[float] = field(default_factory=lambda: [1.0, 0.0, 0.0])
 
 
+# The choices of Turbulence.intensity: none, MIL-F-8785C's three low-altitude
+# intensities (model/turbulence.py), or sigma and scale length given directly.
+TURBULENCE_INTENSITIES = ("none", "light", "moderate", "severe", "custom")
+
+
+@dataclass
+class Turbulence:
+    """Continuous Dryden turbulence of MIL-F-8785C (model/turbulence.py)."""
+
+    # TURBULENCE_INTENSITIES: "none" (no turbulence), "light", "moderate" or
+    # "severe" (W20 = 15, 30, 45 kt; sigma and scale lengths from altitude_m),
+    # or "custom" (sigma_m_per_s and scale_length_m below).
+    intensity: str = "none"
+    # The height above ground for the low-altitude model (m), 3.048 to 304.8.
+    altitude_m: float = 30.0
+    # With "custom" only: sigma_u, sigma_v, sigma_w (m/s) and L_u, L_v, L_w (m).
+    sigma_m_per_s: List[float] = field(default_factory=list)
+    scale_length_m: List[float] = field(default_factory=list)
+    # The white noise's sample period (s): it must be short against the
+    # filters' time constants L / V (validation asks for ten times shorter).
+    noise_sample_period_s: float = 0.01
+
+    def is_on(self) -> bool:
+        return self.intensity != "none"
+
+
 @dataclass
 class AirParameters:
     """The air the quadrotor flies in (model/aerodynamics.py); not in the paper.
@@ -74,6 +100,8 @@ class AirParameters:
     rotor_drag_per_s: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     # Discrete 1-cosine gusts (MIL-F-8785C), added to the air's velocity.
     gusts: List[Gust] = field(default_factory=list)
+    # Continuous Dryden turbulence, added to the air's velocity.
+    turbulence: Turbulence = field(default_factory=Turbulence)
 
     def airspeed(self) -> float:
         """The carrier's speed through the air, |mean_wind - carrier_velocity| (m/s)."""
@@ -170,6 +198,9 @@ class Scenario:
     wind_force_N: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     # Wind, carrier velocity and rotor drag (model/aerodynamics.py); not in the paper.
     air: AirParameters = field(default_factory=AirParameters)
+    # The one seed of every random source in the run (the turbulence's noise
+    # and initial state; systems/randomness.py gives each source its stream).
+    random_seed: int = 0
     # Tolerance that defines quad_settle_time_s and tip_converged_time_s.
     settle_tolerance_m: float = 0.01
     # Sampling period of trajectory.csv.

@@ -21,7 +21,13 @@ from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from recovery_drake.model.arm_kinematics import ELBOW_SIGN, JOINT_VELOCITY_REFERENCES, ArmKinematics
 from recovery_drake.model.quadrotor_dynamics import HORIZONTAL_SIGN
-from recovery_drake.scenario.schema import SYSTEMS_BACKENDS, Scenario, ScenarioError
+from recovery_drake.model.turbulence import FOOT_M, LOW_ALTITUDE_RANGE_FT, low_altitude_parameters
+from recovery_drake.scenario.schema import (
+    SYSTEMS_BACKENDS,
+    TURBULENCE_INTENSITIES,
+    Scenario,
+    ScenarioError,
+)
 
 # Plausibility bounds (SI units) on every number, and on every positive one:
 # far beyond the paper's scales, they keep float arithmetic meaningful.
@@ -34,6 +40,11 @@ MAX_LOG_SAMPLES = 1e6
 # Above this a rotor drag coefficient (1/s) would make the velocity stiffer
 # than the attitude loop's fast poles (-101.7 and -160.7 /s) and the run crawl.
 MAX_ROTOR_DRAG_PER_S = 100.0
+# The largest seed (and count) a scenario takes: Drake's YAML integers are int64.
+MAX_SEED = 2**63 - 1
+# Below this horizontal airspeed (m/s) Taylor's frozen field, behind the
+# Dryden model, means nothing (the carrier does not fly through the turbulence).
+MIN_TURBULENCE_AIRSPEED_M_PER_S = 1.0
 # Winds and carrier speeds beyond this (m/s) are no multicopter recovery: a
 # linear rotor drag model and the paper's controller mean nothing there.
 MAX_AIR_SPEED_M_PER_S = 100.0
@@ -269,6 +280,13 @@ def _check_node(value, schema, dotted: str, where: str, *, from_yaml: bool = Tru
                 f"{where}: {dotted} = {_excerpt(value)} is beyond the +-{MAX_MAGNITUDE:g} "
                 "this model is meant for"
             )
+    elif schema is int:
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+            raise ScenarioError(f"{where}: {dotted} must be a whole number, got {_excerpt(value)}")
+        if not 0 <= value <= MAX_SEED:
+            raise ScenarioError(
+                f"{where}: {dotted} must be in [0, {MAX_SEED}], got {_excerpt(int(value))}"
+            )
     elif schema is str:
         if not isinstance(value, str):
             raise ScenarioError(f"{where}: {dotted} must be a string, got {_excerpt(value)}")
@@ -478,6 +496,8 @@ def _all_numbers(value, prefix: str):
     """
     if dataclasses.is_dataclass(value):
         for f in dataclasses.fields(value):
+            if f.type is int:  # a seed or a count: checked on its own
+                continue
             yield from _all_numbers(getattr(value, f.name), f"{prefix}{f.name}.")
     elif isinstance(value, SimulatorConfig):
         for name in _SIMULATOR_CONFIG_NUMBERS:
@@ -500,6 +520,77 @@ def _all_numbers(value, prefix: str):
             yield prefix[:-1], float(value)
         except OverflowError:  # an int of hundreds of digits
             yield prefix[:-1], math.copysign(math.inf, value)
+
+
+def _check_turbulence(scenario, where: str) -> None:
+    """scenario.air.turbulence: a known intensity, its parameters, a flow through them."""
+    turbulence = scenario.air.turbulence
+    name = "air.turbulence"
+    if turbulence.intensity not in TURBULENCE_INTENSITIES:
+        raise ScenarioError(
+            f"{where}: {name}.intensity must be one of {list(TURBULENCE_INTENSITIES)}, "
+            f"got {_excerpt(turbulence.intensity)}"
+        )
+    custom = turbulence.intensity == "custom"
+    for field_name in ("sigma_m_per_s", "scale_length_m"):
+        values = list(getattr(turbulence, field_name))
+        if custom and len(values) != 3:
+            raise ScenarioError(
+                f"{where}: {name}.{field_name} must hold 3 numbers (u, v, w) with "
+                f"intensity custom, got {len(values)}"
+            )
+        if not custom and values:
+            raise ScenarioError(
+                f"{where}: {name}.{field_name} is used only with intensity custom "
+                f"(intensity {turbulence.intensity!r} "
+                + ("has no turbulence" if not turbulence.is_on() else "derives it from altitude_m")
+                + "): leave it empty, []"
+            )
+    h = turbulence.noise_sample_period_s
+    if not MIN_STEP_S <= h <= 1.0:
+        raise ScenarioError(
+            f"{where}: {name}.noise_sample_period_s must be in [{MIN_STEP_S:g}, 1] s, got {h:g}"
+        )
+    if not turbulence.is_on():
+        return
+    if custom:
+        sigma, lengths = turbulence.sigma_m_per_s, turbulence.scale_length_m
+        if min(sigma) < 0 or max(sigma) > MAX_AIR_SPEED_M_PER_S or max(sigma) == 0:
+            raise ScenarioError(
+                f"{where}: {name}.sigma_m_per_s must be non-negative, at most "
+                f"{MAX_AIR_SPEED_M_PER_S:g} m/s and not all zero (for no turbulence use "
+                f"intensity none), got {list(sigma)}"
+            )
+        if min(lengths) < MIN_POSITIVE:
+            raise ScenarioError(
+                f"{where}: {name}.scale_length_m must be positive, got {list(lengths)}"
+            )
+    else:
+        low, high = (feet * FOOT_M for feet in LOW_ALTITUDE_RANGE_FT)
+        if not low <= turbulence.altitude_m <= high:
+            raise ScenarioError(
+                f"{where}: {name}.altitude_m must be in [{low:g}, {high:g}] m, the heights of "
+                f"MIL-F-8785C's low-altitude model, got {turbulence.altitude_m:g}"
+            )
+        lengths = low_altitude_parameters(turbulence.intensity, turbulence.altitude_m)
+        lengths = lengths.scale_length_m
+    air = scenario.air
+    mean = np.subtract(air.mean_wind_m_per_s, air.carrier_velocity_m_per_s)
+    horizontal = float(np.hypot(mean[0], mean[1]))
+    if horizontal < MIN_TURBULENCE_AIRSPEED_M_PER_S:
+        raise ScenarioError(
+            f"{where}: {name}: the carrier flies through the frozen turbulence field at "
+            f"{horizontal:.3g} m/s horizontally (air.mean_wind_m_per_s minus "
+            f"air.carrier_velocity_m_per_s); Dryden's model needs at least "
+            f"{MIN_TURBULENCE_AIRSPEED_M_PER_S:g} m/s"
+        )
+    shortest = min(lengths) / air.airspeed()
+    if h > shortest / 10:
+        raise ScenarioError(
+            f"{where}: {name}.noise_sample_period_s = {h:g} s is not white against the "
+            f"shortest filter time constant L / V = {shortest:.4g} s: make it at most "
+            f"{shortest / 10:.4g} s"
+        )
 
 
 def _check_gusts(scenario, where: str) -> None:
@@ -666,11 +757,16 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
                 f"{MAX_AIR_SPEED_M_PER_S:g} m/s a multicopter recovery is modelled for"
             )
     _check_gusts(scenario, where)
+    _check_turbulence(scenario, where)
     if not air.has_drag():
-        if air.gusts:
-            raise ScenarioError(
-                f"{where}: air.gusts have no effect without drag: set air.rotor_drag_per_s"
-            )
+        for name, on in (
+            ("gusts have", bool(air.gusts)),
+            ("turbulence has", air.turbulence.is_on()),
+        ):
+            if on:
+                raise ScenarioError(
+                    f"{where}: air.{name} no effect without drag: set air.rotor_drag_per_s"
+                )
         for name in ("mean_wind_m_per_s", "carrier_velocity_m_per_s"):
             if any(value != 0.0 for value in getattr(air, name)):
                 raise ScenarioError(

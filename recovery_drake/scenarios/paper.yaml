@@ -44,6 +44,13 @@ air:
   carrier_velocity_m_per_s: [0.0, 0.0, 0.0]
   rotor_drag_per_s: [0.0, 0.0, 0.0]
   gusts: []
+  turbulence:
+    intensity: none
+    altitude_m: 30.0
+    sigma_m_per_s: []
+    scale_length_m: []
+    noise_sample_period_s: 0.01
+random_seed: 0
 settle_tolerance_m: 0.01
 log_period_s: 0.01
 # The hot-path systems: "compiled" (C++ SymbolicVectorSystems traced from the

@@ -1,17 +1,34 @@
-"""The air's systems: the quadrotor's rotor drag and the gusts (model/aerodynamics.py)."""
+"""The air's systems: the rotor drag, the gusts (model/aerodynamics.py) and the
+Dryden turbulence (model/turbulence.py)."""
 
 import numpy as np
+from pydrake.common import RandomDistribution
 from pydrake.systems.framework import BasicVector_, LeafSystem_
+from pydrake.systems.primitives import LinearSystem, RandomSource
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from recovery_drake.model.aerodynamics import (
     DragParameters,
     GustRow,
+    air_velocity_in_carrier_frame,
     gust_velocity,
     rotor_drag_force,
 )
+from recovery_drake.model.frames import R_NG_turbulence_axes
 from recovery_drake.model.state import QUADROTOR_STATE_SIZE, VECTOR3_SIZE
+from recovery_drake.model.turbulence import (
+    DrydenParameters,
+    dryden_filter,
+    low_altitude_parameters,
+    stationary_covariance,
+)
 from recovery_drake.scenario import AirParameters, QuadrotorParameters
+from recovery_drake.systems.randomness import (
+    TURBULENCE_INITIAL_STATE_STREAM,
+    TURBULENCE_NOISE_STREAM,
+    drake_generator,
+    numpy_generator,
+)
 
 
 def drag_parameter_vector(air: AirParameters, mass_kg: float) -> np.ndarray:
@@ -145,3 +162,63 @@ def WindGusts_(T):
 
 
 WindGusts = WindGusts_[None]
+
+
+def dryden_state_space(air: AirParameters):
+    """The scenario's Dryden filters (model/turbulence.py) with their output in N.
+
+    Returns:
+        (A, B, C): the filters' state space for unit-intensity white noise in,
+        the turbulence velocity along N's axes out (C = R_NG C_G).
+    """
+    turbulence = air.turbulence
+    if turbulence.intensity == "custom":
+        parameters = DrydenParameters(
+            tuple(turbulence.sigma_m_per_s), tuple(turbulence.scale_length_m)
+        )
+    else:
+        parameters = low_altitude_parameters(turbulence.intensity, turbulence.altitude_m)
+    mean_air_N = air_velocity_in_carrier_frame(air.mean_wind_m_per_s, air.carrier_velocity_m_per_s)
+    A, B, C_G = dryden_filter(parameters, air.airspeed())
+    return A, B, R_NG_turbulence_axes(mean_air_N) @ C_G
+
+
+def AddDrydenTurbulence(builder, air: AirParameters, *, noise_name: str, filter_name: str):
+    """Adds the Dryden turbulence: Drake's RandomSource through a LinearSystem.
+
+    ``noise_name`` is a RandomSource of three independent standard normal
+    samples, held for ``noise_sample_period_s`` = h; scaled by 1/sqrt(h) (in
+    the filter's B) they are white noise of unit intensity below about
+    1 / (2 h) Hz.  ``filter_name`` is the LinearSystem of dryden_state_space.
+    Both are C++ systems, double only: a diagram that holds them does not
+    convert to AutoDiffXd or Expression.  Seed them with SeedDrydenTurbulence.
+
+    Returns:
+        The filter's output port: the turbulence velocity through N (m/s).
+    """
+    h = air.turbulence.noise_sample_period_s
+    A, B, C = dryden_state_space(air)
+    noise = builder.AddNamedSystem(
+        noise_name, RandomSource(RandomDistribution.kGaussian, B.shape[1], h)
+    )
+    filters = builder.AddNamedSystem(
+        filter_name, LinearSystem(A, B / np.sqrt(h), C, np.zeros((C.shape[0], B.shape[1])))
+    )
+    builder.Connect(noise.get_output_port(), filters.get_input_port())
+    return filters.get_output_port()
+
+
+def SeedDrydenTurbulence(noise, filters, noise_context, filter_context, air, seed: int) -> None:
+    """Seeds the turbulence's noise and draws its filters' state from N(0, P).
+
+    P is the filters' stationary covariance (model/turbulence.py), so the run
+    starts in developed turbulence; both draws come from the seed's streams
+    (systems/randomness.py).
+    """
+    noise.SetRandomContext(noise_context, drake_generator(seed, TURBULENCE_NOISE_STREAM))
+    A, B, _ = dryden_state_space(air)
+    P = stationary_covariance(A, B)
+    # P is positive definite for these stable, controllable filters.
+    L = np.linalg.cholesky(P)
+    draw = numpy_generator(seed, TURBULENCE_INITIAL_STATE_STREAM).standard_normal(A.shape[0])
+    filter_context.SetContinuousState(L @ draw)

@@ -19,7 +19,13 @@ from pydrake.systems.primitives import Adder, ConstantVectorSource
 from recovery_drake.model.aerodynamics import air_velocity_in_carrier_frame
 from recovery_drake.model.state import VECTOR3_SIZE
 from recovery_drake.scenario import ArmGains, Scenario, validate_scenario
-from recovery_drake.systems.aerodynamics import AerodynamicDrag, WindGusts, gust_table
+from recovery_drake.systems.aerodynamics import (
+    AddDrydenTurbulence,
+    AerodynamicDrag,
+    SeedDrydenTurbulence,
+    WindGusts,
+    gust_table,
+)
 from recovery_drake.systems.arm_plant import MakeArmPlant, link_lengths_from_plant
 from recovery_drake.systems.capture_monitor import CaptureMonitor
 from recovery_drake.systems.cascade_controller import CascadeController
@@ -39,6 +45,7 @@ from recovery_drake.systems.names import (
     ARM_PLANT,
     CAPTURE_MONITOR,
     CASCADE_CONTROLLER,
+    DRYDEN_TURBULENCE,
     EXTERNAL_FORCE_INPUT,
     EXTERNAL_FORCES,
     IK_PLANNER,
@@ -50,6 +57,7 @@ from recovery_drake.systems.names import (
     RALLY_POINT,
     RECOVERY_DIAGRAM,
     SCENE_GRAPH,
+    TURBULENCE_NOISE,
     WIND,
     WIND_GUSTS,
 )
@@ -129,8 +137,12 @@ def _add_quadrotor(builder: DiagramBuilder, scenario: Scenario):
     )
 
 
-def _add_quadrotor_loop(builder: DiagramBuilder, scenario: Scenario, export_inputs=False):
+def _add_quadrotor_loop(
+    builder: DiagramBuilder, scenario: Scenario, export_inputs=False, turbulence=True
+):
     """Adds the quadrotor, its cascade controller, the rally point and the wind.
+
+    ``turbulence=False`` leaves the scenario's Dryden turbulence out (_add_air).
 
     With ``export_inputs`` the two constant sources are left out and the
     controller's ``desired_state`` and the quadrotor's ``external_force``
@@ -153,7 +165,7 @@ def _add_quadrotor_loop(builder: DiagramBuilder, scenario: Scenario, export_inpu
         controller.get_thrust_and_torques_output_port(),
         quadrotor.get_thrust_and_torques_input_port(),
     )
-    external_force = _external_force_input(builder, scenario, quadrotor)
+    external_force = _external_force_input(builder, scenario, quadrotor, turbulence)
     if export_inputs:
         builder.ExportInput(controller.get_desired_state_input_port(), "desired_state")
         # The force may go into a C++ input (the compiled quadrotor's, or the
@@ -174,14 +186,15 @@ def _add_quadrotor_loop(builder: DiagramBuilder, scenario: Scenario, export_inpu
     return quadrotor, controller
 
 
-def _external_force_input(builder: DiagramBuilder, scenario: Scenario, quadrotor):
+def _external_force_input(builder: DiagramBuilder, scenario: Scenario, quadrotor, turbulence=True):
     """Where a force on the quadrotor other than the air's drag goes in.
 
     The quadrotor's ``external_force``, or, with drag in the scenario's air,
-    the air model's Adder in front of it (_add_air).
+    the air model's Adder in front of it (_add_air, which leaves the
+    turbulence out with ``turbulence=False``).
     """
     if scenario.air.has_drag():
-        return _add_air(builder, scenario, quadrotor)
+        return _add_air(builder, scenario, quadrotor, turbulence)
     return quadrotor.get_external_force_input_port()
 
 
@@ -191,13 +204,15 @@ def _add_wind(builder: DiagramBuilder, scenario: Scenario, external_force) -> No
     builder.Connect(wind.get_output_port(), external_force)
 
 
-def _add_air(builder: DiagramBuilder, scenario: Scenario, quadrotor):
+def _add_air(builder: DiagramBuilder, scenario: Scenario, quadrotor, turbulence=True):
     """Adds the air model (scenario.air with drag) in front of the quadrotor.
 
     ``air_velocity`` (the air's velocity through N: a constant source, or
-    with gusts an Adder of ``mean_air_velocity`` and ``wind_gusts``),
-    ``aerodynamic_drag`` (the rotor drag) and ``external_forces`` (an Adder of
-    the other external force and the drag, into the quadrotor).
+    with gusts or turbulence an Adder of ``mean_air_velocity``, ``wind_gusts``
+    and ``dryden_turbulence``), ``aerodynamic_drag`` (the rotor drag) and
+    ``external_forces`` (an Adder of the other external force and the drag,
+    into the quadrotor).  With ``turbulence=False`` the Dryden turbulence, a
+    random input, is left out (the analysis linearises about the mean air).
 
     Returns:
         The Adder's input for the other external force (the scenario's
@@ -205,18 +220,27 @@ def _add_air(builder: DiagramBuilder, scenario: Scenario, quadrotor):
     """
     air = scenario.air
     mean = air_velocity_in_carrier_frame(air.mean_wind_m_per_s, air.carrier_velocity_m_per_s)
+    # The air's velocity: its mean plus the gusts and the turbulence.
+    parts = []
     if air.gusts:
-        # The air's velocity: its mean plus the gusts.
-        air_velocity = builder.AddNamedSystem(AIR_VELOCITY, Adder(2, VECTOR3_SIZE))
-        mean_source = builder.AddNamedSystem(MEAN_AIR_VELOCITY, ConstantVectorSource(mean))
         gusts = builder.AddNamedSystem(
             WIND_GUSTS,
             _system_class(scenario, WIND_GUSTS)(
                 gusts=gust_table(air), airspeed_m_per_s=air.airspeed()
             ),
         )
-        builder.Connect(mean_source.get_output_port(), air_velocity.get_input_port(0))
-        builder.Connect(gusts.get_gust_velocity_output_port(), air_velocity.get_input_port(1))
+        parts.append(gusts.get_gust_velocity_output_port())
+    if turbulence and air.turbulence.is_on():
+        parts.append(
+            AddDrydenTurbulence(
+                builder, air, noise_name=TURBULENCE_NOISE, filter_name=DRYDEN_TURBULENCE
+            )
+        )
+    if parts:
+        air_velocity = builder.AddNamedSystem(AIR_VELOCITY, Adder(1 + len(parts), VECTOR3_SIZE))
+        mean_source = builder.AddNamedSystem(MEAN_AIR_VELOCITY, ConstantVectorSource(mean))
+        for i, port in enumerate([mean_source.get_output_port(), *parts]):
+            builder.Connect(port, air_velocity.get_input_port(i))
     else:
         air_velocity = builder.AddNamedSystem(AIR_VELOCITY, ConstantVectorSource(mean))
     drag = builder.AddNamedSystem(
@@ -413,7 +437,9 @@ def MakeQuadrotorControlDiagram(scenario: Scenario) -> Diagram:
     Subsystems ``quadrotor``, ``cascade_controller``, ``rally_point`` and
     ``wind`` (and, with drag in the scenario's air, ``air_velocity``,
     ``aerodynamic_drag`` and ``external_forces``), wired as in
-    MakeRecoveryDiagram; exports QUADROTOR_CONTROL_OUTPUTS.
+    MakeRecoveryDiagram; exports QUADROTOR_CONTROL_OUTPUTS.  The scenario's
+    Dryden turbulence, a random input, is left out: this is the loop that
+    the analysis trims and linearises, about the mean air (and gusts).
 
     Args:
         scenario: a validated Scenario (its quadrotor, gains, rally point,
@@ -425,7 +451,7 @@ def MakeQuadrotorControlDiagram(scenario: Scenario) -> Diagram:
     """
     validate_scenario(scenario)
     builder = DiagramBuilder()
-    quadrotor, controller = _add_quadrotor_loop(builder, scenario)
+    quadrotor, controller = _add_quadrotor_loop(builder, scenario, turbulence=False)
     builder.ExportOutput(quadrotor.get_state_output_port(), "quadrotor_state")
     builder.ExportOutput(controller.get_thrust_and_torques_output_port(), "thrust_and_torques")
     diagram = builder.Build()
@@ -438,8 +464,9 @@ def MakeQuadrotorPlantDiagram(scenario: Scenario) -> Diagram:
 
     Subsystems ``quadrotor``, ``wind`` and, when the scenario's air has drag,
     ``air_velocity``, ``aerodynamic_drag`` and ``external_forces``, wired as
-    in MakeRecoveryDiagram.  Exports the input ``thrust_and_torques`` and the
-    output ``quadrotor_state``: the open loop an analysis linearises.
+    in MakeRecoveryDiagram, without the Dryden turbulence (a random input).
+    Exports the input ``thrust_and_torques`` and the output
+    ``quadrotor_state``: the open loop an analysis linearises.
 
     Returns:
         The Diagram, named ``quadrotor_plant``.
@@ -447,7 +474,9 @@ def MakeQuadrotorPlantDiagram(scenario: Scenario) -> Diagram:
     validate_scenario(scenario)
     builder = DiagramBuilder()
     quadrotor = _add_quadrotor(builder, scenario)
-    _add_wind(builder, scenario, _external_force_input(builder, scenario, quadrotor))
+    _add_wind(
+        builder, scenario, _external_force_input(builder, scenario, quadrotor, turbulence=False)
+    )
     builder.ExportInput(quadrotor.get_thrust_and_torques_input_port(), "thrust_and_torques")
     builder.ExportOutput(quadrotor.get_state_output_port(), "quadrotor_state")
     diagram = builder.Build()
@@ -486,7 +515,11 @@ def MakeArmControlDiagram(scenario: Scenario) -> Diagram:
 
 
 def SetInitialConditions(diagram: Diagram, context: Context, scenario: Scenario) -> None:
-    """Sets the scenario's initial quadrotor and arm state.
+    """Sets the scenario's initial quadrotor and arm state, and seeds its randomness.
+
+    With turbulence, its noise is seeded and its filters' state drawn from
+    scenario.random_seed (SeedDrydenTurbulence): a context that has not been
+    through here holds Drake's own seed, which differs between instances.
 
     Args:
         diagram: a recovery diagram (MakeRecoveryDiagram).
@@ -501,3 +534,14 @@ def SetInitialConditions(diagram: Diagram, context: Context, scenario: Scenario)
     plant_context = diagram.GetMutableSubsystemContext(plant, context)
     plant.SetPositions(plant_context, np.array(scenario.arm_initial_positions_rad))
     plant.SetVelocities(plant_context, np.array(scenario.arm_initial_velocities_rad_per_s))
+    if diagram.HasSubsystemNamed(TURBULENCE_NOISE):
+        noise = diagram.GetSubsystemByName(TURBULENCE_NOISE)
+        filters = diagram.GetSubsystemByName(DRYDEN_TURBULENCE)
+        SeedDrydenTurbulence(
+            noise,
+            filters,
+            diagram.GetMutableSubsystemContext(noise, context),
+            diagram.GetMutableSubsystemContext(filters, context),
+            scenario.air,
+            scenario.random_seed,
+        )

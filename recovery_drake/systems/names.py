@@ -21,9 +21,12 @@ WIND = "wind"
 AIR_VELOCITY = "air_velocity"
 AERODYNAMIC_DRAG = "aerodynamic_drag"
 EXTERNAL_FORCES = "external_forces"
-# With gusts, air_velocity is an Adder of these two.
+# With gusts or turbulence, air_velocity is an Adder of the mean and these.
 MEAN_AIR_VELOCITY = "mean_air_velocity"
 WIND_GUSTS = "wind_gusts"
+# The Dryden turbulence: white noise (RandomSource) into the shaping filters.
+TURBULENCE_NOISE = "turbulence_noise"
+DRYDEN_TURBULENCE = "dryden_turbulence"
 # MakeRecoveryDiagram(export_inputs=True): external_force as zero while unconnected.
 EXTERNAL_FORCE_INPUT = "external_force_input"
 ARM_PLANT = "arm_plant"
