@@ -163,11 +163,18 @@ def _print_summary(summary: dict, output: Path) -> None:
         return "never" if value is None else f"{value:.3f} {unit}"
 
     torques = ", ".join(f"{v:.1f}" for v in summary["max_abs_joint_torque_Nm"])
+    outcome = summary["outcome"]
+    if summary["divergence"] is not None:
+        outcome += f" (the run stopped: {summary['divergence']})"
+    print(f"outcome            {outcome}")
     print(f"scope entry        {show(summary['scope_entry_time_s'], 's')}")
     print(f"capture            {show(summary['capture_time_s'], 's')}")
     print(f"quadrotor settled  {show(summary['quad_settle_time_s'], 's')}")
     print(f"tip converged      {show(summary['tip_converged_time_s'], 's')}")
-    print(f"final tip error    {summary['final_tip_error_m'] * 1000:.3f} mm")
+    tip_error = summary["final_tip_error_m"]
+    print(
+        f"final tip error    {'undefined' if tip_error is None else f'{tip_error * 1000:.3f} mm'}"
+    )
     print(f"max |joint torque| [{torques}] N m")
     print(f"results written to {output}/")
 

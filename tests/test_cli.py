@@ -265,10 +265,14 @@ def test_diverging_simulation_names_time_and_quantity(tmp_path):
     path = tmp_path / "unstable.yaml"
     path.write_text(text)
     out = tmp_path / "out"
-    code, _, stderr = run("simulate", "--scenario", str(path), "--output", str(out))
-    assert code == 2 and "Traceback" not in stderr
-    assert "from the rally point at t = " in stderr and "flew away" in stderr
-    assert not out.exists() or not any(out.iterdir())
+    code, stdout, stderr = run("simulate", "--scenario", str(path), "--output", str(out))
+    # A diverged run is an outcome, not an error: its results are written.
+    assert code == 0 and "Traceback" not in stderr
+    assert "outcome            diverged (the run stopped: quadrotor " in stdout
+    assert "from the rally point at t = " in stdout and "flew away" in stdout
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["outcome"] == "diverged" and summary["divergence_reason"] == "flew_away"
+    assert summary["duration_s"] < 1.5
 
 
 def test_nan_state_is_reported(paper_scenario):

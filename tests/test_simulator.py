@@ -1,6 +1,7 @@
 """MakeSimulator, the event output ports, the divergence monitor and settling under wind."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -17,8 +18,11 @@ from recovery_drake import (
     advance,
     run_scenario,
 )
-from recovery_drake.model.state import EventState, QuadrotorState
+from recovery_drake.model.state import EventState, OutcomeState, QuadrotorState
 from recovery_drake.report.summary import summarize
+from recovery_drake.systems.divergence import DIVERGENCE_REASONS
+from recovery_drake.systems.names import QUADROTOR
+from recovery_drake.systems.outcome import CAPTURED, DIVERGED, IN_FLIGHT
 from recovery_drake.systems.simulator import event_times
 
 
@@ -72,9 +76,46 @@ def test_a_run_that_starts_steeply_tilted_recovers_and_is_caught():
 
 
 def test_a_run_that_flies_away_is_stopped_with_the_time():
+    """advance raises; run_scenario records it as the run's outcome."""
     scenario = LoadScenario(scenario_name="paper", data="wind_force_N: [200.0, 0.0, 0.0]")
+    simulator = MakeSimulator(MakeRecoveryDiagram(scenario), scenario)
     with pytest.raises(SimulationDiverged, match=r"at t = \d+\.\d+ s.*flew away"):
-        run_scenario(scenario)
+        advance(simulator, scenario.duration_s)
+    result = run_scenario(scenario)
+    assert result.outcome == "diverged" and result.divergence_reason == "flew_away"
+    assert re.fullmatch(r"quadrotor .* at t = \d+\.\d{4} s, .*: it flew away", result.divergence)
+    # Stopped where it diverged (a 12 g push: within a second), logged up to there.
+    assert 0.5 < result.duration_s < 1.5
+    assert result.times[-1] <= result.duration_s
+    assert np.isnan(result.capture_time_s)
+
+
+def test_the_outcome_port_says_captured_missed_or_diverged(paper_scenario):
+    diagram = MakeRecoveryDiagram(paper_scenario)
+    simulator = MakeSimulator(diagram, paper_scenario)
+    context = diagram.GetMyContextFromRoot(simulator.get_context())
+    port = diagram.GetOutputPort("outcome")
+    advance(simulator, 4.0)
+    before = OutcomeState(port.Eval(context))
+    assert before.code == IN_FLIGHT and np.isnan(before.time)
+    advance(simulator, 6.0)
+    after = OutcomeState(port.Eval(context))
+    assert after.code == CAPTURED and after.time == pytest.approx(4.856261, abs=1e-6)
+    # A run that ends before the capture has missed.
+    assert run_scenario(paper_scenario, 4.0).outcome == "missed"
+    assert run_scenario(paper_scenario, 6.0).outcome == "captured"
+
+
+def test_the_outcome_port_names_the_divergence(paper_scenario):
+    diagram = MakeRecoveryDiagram(paper_scenario)
+    context = diagram.CreateDefaultContext()
+    quadrotor = diagram.GetSubsystemByName(QUADROTOR)
+    x = paper_scenario.quadrotor_initial_state.to_vector()
+    x[QuadrotorState.get_fields().index("q")] = 150.0
+    quadrotor.GetMyMutableContextFromRoot(context).SetContinuousState(x)
+    outcome = OutcomeState(diagram.GetOutputPort("outcome").Eval(context))
+    assert outcome.code == DIVERGED
+    assert DIVERGENCE_REASONS[int(outcome.reason)] == "body_rate"
 
 
 def test_settling_under_a_constant_wind_is_measured_against_the_offset_hover():

@@ -32,6 +32,9 @@ JointTorque = namedview("JointTorque", ("tau1", "tau2", "tau3"))
 # A once-only event latched in discrete state (systems/event_latch.py):
 # fired (0 or 1) and the time it fired (s, NaN before).
 EventState = namedview("EventState", ("fired", "time"))
+# The run's outcome so far (systems/outcome.py): its code, the time it came
+# about (s) and, for a divergence, the reason's index (NaN otherwise).
+OutcomeState = namedview("OutcomeState", ("code", "time", "reason"))
 # A point or free vector in 3-D.
 Vector3 = namedview("Vector3", ("x", "y", "z"))
 
@@ -52,6 +55,7 @@ VECTOR3_SIZE = size(Vector3)
 QUADROTOR_INPUT_SIZE = size(QuadrotorInput)
 QUADROTOR_TARGET_SIZE = size(QuadrotorTarget)
 ARM_STATE_SIZE = size(ArmState)
+EVENT_STATE_SIZE = size(EventState)
 ARM_JOINT_COUNT = size(JointTorque)
 
 # Blocks of the quadrotor state.

@@ -63,6 +63,9 @@ def summarize(result: RunResult) -> dict:
     tip_error = np.linalg.norm(result.tip_position - position, axis=1)
     tolerance = scenario.settle_tolerance_m
     return {
+        "outcome": result.outcome,
+        "divergence": result.divergence,
+        "divergence_reason": result.divergence_reason,
         "scope_entry_time_s": _number(result.scope_entry_time_s),
         "capture_time_s": _number(result.capture_time_s),
         "quad_settle_time_s": _number(settle_time(result.times, hover_error, tolerance)),

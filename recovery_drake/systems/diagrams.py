@@ -37,6 +37,7 @@ from recovery_drake.systems.compiled import (
     CompiledQuadrotor,
     CompiledWindGusts,
 )
+from recovery_drake.systems.divergence import flew_away_distance
 from recovery_drake.systems.ik_planner import IkPlanner
 from recovery_drake.systems.names import (
     AERODYNAMIC_DRAG,
@@ -50,6 +51,7 @@ from recovery_drake.systems.names import (
     EXTERNAL_FORCES,
     IK_PLANNER,
     MEAN_AIR_VELOCITY,
+    OUTCOME_MONITOR,
     PD_GRAVITY_CONTROLLER,
     QUADROTOR,
     QUADROTOR_CONTROL_DIAGRAM,
@@ -62,6 +64,7 @@ from recovery_drake.systems.names import (
     WIND_GUSTS,
 )
 from recovery_drake.systems.optional_input import ZeroIfUnconnected
+from recovery_drake.systems.outcome import OutcomeMonitor
 from recovery_drake.systems.quadrotor import Quadrotor
 from recovery_drake.visualization.quadrotor_geometry import QuadrotorGeometry
 from recovery_drake.visualization.scene import RegisterSceneGeometry
@@ -81,6 +84,7 @@ EXPORTED_OUTPUTS = {
     "tip_to_quadrotor_distance": "|p_NT - p_NQ|",
     "scope_entry": "[entered, time_s]: the quadrotor's CoM entered the arm's reach (NaN before)",
     "capture": "[captured, time_s]: the tip came within capture_radius_m (NaN before)",
+    "outcome": "[code, time_s, reason]: 0 in flight, 1 captured, 2 diverged (systems/outcome.py)",
 }
 
 
@@ -351,7 +355,8 @@ def MakeRecoveryDiagram(
     ``wind`` (constant sources), ``cascade_controller`` (eqs 13-15),
     ``arm_plant`` (MultibodyPlant of recovery_arm.urdf, continuous time),
     ``ik_planner`` (Appendix 3), ``pd_gravity_controller`` (eq 11, Drake's
-    JointStiffnessController) and ``capture_monitor`` (assumption 8).  The
+    JointStiffnessController), ``capture_monitor`` (assumption 8) and
+    ``outcome_monitor`` (systems/outcome.py).  The
     outputs in EXPORTED_OUTPUTS are exported.  By default the diagram holds
     no geometry, visualiser or logger, so it converts to AutoDiffXd and
     Expression.
@@ -404,6 +409,15 @@ def MakeRecoveryDiagram(
     builder.Connect(quadrotor.get_state_output_port(), planner.get_quadrotor_state_input_port())
     builder.Connect(quadrotor.get_state_output_port(), monitor.get_quadrotor_state_input_port())
     builder.Connect(plant.get_state_output_port(), monitor.get_arm_state_input_port())
+    outcome = builder.AddNamedSystem(
+        OUTCOME_MONITOR,
+        OutcomeMonitor(
+            rally_point=scenario.rally_point_m, max_distance_m=flew_away_distance(scenario)
+        ),
+    )
+    builder.Connect(quadrotor.get_state_output_port(), outcome.get_quadrotor_state_input_port())
+    builder.Connect(plant.get_state_output_port(), outcome.get_arm_state_input_port())
+    builder.Connect(monitor.get_capture_output_port(), outcome.get_capture_input_port())
 
     exports = {
         "quadrotor_state": quadrotor.get_state_output_port(),
@@ -416,6 +430,7 @@ def MakeRecoveryDiagram(
         "tip_to_quadrotor_distance": monitor.get_tip_to_quadrotor_distance_output_port(),
         "scope_entry": planner.get_scope_entry_output_port(),
         "capture": monitor.get_capture_output_port(),
+        "outcome": outcome.get_outcome_output_port(),
     }
     if scene is not None:
         QuadrotorGeometry.AddToBuilder(

@@ -61,9 +61,7 @@ class DivergenceMonitor:
         quadrotor = recovery_diagram.GetSubsystemByName(QUADROTOR)
         plant = recovery_diagram.GetSubsystemByName(ARM_PLANT)
         self._rally_point = [float(v) for v in scenario.rally_point_m]
-        start = QuadrotorState(scenario.quadrotor_initial_state.to_vector())
-        initial_distance = np.linalg.norm(np.array([start.x, start.y, start.z]) - self._rally_point)
-        self._max_distance = initial_distance + MAX_EXTRA_DISTANCE_M
+        self._max_distance = flew_away_distance(scenario)
         self.failure = None
         # Where the quadrotor's 12-state and the arm's [q, v] sit in the root
         # context's continuous state: found once by writing 0, 1, 2, ... into
@@ -113,34 +111,81 @@ class DivergenceMonitor:
         )
 
     def _check(self, time, x, arm):
-        for name, value in zip(QuadrotorState.get_fields(), x, strict=True):
-            if not math.isfinite(value):
-                return self._fail(f"quadrotor {name} = {value} at t = {time:.4f} s")
-        for name, value in zip(ArmState.get_fields(), arm, strict=True):
-            if not math.isfinite(value):
-                return self._fail(f"arm {name} = {value} at t = {time:.4f} s")
-        s = QuadrotorState(x)
-        if abs(math.cos(s.theta)) < MIN_ABS_COS_PITCH:
-            return self._fail(
-                f"quadrotor pitch theta = {s.theta:.4f} rad at t = {time:.4f} s reached the "
-                "Euler-angle singularity (+-90 deg), where Appendix 1 is undefined"
-            )
-        joints = ArmState(arm)
-        for view, names, limit, what, loop in (
-            (s, ("p", "q", "r"), MAX_BODY_RATE_RAD_PER_S, "quadrotor body rate", "attitude"),
-            (joints, ("w1", "w2", "w3"), MAX_JOINT_RATE_RAD_PER_S, "arm", "arm"),
-        ):
-            for name in names:
-                value = getattr(view, name)
-                if abs(value) > limit:
-                    return self._fail(
-                        f"{what} {name} = {value:.1f} rad/s at t = {time:.4f} s exceeds "
-                        f"{limit:g} rad/s: the {loop} diverged"
-                    )
-        distance = math.dist((s.x, s.y, s.z), self._rally_point)
-        if distance > self._max_distance:
-            return self._fail(
-                f"quadrotor {distance:.1f} m from the rally point at t = {time:.4f} s, "
-                f"{MAX_EXTRA_DISTANCE_M:g} m farther than it started: it flew away"
-            )
-        return EventStatus.Succeeded()
+        found = divergence(time, x, arm, self._rally_point, self._max_distance)
+        if found is None:
+            return EventStatus.Succeeded()
+        return self._fail(found[1])
+
+
+# Why a run diverged: the reason codes of divergence() and of the outcome port
+# (systems/outcome.py), in this order.
+DIVERGENCE_REASONS = (
+    "non_finite_state",
+    "pitch_singularity",
+    "body_rate",
+    "joint_rate",
+    "flew_away",
+    "simulation_failed",
+)
+
+
+def divergence(time, x, arm, rally_point, max_distance):
+    """Whether a state has left the model's domain (DivergenceMonitor's limits).
+
+    Args:
+        time: the state's time (s).
+        x: the quadrotor 12-state; arm: the arm's [q, w].
+        rally_point: the rally point in N; max_distance: the distance from it
+            past which the quadrotor has flown away (m).
+
+    Returns:
+        None, or (a DIVERGENCE_REASONS entry, the one-line message naming the
+        quantity and the time).
+    """
+    for name, value in zip(QuadrotorState.get_fields(), x, strict=True):
+        if not math.isfinite(value):
+            return "non_finite_state", f"quadrotor {name} = {value} at t = {time:.4f} s"
+    for name, value in zip(ArmState.get_fields(), arm, strict=True):
+        if not math.isfinite(value):
+            return "non_finite_state", f"arm {name} = {value} at t = {time:.4f} s"
+    s = QuadrotorState(x)
+    if abs(math.cos(s.theta)) < MIN_ABS_COS_PITCH:
+        return "pitch_singularity", (
+            f"quadrotor pitch theta = {s.theta:.4f} rad at t = {time:.4f} s reached the "
+            "Euler-angle singularity (+-90 deg), where Appendix 1 is undefined"
+        )
+    joints = ArmState(arm)
+    for view, names, limit, what, loop, reason in (
+        (
+            s,
+            ("p", "q", "r"),
+            MAX_BODY_RATE_RAD_PER_S,
+            "quadrotor body rate",
+            "attitude",
+            "body_rate",
+        ),
+        (joints, ("w1", "w2", "w3"), MAX_JOINT_RATE_RAD_PER_S, "arm", "arm", "joint_rate"),
+    ):
+        for name in names:
+            value = getattr(view, name)
+            if abs(value) > limit:
+                return reason, (
+                    f"{what} {name} = {value:.1f} rad/s at t = {time:.4f} s exceeds "
+                    f"{limit:g} rad/s: the {loop} diverged"
+                )
+    distance = math.dist((s.x, s.y, s.z), rally_point)
+    if distance > max_distance:
+        return "flew_away", (
+            f"quadrotor {distance:.1f} m from the rally point at t = {time:.4f} s, "
+            f"{MAX_EXTRA_DISTANCE_M:g} m farther than it started: it flew away"
+        )
+    return None
+
+
+def flew_away_distance(scenario: Scenario) -> float:
+    """The distance from the rally point past which the quadrotor has flown away (m)."""
+    start = QuadrotorState(scenario.quadrotor_initial_state.to_vector())
+    rally_point = np.array(scenario.rally_point_m, dtype=float)
+    return float(np.linalg.norm(np.array([start.x, start.y, start.z]) - rally_point)) + (
+        MAX_EXTRA_DISTANCE_M
+    )

@@ -15,6 +15,7 @@ from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 from recovery_drake.model.state import (
     ArmState,
     JointTorque,
+    OutcomeState,
     QuadrotorState,
     TipPosition,
     size,
@@ -25,7 +26,9 @@ from recovery_drake.scenario import (
     validate_scenario,
 )
 from recovery_drake.systems.diagrams import QUERY_OBJECT_OUTPUT, MakeRecoveryDiagram
+from recovery_drake.systems.divergence import DIVERGENCE_REASONS, SimulationDiverged
 from recovery_drake.systems.names import RECOVERY_DIAGRAM, SIMULATION_DIAGRAM
+from recovery_drake.systems.outcome import DIVERGED, outcome_name
 from recovery_drake.systems.simulator import (
     MakeSimulator,
     advance,
@@ -66,6 +69,13 @@ class RunResult:
     capture_time_s: float  # NaN if never captured
     duration_s: float  # the simulated time (the last sample may be earlier)
     diagram: Diagram
+    # OUTCOMES (systems/outcome.py): "captured", "missed" or "diverged".
+    outcome: str = "missed"
+    # Why the run stopped early (the divergence's one-line message), or None;
+    # a run captured before it diverged keeps its outcome "captured".
+    divergence: str = None
+    # The divergence's DIVERGENCE_REASONS entry, or None.
+    divergence_reason: str = None
 
     def quadrotor(self) -> QuadrotorState:
         """The quadrotor's logged state as named time series (``.z``, ``.phi``)."""
@@ -168,8 +178,12 @@ def run_scenario(
     Raises:
         ScenarioError: the scenario is invalid, or the duration is shorter than
             one log period.
-        SimulationDiverged: naming the time and the quantity.
         WallTimeExceeded: the run took longer than ``max_wall_time_s``.
+
+    A run whose state leaves the model's domain (systems/divergence.py) is
+    an outcome, not an error: it stops there and the result, logged up to
+    that time, has ``outcome == "diverged"`` (unless the capture came first)
+    and the reason in ``divergence``.
     """
     validate_scenario(scenario)
     duration = check_duration(scenario.duration_s if duration_s is None else duration_s, scenario)
@@ -194,8 +208,11 @@ def run_scenario(
         visualizer = diagram.GetSubsystemByName(VISUALIZER_NAME)
         visualizer.DeleteRecording()
         visualizer.StartRecording()
+    stopped = None
     try:
         advance(simulator, duration, max_wall_time_s=max_wall_time_s, progress=progress)
+    except SimulationDiverged as error:
+        stopped = str(error)
     finally:
         if visualizer is not None:
             # Published even when a run stops early: the replay shows how.
@@ -204,7 +221,21 @@ def run_scenario(
     log = logger.FindLog(context)
     blocks = np.split(log.data(), np.cumsum([size(v) for v in LOGGED_OUTPUTS.values()])[:-1])
     logged = dict(zip(LOGGED_OUTPUTS, (block.T for block in blocks), strict=True))
-    entry_time, capture_time = event_times(recovery, recovery.GetMyContextFromRoot(context))
+    recovery_context = recovery.GetMyContextFromRoot(context)
+    entry_time, capture_time = event_times(recovery, recovery_context)
+    outcome = OutcomeState(recovery.GetOutputPort("outcome").Eval(recovery_context))
+    reason = None
+    if stopped is not None:
+        # A Drake failure (a step-size underflow) leaves a state in the domain.
+        reason = (
+            DIVERGENCE_REASONS[int(outcome.reason)]
+            if outcome.code == DIVERGED
+            else "simulation_failed"
+        )
+        duration = context.get_time()
+    name = outcome_name(outcome.code)
+    if stopped is not None and name == "missed":
+        name = "diverged"
     return RunResult(
         scenario=scenario,
         times=log.sample_times(),
@@ -216,4 +247,7 @@ def run_scenario(
         capture_time_s=capture_time,
         duration_s=duration,
         diagram=diagram,
+        outcome=name,
+        divergence=stopped,
+        divergence_reason=reason,
     )

@@ -1,0 +1,126 @@
+"""The run's outcome as an output port: captured, diverged, or still in flight.
+
+A run ends in one of OUTCOMES: ``captured`` (the capture event fired,
+assumption 8: the grasp is taken to hold from then on), ``diverged`` (the
+state left the model's domain, systems/divergence.py, before any capture) or
+``missed`` (neither, by the end of the run).  The ``outcome`` port says
+OutcomeState [code, time, reason]: code 1 captured (time: the capture time),
+2 diverged (time: now; reason: the index in DIVERGENCE_REASONS), 0 in flight
+(time and reason NaN); a run that ends in flight has missed.
+"""
+
+import math
+
+import numpy as np
+from pydrake.systems.framework import BasicVector_, LeafSystem_
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+from recovery_drake.model.state import (
+    ARM_STATE_SIZE,
+    EVENT_STATE_SIZE,
+    QUADROTOR_STATE_SIZE,
+    EventState,
+    OutcomeState,
+    size,
+)
+from recovery_drake.systems.divergence import DIVERGENCE_REASONS, divergence
+
+# The outcomes a run ends in (summary.json's "outcome").
+OUTCOMES = ("captured", "missed", "diverged")
+# The outcome port's codes.
+IN_FLIGHT, CAPTURED, DIVERGED = 0.0, 1.0, 2.0
+
+
+def outcome_name(code: float) -> str:
+    """The OUTCOMES entry of the outcome port's code at the end of a run."""
+    return {CAPTURED: "captured", DIVERGED: "diverged"}.get(float(code), "missed")
+
+
+@TemplateSystem.define("OutcomeMonitor_")
+def OutcomeMonitor_(T):
+    class Impl(LeafSystem_[T]):
+        """The outcome of the run so far, from the capture event and the state.
+
+        .. pydrake_system::
+
+            name: OutcomeMonitor
+            input_ports:
+            - quadrotor_state
+            - arm_state
+            - capture
+            output_ports:
+            - outcome
+
+        Evaluated only when read (nothing on the hot path depends on it).
+        It converts to AutoDiffXd and Expression with the rest of the
+        diagram, but its output is computed in double only.
+        """
+
+        def _construct(self, rally_point=(0.0, 0.0, 0.0), max_distance_m=math.inf, converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            self._rally_point = [float(v) for v in rally_point]
+            self._max_distance = float(max_distance_m)
+            self._quadrotor_port = self.DeclareVectorInputPort(
+                "quadrotor_state", QUADROTOR_STATE_SIZE
+            )
+            self._arm_port = self.DeclareVectorInputPort("arm_state", ARM_STATE_SIZE)
+            self._capture_port = self.DeclareVectorInputPort("capture", EVENT_STATE_SIZE)
+            # Its prerequisites, named, tell Drake the feedthrough without
+            # evaluating the output symbolically (which it cannot be).
+            self._outcome_port = self.DeclareVectorOutputPort(
+                "outcome",
+                BasicVector_[T](size(OutcomeState)),
+                self._calc,
+                {
+                    self.time_ticket(),
+                    *(
+                        self.input_port_ticket(port.get_index())
+                        for port in (self._quadrotor_port, self._arm_port, self._capture_port)
+                    ),
+                },
+            )
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(
+                self,
+                rally_point=other._rally_point,
+                max_distance_m=other._max_distance,
+                converter=converter,
+            )
+
+        def get_quadrotor_state_input_port(self):
+            return self._quadrotor_port
+
+        def get_arm_state_input_port(self):
+            return self._arm_port
+
+        def get_capture_input_port(self):
+            return self._capture_port
+
+        def get_outcome_output_port(self):
+            return self._outcome_port
+
+        def _calc(self, context, output):
+            if T is not float:
+                raise RuntimeError("the outcome port is computed in double only")
+            outcome = OutcomeState([IN_FLIGHT, math.nan, math.nan])
+            capture = EventState(self._capture_port.Eval(context))
+            if capture.fired == 1.0:
+                outcome.code, outcome.time = CAPTURED, capture.time
+            else:
+                found = divergence(
+                    context.get_time(),
+                    self._quadrotor_port.Eval(context),
+                    self._arm_port.Eval(context),
+                    self._rally_point,
+                    self._max_distance,
+                )
+                if found is not None:
+                    outcome.code, outcome.time = DIVERGED, context.get_time()
+                    outcome.reason = DIVERGENCE_REASONS.index(found[0])
+            output.SetFromVector(np.asarray(outcome[:], dtype=float))
+
+    return Impl
+
+
+OutcomeMonitor = OutcomeMonitor_[None]
