@@ -24,9 +24,12 @@ def reference():
         return {key: data[key] for key in data.files}
 
 
-def test_the_reference_has_trajectory_csvs_columns(reference):
-    assert tuple(reference["columns"]) == TRAJECTORY_COLUMNS
-    assert reference["table"].shape == (1501, len(TRAJECTORY_COLUMNS))
+def test_the_reference_has_trajectory_csvs_first_columns(reference):
+    """Recorded before trajectory.csv gained the commands and the air (issue 10):
+    its columns (25) are still the first ones, and the run must not move in them."""
+    columns = tuple(reference["columns"])
+    assert len(columns) >= 25 and TRAJECTORY_COLUMNS[: len(columns)] == columns
+    assert reference["table"].shape == (1501, len(columns))
 
 
 @pytest.mark.parametrize("backend", ["compiled", "python"])
@@ -36,12 +39,13 @@ def test_the_paper_run_keeps_its_trajectory(paper_scenario, paper_run, reference
         if backend == paper_scenario.systems
         else run_scenario(dataclasses.replace(paper_scenario, systems=backend))
     )
-    table = run.trajectory_table()
-    assert table.shape == reference["table"].shape
-    difference = np.abs(table - reference["table"]).max(axis=0)
+    recorded = reference["table"]
+    table = run.trajectory_table()[:, : recorded.shape[1]]
+    assert table.shape == recorded.shape
+    difference = np.abs(table - recorded).max(axis=0)
     moved = {
         name: float(value)
-        for name, value in zip(TRAJECTORY_COLUMNS, difference, strict=True)
+        for name, value in zip(reference["columns"], difference, strict=True)
         if value > TOLERANCE
     }
     assert not moved, f"the paper run moved (column: max difference): {moved}"

@@ -29,6 +29,13 @@ JointAngles = namedview("JointAngles", ("q1", "q2", "q3"))
 # The arm tip T in N (m) and the joint torques (N m).
 TipPosition = namedview("TipPosition", ("tip_x", "tip_y", "tip_z"))
 JointTorque = namedview("JointTorque", ("tau1", "tau2", "tau3"))
+# The commands before the actuator limits: the cascade controller's
+# [F, tau_x, tau_y, tau_z] and eq (11)'s joint torques.
+ThrustCommand = namedview("ThrustCommand", ("F_cmd", "tau_x_cmd", "tau_y_cmd", "tau_z_cmd"))
+JointTorqueCommand = namedview("JointTorqueCommand", ("tau1_cmd", "tau2_cmd", "tau3_cmd"))
+# The air's velocity through N and the total external force on the quadrotor.
+AirVelocity = namedview("AirVelocity", ("v_air_x", "v_air_y", "v_air_z"))
+ExternalForce = namedview("ExternalForce", ("f_ext_x", "f_ext_y", "f_ext_z"))
 # A once-only event latched in discrete state (systems/event_latch.py):
 # fired (0 or 1) and the time it fired (s, NaN before).
 EventState = namedview("EventState", ("fired", "time"))

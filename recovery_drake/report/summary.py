@@ -14,8 +14,11 @@ import numpy as np
 
 from recovery_drake.analysis.linearize import AnalysisError
 from recovery_drake.analysis.operating_point import find_quadrotor_equilibrium
-from recovery_drake.model.state import POSITION
+from recovery_drake.model.actuators import joint_torque_limits, mixing_matrix
+from recovery_drake.model.state import JOINT_RATES, POSITION, QuadrotorState
 from recovery_drake.scenario import Scenario
+from recovery_drake.systems.actuators import joint_motor_limits
+from recovery_drake.systems.names import ARM_PLANT, RECOVERY_DIAGRAM
 from recovery_drake.systems.simulation import RunResult
 
 # The tighter tolerance of tip_converged_1mm_time_s (m).
@@ -46,6 +49,86 @@ def settle_reference(scenario: Scenario):
         return np.array(find_quadrotor_equilibrium(scenario).position, dtype=float), "hover"
     except AnalysisError:
         return np.array(scenario.rally_point_m, dtype=float), "rally_point"
+
+
+# The intervals of a limit's activity that summary.json lists (the first ones).
+MAX_LISTED_INTERVALS = 10
+
+
+def _activity(times: np.ndarray, active: np.ndarray, period: float) -> dict:
+    """When a limit was active: its total time and its intervals, to the log's samples.
+
+    Each active sample stands for one log period; an interval runs from its
+    first active sample to one period after its last.
+    """
+    active = np.asarray(active, dtype=bool)
+    edges = np.diff(np.concatenate([[0], active.astype(int), [0]]))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+    intervals = [
+        [_number(times[a]), _number(min(times[b] + period, times[-1] + period))]
+        for a, b in zip(starts, ends, strict=True)
+    ]
+    return {
+        "active_s": _number(active.sum() * period),
+        "first_s": intervals[0][0] if intervals else None,
+        "intervals": intervals[:MAX_LISTED_INTERVALS],
+        "interval_count": len(intervals),
+    }
+
+
+def limit_activity(result: RunResult) -> dict:
+    """When and how long each limit of the run was active (sampled every log period).
+
+    ``thrust_guard``: eq (13b)'s floor on cos(phi) cos(theta); ``rotor_thrust``
+    (rotors: limited): a rotor's commanded thrust M^-1 [F, tau] outside
+    [0, max_thrust_per_rotor_N]; ``joint_effort``: a commanded joint torque
+    beyond the URDF's effort limit; ``joint_torque_speed`` (arm_motor_model:
+    torque_speed): beyond the motor's torque-speed curve (model/actuators.py).
+    """
+    scenario = result.scenario
+    period = scenario.log_period_s
+    times = result.times
+    signals = result.signals
+    s = QuadrotorState(result.quadrotor_state.T)
+    activity = {
+        "thrust_guard": _activity(
+            times,
+            np.cos(s.phi) * np.cos(s.theta) < scenario.cascade_gains.min_cos_tilt,
+            period,
+        )
+    }
+    if scenario.rotors.is_limited():
+        M = mixing_matrix(scenario.quadrotor.arm_length_m, scenario.rotors.yaw_torque_per_thrust_m)
+        commanded = signals["thrust_and_torques"] @ np.linalg.inv(M).T
+        beyond = (commanded < -LIMIT_TOLERANCE) | (
+            commanded > scenario.rotors.max_thrust_per_rotor_N + LIMIT_TOLERANCE
+        )
+        activity["rotor_thrust"] = _activity(times, beyond.any(axis=1), period)
+    plant = result.diagram.GetSubsystemByName(RECOVERY_DIAGRAM).GetSubsystemByName(ARM_PLANT)
+    efforts, speeds = joint_motor_limits(plant)
+    command = signals["joint_torque_command"]
+    activity["joint_effort"] = _activity(
+        times, (np.abs(command) > efforts + LIMIT_TOLERANCE).any(axis=1), period
+    )
+    if scenario.arm_motor_model == "torque_speed":
+        bounds = np.array(
+            [
+                [
+                    joint_torque_limits(float(w), e, v)
+                    for w, e, v in zip(row, efforts, speeds, strict=True)
+                ]
+                for row in result.arm_state[:, JOINT_RATES]
+            ]
+        )
+        lower, upper = bounds[:, :, 0], bounds[:, :, 1]
+        beyond = (command < lower - LIMIT_TOLERANCE) | (command > upper + LIMIT_TOLERANCE)
+        activity["joint_torque_speed"] = _activity(times, beyond.any(axis=1), period)
+    return activity
+
+
+# A command this far past a limit counts as limited (N, N m): rounding at the
+# limit itself is not.
+LIMIT_TOLERANCE = 1e-9
 
 
 def _number(value):
@@ -81,6 +164,7 @@ def summarize(result: RunResult) -> dict:
         "max_abs_joint_torque_Nm": [
             _number(v) for v in np.max(np.abs(result.joint_torque), axis=0)
         ],
+        "limits": limit_activity(result),
         "settle_tolerance_m": tolerance,
         "capture_radius_m": scenario.capture_radius_m,
         "duration_s": _number(result.duration_s),

@@ -22,6 +22,8 @@ from recovery_drake.scenario.loading import (
     shipped_scenario_path,
 )
 from recovery_drake.scenario.schema import (
+    ARM_MOTOR_MODELS,
+    ROTOR_MODELS,
     SYSTEMS_BACKENDS,
     TURBULENCE_INTENSITIES,
     AirParameters,
@@ -30,6 +32,7 @@ from recovery_drake.scenario.schema import (
     Gust,
     QuadrotorInitialState,
     QuadrotorParameters,
+    RotorParameters,
     Scenario,
     ScenarioError,
     Turbulence,
@@ -49,6 +52,8 @@ __all__ = [
     "MAX_MAGNITUDE",
     "MIN_POSITIVE",
     "PAPER_SCENARIO",
+    "ARM_MOTOR_MODELS",
+    "ROTOR_MODELS",
     "SYSTEMS_BACKENDS",
     "TURBULENCE_INTENSITIES",
     "AirParameters",
@@ -58,6 +63,7 @@ __all__ = [
     "LoadScenario",
     "QuadrotorInitialState",
     "QuadrotorParameters",
+    "RotorParameters",
     "Scenario",
     "ScenarioError",
     "Turbulence",

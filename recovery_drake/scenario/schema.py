@@ -113,6 +113,34 @@ class AirParameters:
         return any(value != 0.0 for value in self.rotor_drag_per_s)
 
 
+# The choices of RotorParameters.model.
+ROTOR_MODELS = ("ideal", "limited")
+# The choices of Scenario.arm_motor_model.
+ARM_MOTOR_MODELS = ("effort_limit", "torque_speed")
+
+
+@dataclass
+class RotorParameters:
+    """The quadrotor's four rotors (model/actuators.py); not in the paper."""
+
+    # ROTOR_MODELS: "ideal" (the paper: [F, tau_x, tau_y, tau_z] act as the
+    # cascade controller commands them; the numbers below are not used) or
+    # "limited" (the "+" mixing of arm_length_m and the yaw coefficient, each
+    # rotor's thrust limited to [0, max_thrust_per_rotor_N], a motor lag).
+    model: str = "ideal"
+    # Each rotor's largest thrust (N): the default, 8.04 N, is a
+    # thrust-to-weight ratio of 2 for the paper's 1.64 kg (an assumption).
+    max_thrust_per_rotor_N: float = 8.04
+    # k = c_Q / c_T: the yaw reaction torque per newton of thrust (m); about
+    # 0.016 m for 10-inch propellers (an assumption).
+    yaw_torque_per_thrust_m: float = 0.016
+    # tau_m: the first-order lag of each rotor's thrust (s), an assumption.
+    motor_time_constant_s: float = 0.03
+
+    def is_limited(self) -> bool:
+        return self.model == "limited"
+
+
 @dataclass
 class QuadrotorInitialState:
     """Section 4.1's initial state, in the carrier's NED frame N."""
@@ -198,6 +226,12 @@ class Scenario:
     wind_force_N: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     # Wind, carrier velocity and rotor drag (model/aerodynamics.py); not in the paper.
     air: AirParameters = field(default_factory=AirParameters)
+    # The rotors between the cascade controller and the quadrotor; not in the paper.
+    rotors: RotorParameters = field(default_factory=RotorParameters)
+    # ARM_MOTOR_MODELS: "effort_limit" (the URDF's effort limits, which the
+    # plant applies) or "torque_speed" (also each motor's torque-speed curve
+    # to the URDF's velocity limit, model/actuators.py).
+    arm_motor_model: str = "effort_limit"
     # The one seed of every random source in the run (the turbulence's noise
     # and initial state; systems/randomness.py gives each source its stream).
     random_seed: int = 0

@@ -20,9 +20,12 @@ from pydrake.common.schema import Transform
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from recovery_drake.model.arm_kinematics import ELBOW_SIGN, JOINT_VELOCITY_REFERENCES, ArmKinematics
+from recovery_drake.model.frames import GRAVITY_M_PER_S2
 from recovery_drake.model.quadrotor_dynamics import HORIZONTAL_SIGN
 from recovery_drake.model.turbulence import FOOT_M, LOW_ALTITUDE_RANGE_FT, low_altitude_parameters
 from recovery_drake.scenario.schema import (
+    ARM_MOTOR_MODELS,
+    ROTOR_MODELS,
     SYSTEMS_BACKENDS,
     TURBULENCE_INTENSITIES,
     Scenario,
@@ -40,6 +43,10 @@ MAX_LOG_SAMPLES = 1e6
 # Above this a rotor drag coefficient (1/s) would make the velocity stiffer
 # than the attitude loop's fast poles (-101.7 and -160.7 /s) and the run crawl.
 MAX_ROTOR_DRAG_PER_S = 100.0
+# A rotor's thrust lag (s): below 1 ms the lag is stiffer than any step the
+# integrator takes at the paper's accuracy; above 1 s no quadrotor flies.
+MIN_MOTOR_TIME_CONSTANT_S = 1e-3
+MAX_MOTOR_TIME_CONSTANT_S = 1.0
 # The largest seed (and count) a scenario takes: Drake's YAML integers are int64.
 MAX_SEED = 2**63 - 1
 # Below this horizontal airspeed (m/s) Taylor's frozen field, behind the
@@ -83,6 +90,9 @@ _POSITIVE_FIELDS = (
     "log_period_s",
     "simulator_config.max_step_size",
     "simulator_config.accuracy",
+    "rotors.max_thrust_per_rotor_N",
+    "rotors.yaw_torque_per_thrust_m",
+    "rotors.motor_time_constant_s",
 )
 _NON_NEGATIVE_GAINS = _VECTOR2_FIELDS + ("arm_gains.kp", "arm_gains.kd")
 _CHOICES = {
@@ -90,6 +100,7 @@ _CHOICES = {
     "elbow_branch": tuple(ELBOW_SIGN),
     "joint_velocity_reference": JOINT_VELOCITY_REFERENCES,
     "systems": SYSTEMS_BACKENDS,
+    "arm_motor_model": ARM_MOTOR_MODELS,
 }
 
 
@@ -522,6 +533,31 @@ def _all_numbers(value, prefix: str):
             yield prefix[:-1], math.copysign(math.inf, value)
 
 
+def _check_rotors(scenario, where: str) -> None:
+    """scenario.rotors: a known model, thrust above hover, a motor lag the steps resolve."""
+    rotors = scenario.rotors
+    if rotors.model not in ROTOR_MODELS:
+        raise ScenarioError(
+            f"{where}: rotors.model must be one of {list(ROTOR_MODELS)}, "
+            f"got {_excerpt(rotors.model)}"
+        )
+    if not rotors.is_limited():
+        return
+    hover = scenario.quadrotor.mass_kg * GRAVITY_M_PER_S2 / 4
+    if rotors.max_thrust_per_rotor_N <= hover:
+        raise ScenarioError(
+            f"{where}: rotors.max_thrust_per_rotor_N = {rotors.max_thrust_per_rotor_N:g} N is "
+            f"below the hover thrust per rotor, m g / 4 = {hover:.4g} N: the quadrotor "
+            "cannot hover"
+        )
+    tau = rotors.motor_time_constant_s
+    if not MIN_MOTOR_TIME_CONSTANT_S <= tau <= MAX_MOTOR_TIME_CONSTANT_S:
+        raise ScenarioError(
+            f"{where}: rotors.motor_time_constant_s must be in [{MIN_MOTOR_TIME_CONSTANT_S:g}, "
+            f"{MAX_MOTOR_TIME_CONSTANT_S:g}] s (brushless motors take 10 to 100 ms), got {tau:g}"
+        )
+
+
 def _check_turbulence(scenario, where: str) -> None:
     """scenario.air.turbulence: a known intensity, its parameters, a flow through them."""
     turbulence = scenario.air.turbulence
@@ -773,6 +809,7 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
                     f"{where}: air.{name} has no effect without drag: set "
                     "air.rotor_drag_per_s (or give a constant force as wind_force_N)"
                 )
+    _check_rotors(scenario, where)
     if scenario.quadrotor.Jr_kg_m2 < 0:
         raise ScenarioError(f"{where}: quadrotor.Jr_kg_m2 must be non-negative")
     if not 0 < scenario.cascade_gains.min_cos_tilt < 1:

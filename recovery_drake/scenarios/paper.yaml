@@ -51,6 +51,14 @@ air:
     scale_length_m: []
     noise_sample_period_s: 0.01
 random_seed: 0
+# The rotors and the arm's motors (not in the paper): "ideal" applies the
+# controller's [F, tau] as commanded; "effort_limit" is the URDF's 150 N m.
+rotors:
+  model: ideal
+  max_thrust_per_rotor_N: 8.04
+  yaw_torque_per_thrust_m: 0.016
+  motor_time_constant_s: 0.03
+arm_motor_model: effort_limit
 settle_tolerance_m: 0.01
 log_period_s: 0.01
 # The hot-path systems: "compiled" (C++ SymbolicVectorSystems traced from the

@@ -44,6 +44,7 @@ from pydrake.systems.primitives import (
 )
 
 from recovery_drake.model import frames
+from recovery_drake.model.actuators import speed_limited_joint_torques
 from recovery_drake.model.aerodynamics import DragParameters, gust_velocity, rotor_drag_force
 from recovery_drake.model.arm_kinematics import (
     ELBOW_SIGN,
@@ -62,6 +63,7 @@ from recovery_drake.model.state import (
     ARM_JOINT_COUNT,
     ARM_STATE_SIZE,
     JOINT_ANGLES,
+    JOINT_RATES,
     POSITION,
     QUADROTOR_INPUT_SIZE,
     QUADROTOR_STATE_SIZE,
@@ -617,3 +619,47 @@ class CompiledWindGusts(Diagram):
 
     def get_gust_velocity_output_port(self):
         return self.get_output_port(self._port_index)
+
+
+class CompiledJointMotorLimits(_ParameterisedDiagram):
+    """The JointMotorLimits (model/actuators.py's torque-speed curve) evaluated in C++.
+
+    Ports and accessors as JointMotorLimits'.  Subsystems: ``parameters``
+    ([tau_max, w_max], a Context parameter), ``inputs`` (a Multiplexer) and
+    ``limits`` (the SymbolicVectorSystem of speed_limited_joint_torques).
+    """
+
+    def __init__(self, max_torques=(150.0,) * 3, max_speeds=(10.0,) * 3):
+        Diagram.__init__(self)
+        n = len(max_torques)
+        with _tracing():
+            command, command_e = _variables("tau_cmd", n)
+            arm, arm_e = _variables("arm", ArmState)
+            limits, limits_e = _variables("limits", 2 * n)
+            torques = speed_limited_joint_torques(
+                command_e, arm_e[JOINT_RATES], limits_e[:n], limits_e[n:]
+            )
+        builder = DiagramBuilder()
+        self._parameters = builder.AddNamedSystem(
+            "parameters",
+            ConstantVectorSource(np.concatenate([max_torques, max_speeds]).astype(float)),
+        )
+        inputs = builder.AddNamedSystem("inputs", Multiplexer([n, ARM_STATE_SIZE, 2 * n]))
+        system = builder.AddNamedSystem(
+            "limits", _stateless_system(np.concatenate([command, arm, limits]), torques)
+        )
+        builder.Connect(self._parameters.get_output_port(), inputs.get_input_port(2))
+        builder.Connect(inputs.get_output_port(), system.get_input_port())
+        self._command_index = builder.ExportInput(inputs.get_input_port(0), "joint_torque_command")
+        self._arm_index = builder.ExportInput(inputs.get_input_port(1), "arm_state")
+        self._torque_index = builder.ExportOutput(system.get_output_port(), "joint_torque")
+        builder.BuildInto(self)
+
+    def get_joint_torque_command_input_port(self):
+        return self.get_input_port(self._command_index)
+
+    def get_arm_state_input_port(self):
+        return self.get_input_port(self._arm_index)
+
+    def get_joint_torque_output_port(self):
+        return self.get_output_port(self._torque_index)

@@ -8,6 +8,7 @@ constant here; other modules look subsystems up by these constants.
 """
 
 import copy
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.geometry import SceneGraph
@@ -17,8 +18,15 @@ from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import Adder, ConstantVectorSource
 
 from recovery_drake.model.aerodynamics import air_velocity_in_carrier_frame
+from recovery_drake.model.frames import GRAVITY_M_PER_S2
 from recovery_drake.model.state import VECTOR3_SIZE
 from recovery_drake.scenario import ArmGains, Scenario, validate_scenario
+from recovery_drake.systems.actuators import (
+    JointMotorLimits,
+    Rotors,
+    hover_thrusts,
+    joint_motor_limits,
+)
 from recovery_drake.systems.aerodynamics import (
     AddDrydenTurbulence,
     AerodynamicDrag,
@@ -34,6 +42,7 @@ from recovery_drake.systems.compiled import (
     CompiledCaptureMonitor,
     CompiledCascadeController,
     CompiledIkPlanner,
+    CompiledJointMotorLimits,
     CompiledQuadrotor,
     CompiledWindGusts,
 )
@@ -50,6 +59,7 @@ from recovery_drake.systems.names import (
     EXTERNAL_FORCE_INPUT,
     EXTERNAL_FORCES,
     IK_PLANNER,
+    JOINT_MOTOR_LIMITS,
     MEAN_AIR_VELOCITY,
     OUTCOME_MONITOR,
     PD_GRAVITY_CONTROLLER,
@@ -58,6 +68,7 @@ from recovery_drake.systems.names import (
     QUADROTOR_PLANT_DIAGRAM,
     RALLY_POINT,
     RECOVERY_DIAGRAM,
+    ROTORS,
     SCENE_GRAPH,
     TURBULENCE_NOISE,
     WIND,
@@ -75,7 +86,10 @@ BUILT_FROM_ATTRIBUTE = "recovery_drake_scenario"
 # Exported output ports of the recovery diagram, and what each carries.
 EXPORTED_OUTPUTS = {
     "quadrotor_state": "quadrotor 12-state in N",
-    "thrust_and_torques": "cascade controller output [F tau_x tau_y tau_z]",
+    "thrust_and_torques": "cascade controller output [F tau_x tau_y tau_z] (the command)",
+    "applied_thrust_and_torques": "[F tau_x tau_y tau_z] on the quadrotor, after the rotors",
+    "quadrotor_external_force": "total external force on the quadrotor's CoM in N (wind, drag)",
+    "air_velocity": "the air's velocity through N (only with the air model: air with drag)",
     "arm_state": "arm plant state [q1 q2 q3 w1 w2 w3]",
     "desired_joint_state": "IK planner output [q_d, w_d]",
     "joint_torque_command": "PD + gravity torque before saturation (eq 11)",
@@ -99,6 +113,7 @@ SYSTEM_CLASSES = {
         CASCADE_CONTROLLER: CascadeController,
         IK_PLANNER: IkPlanner,
         CAPTURE_MONITOR: CaptureMonitor,
+        JOINT_MOTOR_LIMITS: JointMotorLimits,
     },
     "compiled": {
         AERODYNAMIC_DRAG: CompiledAerodynamicDrag,
@@ -107,6 +122,7 @@ SYSTEM_CLASSES = {
         CASCADE_CONTROLLER: CompiledCascadeController,
         IK_PLANNER: CompiledIkPlanner,
         CAPTURE_MONITOR: CompiledCaptureMonitor,
+        JOINT_MOTOR_LIMITS: CompiledJointMotorLimits,
     },
 }
 
@@ -141,19 +157,33 @@ def _add_quadrotor(builder: DiagramBuilder, scenario: Scenario):
     )
 
 
-def _add_quadrotor_loop(
-    builder: DiagramBuilder, scenario: Scenario, export_inputs=False, turbulence=True
-):
-    """Adds the quadrotor, its cascade controller, the rally point and the wind.
+@dataclass
+class _QuadrotorLoop:
+    """What _add_quadrotor_loop added, and the ports the diagrams export."""
 
-    ``turbulence=False`` leaves the scenario's Dryden turbulence out (_add_air).
+    quadrotor: object
+    controller: object
+    # The [F, tau_x, tau_y, tau_z] that acts on the quadrotor: the rotors'
+    # output, or with ideal rotors the controller's command.
+    applied_thrust_and_torques: object
+    # The output that drives the quadrotor's external_force input: the total
+    # external force on it (N, along N).
+    external_force: object
+    rotors: object = None
+    # The air's velocity through N (with the air model), or None.
+    air_velocity: object = None
+
+
+def _add_quadrotor_loop(
+    builder: DiagramBuilder, scenario: Scenario, export_inputs=False, analysis_model=False
+) -> _QuadrotorLoop:
+    """Adds the quadrotor, its cascade controller, the rally point and the wind.
 
     With ``export_inputs`` the two constant sources are left out and the
     controller's ``desired_state`` and the quadrotor's ``external_force``
-    inputs are exported instead (EXPORTED_INPUTS).
-
-    Returns:
-        (quadrotor, cascade controller).
+    inputs are exported instead (EXPORTED_INPUTS).  With ``analysis_model``
+    the scenario's Dryden turbulence (a random input) and its rotor model
+    (``rotors``) are left out: the loop the analysis trims and linearises.
     """
     quadrotor = _add_quadrotor(builder, scenario)
     controller = builder.AddNamedSystem(
@@ -165,11 +195,16 @@ def _add_quadrotor_loop(
         ),
     )
     builder.Connect(quadrotor.get_state_output_port(), controller.get_quadrotor_state_input_port())
-    builder.Connect(
-        controller.get_thrust_and_torques_output_port(),
-        quadrotor.get_thrust_and_torques_input_port(),
+    applied = controller.get_thrust_and_torques_output_port()
+    rotors = None
+    if scenario.rotors.is_limited() and not analysis_model:
+        rotors = builder.AddNamedSystem(ROTORS, Rotors(scenario.rotors, scenario.quadrotor))
+        builder.Connect(applied, rotors.get_thrust_and_torques_command_input_port())
+        applied = rotors.get_thrust_and_torques_output_port()
+    builder.Connect(applied, quadrotor.get_thrust_and_torques_input_port())
+    external_force, total_force, air_velocity = _external_force_input(
+        builder, scenario, quadrotor, turbulence=not analysis_model
     )
-    external_force = _external_force_input(builder, scenario, quadrotor, turbulence)
     if export_inputs:
         builder.ExportInput(controller.get_desired_state_input_port(), "desired_state")
         # The force may go into a C++ input (the compiled quadrotor's, or the
@@ -181,13 +216,21 @@ def _add_quadrotor_loop(
         )
         builder.Connect(optional.get_output_port(), external_force)
         builder.ExportInput(optional.get_input_port(), "external_force")
-        return quadrotor, controller
-    rally_point = builder.AddNamedSystem(
-        RALLY_POINT, ConstantVectorSource(scenario_desired_state(scenario))
+        other_force = optional.get_output_port()
+    else:
+        rally_point = builder.AddNamedSystem(
+            RALLY_POINT, ConstantVectorSource(scenario_desired_state(scenario))
+        )
+        builder.Connect(rally_point.get_output_port(), controller.get_desired_state_input_port())
+        other_force = _add_wind(builder, scenario, external_force)
+    return _QuadrotorLoop(
+        quadrotor,
+        controller,
+        applied,
+        other_force if total_force is None else total_force,
+        rotors=rotors,
+        air_velocity=air_velocity,
     )
-    builder.Connect(rally_point.get_output_port(), controller.get_desired_state_input_port())
-    _add_wind(builder, scenario, external_force)
-    return quadrotor, controller
 
 
 def _external_force_input(builder: DiagramBuilder, scenario: Scenario, quadrotor, turbulence=True):
@@ -196,16 +239,25 @@ def _external_force_input(builder: DiagramBuilder, scenario: Scenario, quadrotor
     The quadrotor's ``external_force``, or, with drag in the scenario's air,
     the air model's Adder in front of it (_add_air, which leaves the
     turbulence out with ``turbulence=False``).
+
+    Returns:
+        (that input, the output of the total external force on the quadrotor
+        and the air velocity's output, both None without the air model).
     """
     if scenario.air.has_drag():
         return _add_air(builder, scenario, quadrotor, turbulence)
-    return quadrotor.get_external_force_input_port()
+    return quadrotor.get_external_force_input_port(), None, None
 
 
-def _add_wind(builder: DiagramBuilder, scenario: Scenario, external_force) -> None:
-    """Adds the scenario's constant wind_force_N, named ``wind``, into ``external_force``."""
+def _add_wind(builder: DiagramBuilder, scenario: Scenario, external_force):
+    """Adds the scenario's constant wind_force_N, named ``wind``, into ``external_force``.
+
+    Returns:
+        The source's output port.
+    """
     wind = builder.AddNamedSystem(WIND, ConstantVectorSource(np.array(scenario.wind_force_N)))
     builder.Connect(wind.get_output_port(), external_force)
+    return wind.get_output_port()
 
 
 def _add_air(builder: DiagramBuilder, scenario: Scenario, quadrotor, turbulence=True):
@@ -219,8 +271,9 @@ def _add_air(builder: DiagramBuilder, scenario: Scenario, quadrotor, turbulence=
     random input, is left out (the analysis linearises about the mean air).
 
     Returns:
-        The Adder's input for the other external force (the scenario's
-        wind_force_N, or an exported input).
+        (the Adder's input for the other external force (the scenario's
+        wind_force_N, or an exported input), the Adder's output, the air
+        velocity's output).
     """
     air = scenario.air
     mean = air_velocity_in_carrier_frame(air.mean_wind_m_per_s, air.carrier_velocity_m_per_s)
@@ -256,7 +309,7 @@ def _add_air(builder: DiagramBuilder, scenario: Scenario, quadrotor, turbulence=
     builder.Connect(air_velocity.get_output_port(), drag.get_air_velocity_input_port())
     builder.Connect(drag.get_drag_force_output_port(), forces.get_input_port(1))
     builder.Connect(forces.get_output_port(), quadrotor.get_external_force_input_port())
-    return forces.get_input_port(0)
+    return forces.get_input_port(0), forces.get_output_port(), air_velocity.get_output_port()
 
 
 def scenario_desired_state(scenario: Scenario) -> np.ndarray:
@@ -290,7 +343,9 @@ def _add_arm_plant(builder: DiagramBuilder, scenario: Scenario, scene_graph=None
     return plant
 
 
-def AddPdGravityController(builder: DiagramBuilder, plant: MultibodyPlant, gains: ArmGains):
+def AddPdGravityController(
+    builder: DiagramBuilder, plant: MultibodyPlant, gains: ArmGains, motor_limits=None
+):
     """Adds eq (11) around the arm plant: the one place it is wired.
 
     ``tau = Kp (q_d - q) + Kd (w_d - w) + tau_com``, with ``tau_com`` the
@@ -308,6 +363,10 @@ def AddPdGravityController(builder: DiagramBuilder, plant: MultibodyPlant, gains
         builder: the builder that holds ``plant``.
         plant: the finalized arm plant (MakeArmPlant).
         gains: Kp and Kd of eq (11).
+        motor_limits: a JointMotorLimits (either backend) already in the
+            builder, put between the controller and the plant's actuation
+            (the motors' torque-speed curve); None: the controller drives the
+            actuation directly (the plant applies the URDF's effort limits).
 
     Returns:
         The JointStiffnessController, named ``pd_gravity_controller``.
@@ -317,7 +376,14 @@ def AddPdGravityController(builder: DiagramBuilder, plant: MultibodyPlant, gains
         JointStiffnessController(plant, np.array(gains.kp, float), np.array(gains.kd, float)),
     )
     builder.Connect(plant.get_state_output_port(), pd_gravity.get_input_port_estimated_state())
-    builder.Connect(pd_gravity.get_output_port_actuation(), plant.get_actuation_input_port())
+    if motor_limits is None:
+        builder.Connect(pd_gravity.get_output_port_actuation(), plant.get_actuation_input_port())
+        return pd_gravity
+    builder.Connect(
+        pd_gravity.get_output_port_actuation(), motor_limits.get_joint_torque_command_input_port()
+    )
+    builder.Connect(plant.get_state_output_port(), motor_limits.get_arm_state_input_port())
+    builder.Connect(motor_limits.get_joint_torque_output_port(), plant.get_actuation_input_port())
     return pd_gravity
 
 
@@ -338,7 +404,13 @@ def _add_arm_control(builder: DiagramBuilder, scenario: Scenario, plant: Multibo
             link_lengths_m=link_lengths_from_plant(plant),
         ),
     )
-    pd_gravity = AddPdGravityController(builder, plant, scenario.arm_gains)
+    motor_limits = None
+    if scenario.arm_motor_model == "torque_speed":
+        motor_limits = builder.AddNamedSystem(
+            JOINT_MOTOR_LIMITS,
+            _system_class(scenario, JOINT_MOTOR_LIMITS)(*joint_motor_limits(plant)),
+        )
+    pd_gravity = AddPdGravityController(builder, plant, scenario.arm_gains, motor_limits)
     builder.Connect(plant.get_state_output_port(), planner.get_arm_state_input_port())
     builder.Connect(
         planner.get_desired_state_output_port(), pd_gravity.get_input_port_desired_state()
@@ -396,7 +468,8 @@ def MakeRecoveryDiagram(
     # integrator assumes of the whole vector; with the quadrotor first it
     # integrated the wrong entries as positions (tests/test_integrators.py).
     plant = _add_arm_plant(builder, scenario, scene_graph=scene)
-    quadrotor, controller = _add_quadrotor_loop(builder, scenario, export_inputs)
+    loop = _add_quadrotor_loop(builder, scenario, export_inputs)
+    quadrotor, controller = loop.quadrotor, loop.controller
     planner, pd_gravity = _add_arm_control(builder, scenario, plant)
     monitor = builder.AddNamedSystem(
         CAPTURE_MONITOR,
@@ -422,6 +495,8 @@ def MakeRecoveryDiagram(
     exports = {
         "quadrotor_state": quadrotor.get_state_output_port(),
         "thrust_and_torques": controller.get_thrust_and_torques_output_port(),
+        "applied_thrust_and_torques": loop.applied_thrust_and_torques,
+        "quadrotor_external_force": loop.external_force,
         "arm_state": plant.get_state_output_port(),
         "desired_joint_state": planner.get_desired_state_output_port(),
         "joint_torque_command": pd_gravity.get_output_port_actuation(),
@@ -432,6 +507,8 @@ def MakeRecoveryDiagram(
         "capture": monitor.get_capture_output_port(),
         "outcome": outcome.get_outcome_output_port(),
     }
+    if loop.air_velocity is not None:
+        exports["air_velocity"] = loop.air_velocity
     if scene is not None:
         QuadrotorGeometry.AddToBuilder(
             builder, quadrotor.get_state_output_port(), scene, scenario.quadrotor.arm_length_m
@@ -466,7 +543,8 @@ def MakeQuadrotorControlDiagram(scenario: Scenario) -> Diagram:
     """
     validate_scenario(scenario)
     builder = DiagramBuilder()
-    quadrotor, controller = _add_quadrotor_loop(builder, scenario, turbulence=False)
+    loop = _add_quadrotor_loop(builder, scenario, analysis_model=True)
+    quadrotor, controller = loop.quadrotor, loop.controller
     builder.ExportOutput(quadrotor.get_state_output_port(), "quadrotor_state")
     builder.ExportOutput(controller.get_thrust_and_torques_output_port(), "thrust_and_torques")
     diagram = builder.Build()
@@ -489,9 +567,8 @@ def MakeQuadrotorPlantDiagram(scenario: Scenario) -> Diagram:
     validate_scenario(scenario)
     builder = DiagramBuilder()
     quadrotor = _add_quadrotor(builder, scenario)
-    _add_wind(
-        builder, scenario, _external_force_input(builder, scenario, quadrotor, turbulence=False)
-    )
+    external_force, _, _ = _external_force_input(builder, scenario, quadrotor, turbulence=False)
+    _add_wind(builder, scenario, external_force)
     builder.ExportInput(quadrotor.get_thrust_and_torques_input_port(), "thrust_and_torques")
     builder.ExportOutput(quadrotor.get_state_output_port(), "quadrotor_state")
     diagram = builder.Build()
@@ -549,6 +626,13 @@ def SetInitialConditions(diagram: Diagram, context: Context, scenario: Scenario)
     plant_context = diagram.GetMutableSubsystemContext(plant, context)
     plant.SetPositions(plant_context, np.array(scenario.arm_initial_positions_rad))
     plant.SetVelocities(plant_context, np.array(scenario.arm_initial_velocities_rad_per_s))
+    if diagram.HasSubsystemNamed(ROTORS):
+        # The rotors start at hover thrust (the initial state is at rest).
+        rotors = diagram.GetSubsystemByName(ROTORS)
+        rotors.set_thrusts(
+            diagram.GetMutableSubsystemContext(rotors, context),
+            hover_thrusts(scenario.quadrotor, GRAVITY_M_PER_S2),
+        )
     if diagram.HasSubsystemNamed(TURBULENCE_NOISE):
         noise = diagram.GetSubsystemByName(TURBULENCE_NOISE)
         filters = diagram.GetSubsystemByName(DRYDEN_TURBULENCE)

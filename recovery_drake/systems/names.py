@@ -15,6 +15,10 @@ ARM_CLOSED_LOOP_DIAGRAM = "arm_closed_loop"
 # The subsystems.
 QUADROTOR = "quadrotor"
 CASCADE_CONTROLLER = "cascade_controller"
+# The rotor model (scenario.rotors.model: limited), between controller and quadrotor.
+ROTORS = "rotors"
+# The arm motors' torque-speed limits (arm_motor_model: torque_speed).
+JOINT_MOTOR_LIMITS = "joint_motor_limits"
 RALLY_POINT = "rally_point"
 WIND = "wind"
 # The air model (scenario.air with drag): air velocity source, drag, force sum.

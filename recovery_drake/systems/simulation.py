@@ -10,13 +10,18 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.geometry import Meshcat
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput, Multiplexer
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, Multiplexer
 
 from recovery_drake.model.state import (
+    AirVelocity,
     ArmState,
+    ExternalForce,
     JointTorque,
+    JointTorqueCommand,
     OutcomeState,
+    QuadrotorInput,
     QuadrotorState,
+    ThrustCommand,
     TipPosition,
     size,
 )
@@ -49,7 +54,16 @@ LOGGED_OUTPUTS = {
     "arm_state": ArmState,
     "tip_position": TipPosition,
     "joint_torque": JointTorque,
+    "thrust_and_torques": ThrustCommand,
+    "applied_thrust_and_torques": QuadrotorInput,
+    "joint_torque_command": JointTorqueCommand,
+    "air_velocity": AirVelocity,
+    "quadrotor_external_force": ExternalForce,
 }
+# Logged outputs that a recovery diagram without an air model does not export:
+# its air is still (validation refuses a wind or a carrier speed without drag),
+# so they are logged as zeros.
+ZERO_WITHOUT_AIR = ("air_velocity",)
 TRAJECTORY_COLUMNS = ("t",) + tuple(
     name for view in LOGGED_OUTPUTS.values() for name in view.get_fields()
 )
@@ -69,6 +83,8 @@ class RunResult:
     capture_time_s: float  # NaN if never captured
     duration_s: float  # the simulated time (the last sample may be earlier)
     diagram: Diagram
+    # Every one of LOGGED_OUTPUTS by name, (N, size) each.
+    signals: dict = None
     # OUTCOMES (systems/outcome.py): "captured", "missed" or "diverged".
     outcome: str = "missed"
     # Why the run stopped early (the divergence's one-line message), or None;
@@ -86,16 +102,8 @@ class RunResult:
         return ArmState(self.arm_state.T)
 
     def trajectory_table(self) -> np.ndarray:
-        """Returns the (N, 25) table of TRAJECTORY_COLUMNS."""
-        return np.column_stack(
-            [
-                self.times,
-                self.quadrotor_state,
-                self.arm_state,
-                self.tip_position,
-                self.joint_torque,
-            ]
-        )
+        """Returns the (N, len(TRAJECTORY_COLUMNS)) table of TRAJECTORY_COLUMNS."""
+        return np.column_stack([self.times, *(self.signals[name] for name in LOGGED_OUTPUTS)])
 
 
 def MakeSimulationDiagram(
@@ -128,8 +136,16 @@ def MakeSimulationDiagram(
     multiplexer = builder.AddNamedSystem(
         "logged_outputs", Multiplexer([size(view) for view in LOGGED_OUTPUTS.values()])
     )
-    for i, name in enumerate(LOGGED_OUTPUTS):
-        builder.Connect(recovery.GetOutputPort(name), multiplexer.get_input_port(i))
+    for i, (name, view) in enumerate(LOGGED_OUTPUTS.items()):
+        if recovery.HasOutputPort(name):
+            port = recovery.GetOutputPort(name)
+        else:
+            if name not in ZERO_WITHOUT_AIR:
+                raise ValueError(f"the recovery diagram has no output {name!r} to log")
+            port = builder.AddNamedSystem(
+                f"no_{name}", ConstantVectorSource(np.zeros(size(view)))
+            ).get_output_port()
+        builder.Connect(port, multiplexer.get_input_port(i))
     logger = LogVectorOutput(
         multiplexer.get_output_port(), builder, publish_period=scenario.log_period_s
     )
@@ -247,6 +263,7 @@ def run_scenario(
         capture_time_s=capture_time,
         duration_s=duration,
         diagram=diagram,
+        signals=logged,
         outcome=name,
         divergence=stopped,
         divergence_reason=reason,
