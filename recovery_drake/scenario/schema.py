@@ -113,6 +113,20 @@ class AirParameters:
         return any(value != 0.0 for value in self.rotor_drag_per_s)
 
 
+@dataclass
+class CarrierManoeuvre:
+    """A smooth bump of the carrier's acceleration (model/carrier.py); not in the paper.
+
+    ``a_C = peak (1 - cos(2 pi (t - start) / duration)) / 2`` over the
+    manoeuvre: the carrier's velocity changes by ``peak * duration / 2``.
+    """
+
+    start_s: float = 0.0
+    duration_s: float = 2.0
+    # The peak acceleration along N's axes (m/s^2); a climb is negative z.
+    peak_acceleration_m_per_s2: List[float] = field(default_factory=lambda: [0.0, 0.0, -1.0])
+
+
 # The choices of RotorParameters.model.
 ROTOR_MODELS = ("ideal", "limited")
 # The choices of Scenario.arm_motor_model.
@@ -226,6 +240,9 @@ class Scenario:
     wind_force_N: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     # Wind, carrier velocity and rotor drag (model/aerodynamics.py); not in the paper.
     air: AirParameters = field(default_factory=AirParameters)
+    # The carrier's prescribed accelerations (model/carrier.py); none: it flies
+    # at the constant air.carrier_velocity_m_per_s, as the paper's does.
+    carrier_manoeuvres: List[CarrierManoeuvre] = field(default_factory=list)
     # The rotors between the cascade controller and the quadrotor; not in the paper.
     rotors: RotorParameters = field(default_factory=RotorParameters)
     # ARM_MOTOR_MODELS: "effort_limit" (the URDF's effort limits, which the

@@ -47,6 +47,10 @@ MAX_ROTOR_DRAG_PER_S = 100.0
 # integrator takes at the paper's accuracy; above 1 s no quadrotor flies.
 MIN_MOTOR_TIME_CONSTANT_S = 1e-3
 MAX_MOTOR_TIME_CONSTANT_S = 1.0
+# A carrier manoeuvre's bounds: at most 2 g, and no shorter than 0.1 s (a
+# shorter bump is a shock, beyond the rigid carrier this models).
+MAX_CARRIER_ACCELERATION_M_PER_S2 = 2 * GRAVITY_M_PER_S2
+MIN_MANOEUVRE_S = 0.1
 # The largest seed (and count) a scenario takes: Drake's YAML integers are int64.
 MAX_SEED = 2**63 - 1
 # Below this horizontal airspeed (m/s) Taylor's frozen field, behind the
@@ -533,6 +537,31 @@ def _all_numbers(value, prefix: str):
             yield prefix[:-1], math.copysign(math.inf, value)
 
 
+def _check_manoeuvres(scenario, where: str) -> None:
+    """Each carrier manoeuvre: within the run, a duration, a plausible acceleration."""
+    for i, manoeuvre in enumerate(scenario.carrier_manoeuvres):
+        name = f"carrier_manoeuvres[{i}]"
+        peak = manoeuvre.peak_acceleration_m_per_s2
+        if len(peak) != 3:
+            raise ScenarioError(f"{where}: {name}.peak_acceleration_m_per_s2 must have 3 numbers")
+        if not 0 <= manoeuvre.start_s < scenario.duration_s:
+            raise ScenarioError(
+                f"{where}: {name}.start_s must be in [0, duration_s = {scenario.duration_s:g}) s, "
+                f"got {manoeuvre.start_s:g}"
+            )
+        if not MIN_MANOEUVRE_S <= manoeuvre.duration_s:
+            raise ScenarioError(
+                f"{where}: {name}.duration_s must be at least {MIN_MANOEUVRE_S:g} s, "
+                f"got {manoeuvre.duration_s:g}"
+            )
+        magnitude = float(np.linalg.norm(peak))
+        if not 0 < magnitude <= MAX_CARRIER_ACCELERATION_M_PER_S2:
+            raise ScenarioError(
+                f"{where}: {name}.peak_acceleration_m_per_s2 must be non-zero and at most "
+                f"{MAX_CARRIER_ACCELERATION_M_PER_S2:g} m/s^2 (2 g), got {list(peak)}"
+            )
+
+
 def _check_rotors(scenario, where: str) -> None:
     """scenario.rotors: a known model, thrust above hover, a motor lag the steps resolve."""
     rotors = scenario.rotors
@@ -810,6 +839,7 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
                     "air.rotor_drag_per_s (or give a constant force as wind_force_N)"
                 )
     _check_rotors(scenario, where)
+    _check_manoeuvres(scenario, where)
     if scenario.quadrotor.Jr_kg_m2 < 0:
         raise ScenarioError(f"{where}: quadrotor.Jr_kg_m2 must be non-negative")
     if not 0 < scenario.cascade_gains.min_cos_tilt < 1:

@@ -51,6 +51,8 @@ air:
     scale_length_m: []
     noise_sample_period_s: 0.01
 random_seed: 0
+# The carrier's manoeuvres (not in the paper): none, it flies at constant velocity.
+carrier_manoeuvres: []
 # The rotors and the arm's motors (not in the paper): "ideal" applies the
 # controller's [F, tau] as commanded; "effort_limit" is the URDF's 150 N m.
 rotors:

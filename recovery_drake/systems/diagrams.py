@@ -36,6 +36,11 @@ from recovery_drake.systems.aerodynamics import (
 )
 from recovery_drake.systems.arm_plant import MakeArmPlant, link_lengths_from_plant
 from recovery_drake.systems.capture_monitor import CaptureMonitor
+from recovery_drake.systems.carrier import (
+    ArmCarrierForces,
+    CarrierAirVelocityChange,
+    CarrierInertialForce,
+)
 from recovery_drake.systems.cascade_controller import CascadeController
 from recovery_drake.systems.compiled import (
     CompiledAerodynamicDrag,
@@ -51,9 +56,12 @@ from recovery_drake.systems.ik_planner import IkPlanner
 from recovery_drake.systems.names import (
     AERODYNAMIC_DRAG,
     AIR_VELOCITY,
+    ARM_CARRIER_FORCES,
     ARM_CONTROL_DIAGRAM,
     ARM_PLANT,
     CAPTURE_MONITOR,
+    CARRIER_AIR_VELOCITY_CHANGE,
+    CARRIER_INERTIAL_FORCE,
     CASCADE_CONTROLLER,
     DRYDEN_TURBULENCE,
     EXTERNAL_FORCE_INPUT,
@@ -182,8 +190,9 @@ def _add_quadrotor_loop(
     With ``export_inputs`` the two constant sources are left out and the
     controller's ``desired_state`` and the quadrotor's ``external_force``
     inputs are exported instead (EXPORTED_INPUTS).  With ``analysis_model``
-    the scenario's Dryden turbulence (a random input) and its rotor model
-    (``rotors``) are left out: the loop the analysis trims and linearises.
+    the scenario's Dryden turbulence (random), its carrier manoeuvres
+    (prescribed in time) and its rotor model (``rotors``) are left out: the
+    loop the analysis trims and linearises, with the paper's ideal actuators.
     """
     quadrotor = _add_quadrotor(builder, scenario)
     controller = builder.AddNamedSystem(
@@ -203,7 +212,7 @@ def _add_quadrotor_loop(
         applied = rotors.get_thrust_and_torques_output_port()
     builder.Connect(applied, quadrotor.get_thrust_and_torques_input_port())
     external_force, total_force, air_velocity = _external_force_input(
-        builder, scenario, quadrotor, turbulence=not analysis_model
+        builder, scenario, quadrotor, analysis_model
     )
     if export_inputs:
         builder.ExportInput(controller.get_desired_state_input_port(), "desired_state")
@@ -233,20 +242,38 @@ def _add_quadrotor_loop(
     )
 
 
-def _external_force_input(builder: DiagramBuilder, scenario: Scenario, quadrotor, turbulence=True):
-    """Where a force on the quadrotor other than the air's drag goes in.
+def _external_force_input(
+    builder: DiagramBuilder, scenario: Scenario, quadrotor, analysis_model=False
+):
+    """Adds the forces on the quadrotor other than a given one: the air's drag
+    (_add_air) and the carrier manoeuvres' fictitious force
+    ``carrier_inertial_force``.  ``analysis_model`` leaves out what the
+    analysis does not linearise: the turbulence (random) and the manoeuvres
+    (prescribed in time).
 
-    The quadrotor's ``external_force``, or, with drag in the scenario's air,
-    the air model's Adder in front of it (_add_air, which leaves the
-    turbulence out with ``turbulence=False``).
+    With either, ``external_forces`` (an Adder) sums them and the other force
+    into the quadrotor's ``external_force``.
 
     Returns:
-        (that input, the output of the total external force on the quadrotor
-        and the air velocity's output, both None without the air model).
+        (the input for the other force (the scenario's wind_force_N, or an
+        exported input), the output of the total external force on the
+        quadrotor or None when that input is the quadrotor's own, the air
+        velocity's output or None without the air model).
     """
+    forces, air_velocity = [], None
     if scenario.air.has_drag():
-        return _add_air(builder, scenario, quadrotor, turbulence)
-    return quadrotor.get_external_force_input_port(), None, None
+        drag, air_velocity = _add_air(builder, scenario, quadrotor, analysis_model)
+        forces.append(drag)
+    if scenario.carrier_manoeuvres and not analysis_model:
+        inertial = builder.AddNamedSystem(CARRIER_INERTIAL_FORCE, CarrierInertialForce(scenario))
+        forces.append(inertial.get_output_port())
+    if not forces:
+        return quadrotor.get_external_force_input_port(), None, None
+    total = builder.AddNamedSystem(EXTERNAL_FORCES, Adder(1 + len(forces), VECTOR3_SIZE))
+    for i, port in enumerate(forces, start=1):
+        builder.Connect(port, total.get_input_port(i))
+    builder.Connect(total.get_output_port(), quadrotor.get_external_force_input_port())
+    return total.get_input_port(0), total.get_output_port(), air_velocity
 
 
 def _add_wind(builder: DiagramBuilder, scenario: Scenario, external_force):
@@ -260,20 +287,18 @@ def _add_wind(builder: DiagramBuilder, scenario: Scenario, external_force):
     return wind.get_output_port()
 
 
-def _add_air(builder: DiagramBuilder, scenario: Scenario, quadrotor, turbulence=True):
-    """Adds the air model (scenario.air with drag) in front of the quadrotor.
+def _add_air(builder: DiagramBuilder, scenario: Scenario, quadrotor, analysis_model=False):
+    """Adds the air model (scenario.air with drag), fed by the quadrotor's state.
 
     ``air_velocity`` (the air's velocity through N: a constant source, or
-    with gusts or turbulence an Adder of ``mean_air_velocity``, ``wind_gusts``
-    and ``dryden_turbulence``), ``aerodynamic_drag`` (the rotor drag) and
-    ``external_forces`` (an Adder of the other external force and the drag,
-    into the quadrotor).  With ``turbulence=False`` the Dryden turbulence, a
-    random input, is left out (the analysis linearises about the mean air).
+    with gusts, turbulence or carrier manoeuvres an Adder of
+    ``mean_air_velocity``, ``wind_gusts``, ``dryden_turbulence`` and
+    ``carrier_air_velocity_change``) and ``aerodynamic_drag`` (the rotor
+    drag).  With ``analysis_model`` the Dryden turbulence (random) and the
+    manoeuvres' change are left out: the analysis linearises about the mean air.
 
     Returns:
-        (the Adder's input for the other external force (the scenario's
-        wind_force_N, or an exported input), the Adder's output, the air
-        velocity's output).
+        (the drag force's output, the air velocity's output).
     """
     air = scenario.air
     mean = air_velocity_in_carrier_frame(air.mean_wind_m_per_s, air.carrier_velocity_m_per_s)
@@ -287,12 +312,17 @@ def _add_air(builder: DiagramBuilder, scenario: Scenario, quadrotor, turbulence=
             ),
         )
         parts.append(gusts.get_gust_velocity_output_port())
-    if turbulence and air.turbulence.is_on():
+    if air.turbulence.is_on() and not analysis_model:
         parts.append(
             AddDrydenTurbulence(
                 builder, air, noise_name=TURBULENCE_NOISE, filter_name=DRYDEN_TURBULENCE
             )
         )
+    if scenario.carrier_manoeuvres and not analysis_model:
+        change = builder.AddNamedSystem(
+            CARRIER_AIR_VELOCITY_CHANGE, CarrierAirVelocityChange(scenario)
+        )
+        parts.append(change.get_output_port())
     if parts:
         air_velocity = builder.AddNamedSystem(AIR_VELOCITY, Adder(1 + len(parts), VECTOR3_SIZE))
         mean_source = builder.AddNamedSystem(MEAN_AIR_VELOCITY, ConstantVectorSource(mean))
@@ -304,12 +334,9 @@ def _add_air(builder: DiagramBuilder, scenario: Scenario, quadrotor, turbulence=
         AERODYNAMIC_DRAG,
         _system_class(scenario, AERODYNAMIC_DRAG)(air=air, mass_kg=scenario.quadrotor.mass_kg),
     )
-    forces = builder.AddNamedSystem(EXTERNAL_FORCES, Adder(2, VECTOR3_SIZE))
     builder.Connect(quadrotor.get_state_output_port(), drag.get_quadrotor_state_input_port())
     builder.Connect(air_velocity.get_output_port(), drag.get_air_velocity_input_port())
-    builder.Connect(drag.get_drag_force_output_port(), forces.get_input_port(1))
-    builder.Connect(forces.get_output_port(), quadrotor.get_external_force_input_port())
-    return forces.get_input_port(0), forces.get_output_port(), air_velocity.get_output_port()
+    return drag.get_drag_force_output_port(), air_velocity.get_output_port()
 
 
 def scenario_desired_state(scenario: Scenario) -> np.ndarray:
@@ -412,6 +439,12 @@ def _add_arm_control(builder: DiagramBuilder, scenario: Scenario, plant: Multibo
         )
     pd_gravity = AddPdGravityController(builder, plant, scenario.arm_gains, motor_limits)
     builder.Connect(plant.get_state_output_port(), planner.get_arm_state_input_port())
+    if scenario.carrier_manoeuvres:
+        # The fictitious force -m a_C on every link (model/carrier.py); the PD +
+        # gravity controller does not know of it, as the arm's would not.
+        forces = builder.AddNamedSystem(ARM_CARRIER_FORCES, ArmCarrierForces(plant, scenario))
+        builder.Connect(plant.get_state_output_port(), forces.get_input_port())
+        builder.Connect(forces.get_output_port(), plant.get_applied_generalized_force_input_port())
     builder.Connect(
         planner.get_desired_state_output_port(), pd_gravity.get_input_port_desired_state()
     )
@@ -530,8 +563,9 @@ def MakeQuadrotorControlDiagram(scenario: Scenario) -> Diagram:
     ``wind`` (and, with drag in the scenario's air, ``air_velocity``,
     ``aerodynamic_drag`` and ``external_forces``), wired as in
     MakeRecoveryDiagram; exports QUADROTOR_CONTROL_OUTPUTS.  The scenario's
-    Dryden turbulence, a random input, is left out: this is the loop that
-    the analysis trims and linearises, about the mean air (and gusts).
+    Dryden turbulence (random), carrier manoeuvres (prescribed in time) and
+    rotor model are left out: this is the loop that the analysis trims and
+    linearises, about the mean air (and gusts), with ideal actuators.
 
     Args:
         scenario: a validated Scenario (its quadrotor, gains, rally point,
@@ -557,7 +591,8 @@ def MakeQuadrotorPlantDiagram(scenario: Scenario) -> Diagram:
 
     Subsystems ``quadrotor``, ``wind`` and, when the scenario's air has drag,
     ``air_velocity``, ``aerodynamic_drag`` and ``external_forces``, wired as
-    in MakeRecoveryDiagram, without the Dryden turbulence (a random input).
+    in MakeRecoveryDiagram, without the turbulence, the carrier manoeuvres
+    and the rotor model (as MakeQuadrotorControlDiagram).
     Exports the input ``thrust_and_torques`` and the output
     ``quadrotor_state``: the open loop an analysis linearises.
 
@@ -567,7 +602,7 @@ def MakeQuadrotorPlantDiagram(scenario: Scenario) -> Diagram:
     validate_scenario(scenario)
     builder = DiagramBuilder()
     quadrotor = _add_quadrotor(builder, scenario)
-    external_force, _, _ = _external_force_input(builder, scenario, quadrotor, turbulence=False)
+    external_force, _, _ = _external_force_input(builder, scenario, quadrotor, analysis_model=True)
     _add_wind(builder, scenario, external_force)
     builder.ExportInput(quadrotor.get_thrust_and_torques_input_port(), "thrust_and_torques")
     builder.ExportOutput(quadrotor.get_state_output_port(), "quadrotor_state")

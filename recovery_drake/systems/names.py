@@ -31,6 +31,11 @@ WIND_GUSTS = "wind_gusts"
 # The Dryden turbulence: white noise (RandomSource) into the shaping filters.
 TURBULENCE_NOISE = "turbulence_noise"
 DRYDEN_TURBULENCE = "dryden_turbulence"
+# The carrier manoeuvres' fictitious forces (model/carrier.py): on the
+# quadrotor, on the arm's links, and the change of the air's velocity.
+CARRIER_INERTIAL_FORCE = "carrier_inertial_force"
+ARM_CARRIER_FORCES = "arm_carrier_forces"
+CARRIER_AIR_VELOCITY_CHANGE = "carrier_air_velocity_change"
 # MakeRecoveryDiagram(export_inputs=True): external_force as zero while unconnected.
 EXTERNAL_FORCE_INPUT = "external_force_input"
 ARM_PLANT = "arm_plant"
