@@ -45,7 +45,9 @@ def test_the_bump_integrates_to_its_velocity_change_and_displacement():
             # The bumps' ends (1, 2, 3 s) are where the integrands' shapes change.
             breaks = [b for b in (1.0, 2.0, 3.0) if b < t]
             a, v = (
-                quad(lambda s, f=f: f(s, table)[axis], 0, t, points=breaks or None, limit=200)[0]
+                quad(lambda s, f=f, i=axis: f(s, table)[i], 0, t, points=breaks or None, limit=200)[
+                    0
+                ]
                 for f in (carrier_acceleration, carrier_velocity_change)
             )
             assert carrier_velocity_change(t, table)[axis] == pytest.approx(a, abs=1e-9)
