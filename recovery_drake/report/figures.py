@@ -1,4 +1,4 @@
-"""The paper's Fig. 4 and Fig. 5, from a run."""
+"""The paper's Fig. 4 and Fig. 5, and Fig. 6 (the air and the limits), from a run."""
 
 import math
 
@@ -8,6 +8,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from recovery_drake.model.actuators import mixing_matrix  # noqa: E402
 from recovery_drake.model.state import (  # noqa: E402
     ARM_JOINT_COUNT,
     EULER_ANGLES,
@@ -68,4 +69,69 @@ def figure5_angles(result: RunResult):
         ax.legend(loc="best", fontsize="small", framealpha=0.9)
     axes[-1].set_xlabel("time [s]")
     figure.suptitle("Fig. 5: angles in the system")
+    return figure
+
+
+def _shade(ax, activity: dict, color: str, label: str) -> None:
+    """Shades the intervals in which a limit was active (report/summary.limit_activity)."""
+    for i, (start, end) in enumerate(activity["intervals"]):
+        ax.axvspan(start, end, color=color, alpha=0.15, label=label if i == 0 else None)
+
+
+def figure6_disturbances(result: RunResult, limits: dict):
+    """Fig. 6 (not in the paper): the air, the forces and the actuator limits.
+
+    Four panels against time: the air's velocity through N; the total
+    external force on the quadrotor (wind force, drag, the carrier's
+    fictitious force); the rotor thrusts, commanded and applied, against
+    [0, max] (with ideal rotors: the total thrust F, commanded = applied);
+    the joint torques, commanded and applied, against the effort limit.
+    Shaded: the intervals in which a limit was active.
+    """
+    scenario = result.scenario
+    signals = result.signals
+    t = result.times
+    figure, axes = plt.subplots(4, 1, sharex=True, figsize=(8, 10), constrained_layout=True)
+    for i, name in enumerate(_AXES):
+        axes[0].plot(t, signals["air_velocity"][:, i], label=name)
+        axes[1].plot(t, signals["quadrotor_external_force"][:, i], label=name)
+    axes[0].set_ylabel("air velocity\nthrough N [m/s]")
+    axes[1].set_ylabel("external force on\nthe quadrotor [N]")
+    rotors = scenario.rotors
+    if rotors.is_limited():
+        M = mixing_matrix(scenario.quadrotor.arm_length_m, rotors.yaw_torque_per_thrust_m)
+        inverse = np.linalg.inv(M).T
+        commanded = signals["thrust_and_torques"] @ inverse
+        applied = signals["applied_thrust_and_torques"] @ inverse
+        for i in range(commanded.shape[1]):
+            (line,) = axes[2].plot(t, applied[:, i], label=f"rotor {i + 1}")
+            axes[2].plot(t, commanded[:, i], color=line.get_color(), linestyle=":", linewidth=0.8)
+        for bound in (0.0, rotors.max_thrust_per_rotor_N):
+            axes[2].axhline(bound, color="k", linewidth=0.8, linestyle="-.")
+        axes[2].set_ylim(-0.5 * rotors.max_thrust_per_rotor_N, 1.5 * rotors.max_thrust_per_rotor_N)
+        _shade(axes[2], limits["rotor_thrust"], "tab:red", "thrust limited")
+        axes[2].set_ylabel("rotor thrust [N]\n(dotted: command)")
+    else:
+        axes[2].plot(t, signals["applied_thrust_and_torques"][:, 0], label="F (ideal rotors)")
+        axes[2].set_ylabel("total thrust F [N]")
+    _shade(axes[2], limits["thrust_guard"], "tab:purple", "tilt guard (13b)")
+    for i in range(ARM_JOINT_COUNT):
+        (line,) = axes[3].plot(t, signals["joint_torque"][:, i], label=f"tau{i + 1}")
+        axes[3].plot(
+            t,
+            signals["joint_torque_command"][:, i],
+            color=line.get_color(),
+            linestyle=":",
+            linewidth=0.8,
+        )
+    _shade(axes[3], limits["joint_effort"], "tab:red", "effort limited")
+    if "joint_torque_speed" in limits:
+        _shade(axes[3], limits["joint_torque_speed"], "tab:orange", "torque-speed limited")
+    axes[3].set_ylabel("joint torque [N m]\n(dotted: command)")
+    for ax in axes:
+        _mark_events(ax, result)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper right", fontsize="x-small", ncol=2, framealpha=0.9)
+    axes[-1].set_xlabel("time [s]")
+    figure.suptitle("Fig. 6: air, external forces and actuator limits")
     return figure

@@ -55,6 +55,7 @@ RUN_FILE_NAMES = (
     "summary.json",
     "fig4_positions.png",
     "fig5_angles.png",
+    "fig6_disturbances.png",
     "diagram.dot",
     "diagram.svg",
 )
@@ -284,7 +285,11 @@ def write_run(result: RunResult, output_dir: Path, *, animation: tuple | None = 
     """
     import matplotlib.pyplot as plt
 
-    from recovery_drake.report.figures import figure4_positions, figure5_angles
+    from recovery_drake.report.figures import (
+        figure4_positions,
+        figure5_angles,
+        figure6_disturbances,
+    )
 
     summary = summarize(result)
     names = RUN_FILE_NAMES + ((animation[0],) if animation else ())
@@ -296,6 +301,7 @@ def write_run(result: RunResult, output_dir: Path, *, animation: tuple | None = 
         for name, make in (
             ("fig4_positions.png", figure4_positions),
             ("fig5_angles.png", figure5_angles),
+            ("fig6_disturbances.png", lambda run: figure6_disturbances(run, summary["limits"])),
         ):
             figure = make(result)
             figure.savefig(staging / name, dpi=120)

@@ -131,6 +131,12 @@ def limit_activity(result: RunResult) -> dict:
 LIMIT_TOLERANCE = 1e-9
 
 
+def _max_after(times: np.ndarray, values: np.ndarray, start: float) -> float:
+    """The largest value from ``start`` on (NaN if start is NaN or past the log)."""
+    after = values[times >= start] if math.isfinite(start) else values[:0]
+    return float(after.max()) if after.size else math.nan
+
+
 def _number(value):
     return None if not math.isfinite(value) else round(float(value), 6)
 
@@ -160,6 +166,10 @@ def summarize(result: RunResult) -> dict:
         "tip_converged_time_s": _number(settle_time(result.times, tip_error, tolerance)),
         "tip_converged_1mm_time_s": _number(settle_time(result.times, tip_error, FINE_TOLERANCE_M)),
         "final_tip_error_m": _number(tip_error[-1]),
+        "closest_approach_m": _number(tip_error.min()),
+        "max_tip_error_after_capture_m": _number(
+            _max_after(result.times, tip_error, result.capture_time_s)
+        ),
         "final_quad_error_m": _number(quad_error[-1]),
         "max_abs_joint_torque_Nm": [
             _number(v) for v in np.max(np.abs(result.joint_torque), axis=0)

@@ -13,6 +13,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, Multiplexer
 
 from recovery_drake.model.state import (
+    POSITION,
     AirVelocity,
     ArmState,
     ExternalForce,
@@ -44,6 +45,7 @@ from recovery_drake.systems.simulator import (
 from recovery_drake.visualization.meshcat import (
     VISUALIZER_NAME,
     AddRecoveryVisualizer,
+    AddWindArrow,
     PrepareMeshcatScene,
     visualizer_publish_period,
 )
@@ -162,6 +164,12 @@ def MakeSimulationDiagram(
     return diagram, logger
 
 
+def _logged_blocks(log) -> dict:
+    """The logger's rows split into LOGGED_OUTPUTS by name, (N, size) each."""
+    blocks = np.split(log.data(), np.cumsum([size(v) for v in LOGGED_OUTPUTS.values()])[:-1])
+    return dict(zip(LOGGED_OUTPUTS, (block.T for block in blocks), strict=True))
+
+
 def _is_real(value) -> bool:
     return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
 
@@ -233,10 +241,20 @@ def run_scenario(
         if visualizer is not None:
             # Published even when a run stops early: the replay shows how.
             visualizer.StopRecording()
+            if recovery.HasOutputPort("air_velocity"):
+                log = logger.FindLog(context)
+                blocks = _logged_blocks(log)
+                AddWindArrow(
+                    meshcat,
+                    visualizer.get_mutable_recording(),
+                    log.sample_times(),
+                    blocks["quadrotor_state"][:, POSITION],
+                    blocks["air_velocity"],
+                    visualizer_publish_period(scenario.log_period_s),
+                )
             visualizer.PublishRecording()
     log = logger.FindLog(context)
-    blocks = np.split(log.data(), np.cumsum([size(v) for v in LOGGED_OUTPUTS.values()])[:-1])
-    logged = dict(zip(LOGGED_OUTPUTS, (block.T for block in blocks), strict=True))
+    logged = _logged_blocks(log)
     recovery_context = recovery.GetMyContextFromRoot(context)
     entry_time, capture_time = event_times(recovery, recovery_context)
     outcome = OutcomeState(recovery.GetOutputPort("outcome").Eval(recovery_context))

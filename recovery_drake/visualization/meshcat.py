@@ -22,9 +22,13 @@ from pydrake.geometry import (
     MeshcatParams,
     MeshcatVisualizer,
     MeshcatVisualizerParams,
+    Rgba,
     Role,
     Sphere,
+    SurfaceTriangle,
+    TriangleSurfaceMesh,
 )
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import DiagramBuilder, OutputPort
 
 from recovery_drake.model import frames
@@ -240,3 +244,67 @@ def AddRecoveryVisualizer(
     )
     visualizer.set_name(VISUALIZER_NAME)
     return visualizer
+
+
+# The wind arrow on the quadrotor: the air's velocity through N, drawn from
+# the quadrotor's centre, WIND_ARROW_M_PER_M_PER_S metres long per m/s.
+WIND_ARROW_PATH = "/wind"
+WIND_ARROW_M_PER_M_PER_S = 0.1
+WIND_ARROW_RGBA = Rgba(0.1, 0.45, 0.95, 0.9)
+_WIND_SHAFT_RADIUS_M = 0.012
+_WIND_HEAD_RADIUS_M = 0.035
+_WIND_HEAD_LENGTH_M = 0.08
+
+
+def _cone(radius: float, length: float, sides: int = 16) -> TriangleSurfaceMesh:
+    """A cone along +z from its base at z = 0 to its tip at z = length."""
+    angles = np.linspace(0.0, 2 * np.pi, sides, endpoint=False)
+    rim = [np.array([radius * np.cos(a), radius * np.sin(a), 0.0]) for a in angles]
+    vertices = rim + [np.array([0.0, 0.0, length]), np.zeros(3)]
+    tip, centre = sides, sides + 1
+    triangles = []
+    for i in range(sides):
+        j = (i + 1) % sides
+        triangles.append(SurfaceTriangle(i, j, tip))
+        triangles.append(SurfaceTriangle(j, i, centre))
+    return TriangleSurfaceMesh(triangles, vertices)
+
+
+def AddWindArrow(meshcat: Meshcat, recording, times, p_NQ, v_air_N, frame_period_s: float):
+    """Draws the air's velocity as an arrow on the quadrotor, frame by frame.
+
+    Args:
+        meshcat: the Meshcat the run was drawn in.
+        recording: the visualiser's recording (get_mutable_recording()),
+            before it is published.
+        times, p_NQ, v_air_N: the logged times, quadrotor positions and air
+            velocities through N (rows).
+        frame_period_s: the recording's frame period (a multiple of the
+            log period, visualizer_publish_period).
+    """
+    shaft = f"{WIND_ARROW_PATH}/pose/length/shaft"
+    head = f"{WIND_ARROW_PATH}/pose/head"
+    meshcat.SetObject(shaft, Cylinder(_WIND_SHAFT_RADIUS_M, 1.0), WIND_ARROW_RGBA)
+    # The unit shaft spans z in [0, 1] of "length", whose scale stretches it.
+    meshcat.SetTransform(shaft, RigidTransform([0.0, 0.0, 0.5]))
+    meshcat.SetObject(head, _cone(_WIND_HEAD_RADIUS_M, _WIND_HEAD_LENGTH_M), WIND_ARROW_RGBA)
+    times = np.asarray(times, dtype=float)
+    step = max(1, round(frame_period_s / (times[1] - times[0]))) if times.size > 1 else 1
+    R_WN = frames.R_WN.matrix()
+    for k in range(0, times.size, step):
+        frame = recording.frame(float(times[k]))
+        v_W = R_WN @ np.asarray(v_air_N[k], dtype=float)
+        speed = float(np.linalg.norm(v_W))
+        visible = speed > 1e-6
+        recording.SetProperty(frame, WIND_ARROW_PATH, "visible", visible)
+        if not visible:
+            continue
+        length = speed * WIND_ARROW_M_PER_M_PER_S
+        R_WA = RotationMatrix.MakeFromOneVector(v_W, 2)
+        recording.SetTransform(
+            frame,
+            f"{WIND_ARROW_PATH}/pose",
+            RigidTransform(R_WA, frames.p_WQ_from_p_NQ(p_NQ[k])),
+        )
+        recording.SetProperty(frame, f"{WIND_ARROW_PATH}/pose/length", "scale", [1.0, 1.0, length])
+        recording.SetTransform(frame, head, RigidTransform([0.0, 0.0, length]))

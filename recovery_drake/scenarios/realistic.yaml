@@ -1,0 +1,40 @@
+# The paper's recovery (section 4.1) in a real world: every field not set here
+# is the paper's (recovery_drake/scenarios/paper.yaml).  Positions and vectors
+# are along the carrier's NED frame N.  The values are assumptions of a
+# plausible flight, each with its source or reasoning.
+#
+# The carrier, a large multirotor, cruises north at 5 m/s through a 2.2 m/s
+# breeze from the south-west: the air streams through N at (-3, 1, 0) m/s.
+air:
+  mean_wind_m_per_s: [2.0, 1.0, 0.0]
+  carrier_velocity_m_per_s: [5.0, 0.0, 0.0]
+  # Linear rotor drag, mass-normalised (1/s): Faessler, Franchi, Scaramuzza,
+  # RA-L 2018 identified about 0.3 to 0.6 along x and y, far less along z.
+  rotor_drag_per_s: [0.35, 0.35, 0.1]
+  # A lateral 1-cosine gust (MIL-F-8785C 3.7.3) meeting the carrier at 4 s:
+  # 1.5 m/s built up over 10 m, 3.2 s at the 3.16 m/s airspeed.
+  gusts:
+    - {start_s: 4.0, length_m: 10.0, amplitude_m_per_s: 1.5, direction: [0.0, 1.0, 0.0]}
+  # Light Dryden turbulence (MIL-F-8785C, W20 = 15 kt) at 30 m above ground:
+  # sigma_u = sigma_v = 1.33 m/s, sigma_w = 0.77 m/s, L_u = L_v = 152 m, L_w = 30 m.
+  turbulence:
+    intensity: light
+    altitude_m: 30.0
+    noise_sample_period_s: 0.01
+random_seed: 1
+# The headwind pushes the quadrotor downwind by d v / (g K_xy_p) (the cascade
+# law has no integral action): 0.45 m.  The rally point is set upwind so that
+# the quadrotor hovers at about (0.37, 0.54, 0.5), 0.66 m from the shoulder.
+rally_point_m: [0.8, 0.4, 0.5]
+# The carrier climbs 1.5 m/s over 2 s from 7 s (a 1-cosine bump, model/carrier.py).
+carrier_manoeuvres:
+  - {start_s: 7.0, duration_s: 2.0, peak_acceleration_m_per_s2: [0.0, 0.0, -1.5]}
+# Four rotors, thrust-to-weight 2 (8.04 N each for 1.64 kg), 10-inch propellers
+# (yaw torque 0.016 m per newton), a 30 ms motor lag (model/actuators.py).
+rotors:
+  model: limited
+  max_thrust_per_rotor_N: 8.04
+  yaw_torque_per_thrust_m: 0.016
+  motor_time_constant_s: 0.03
+# The joint motors' torque-speed curve: 150 N m at rest, 10 rad/s no-load (URDF).
+arm_motor_model: torque_speed
