@@ -257,3 +257,12 @@ def test_a_gust_needs_drag_and_an_airspeed():
             scenario_name="paper",
             data="air: {rotor_drag_per_s: [0.3, 0.3, 0], gusts: [{start_s: 1.0}]}\n",
         )
+
+
+def test_the_air_velocity_is_exported_with_the_air_model():
+    scenario = LoadScenario(scenario_name="paper", data=HEADWIND)
+    diagram = MakeRecoveryDiagram(scenario)
+    context = diagram.CreateDefaultContext()
+    np.testing.assert_array_equal(
+        diagram.GetOutputPort("air_velocity").Eval(context), [-1.0, 0.0, 0.0]
+    )

@@ -85,7 +85,7 @@ def test_trajectory_csv(simulated):
         header = next(csv.reader(file))
     assert header == EXPECTED_COLUMNS
     table = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)
-    assert table.shape == (1501, 25)
+    assert table.shape == (1501, len(EXPECTED_COLUMNS))
     np.testing.assert_allclose(np.diff(table[:, 0]), 0.01, atol=1e-9)
     np.testing.assert_allclose(table[0, 7:10], [2.657, 2.0, 3.0])
     np.testing.assert_allclose(table[-1, 19:22], table[-1, 7:10], atol=1e-3)

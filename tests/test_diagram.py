@@ -39,7 +39,7 @@ def test_named_subsystems_and_exports(diagram):
     for name in SUBSYSTEMS:
         assert diagram.HasSubsystemNamed(name), name
     exported = {diagram.get_output_port(i).get_name() for i in range(diagram.num_output_ports())}
-    assert exported == set(EXPORTED_OUTPUTS)
+    assert exported == set(EXPORTED_OUTPUTS)  # the paper's air is still: no air_velocity
     assert diagram.GetOutputPort("quadrotor_state").size() == 12
     assert diagram.GetOutputPort("arm_state").size() == 6
     assert diagram.num_input_ports() == 0

@@ -97,7 +97,6 @@ EXPORTED_OUTPUTS = {
     "thrust_and_torques": "cascade controller output [F tau_x tau_y tau_z] (the command)",
     "applied_thrust_and_torques": "[F tau_x tau_y tau_z] on the quadrotor, after the rotors",
     "quadrotor_external_force": "total external force on the quadrotor's CoM in N (wind, drag)",
-    "air_velocity": "the air's velocity through N (only with the air model: air with drag)",
     "arm_state": "arm plant state [q1 q2 q3 w1 w2 w3]",
     "desired_joint_state": "IK planner output [q_d, w_d]",
     "joint_torque_command": "PD + gravity torque before saturation (eq 11)",
@@ -107,6 +106,12 @@ EXPORTED_OUTPUTS = {
     "scope_entry": "[entered, time_s]: the quadrotor's CoM entered the arm's reach (NaN before)",
     "capture": "[captured, time_s]: the tip came within capture_radius_m (NaN before)",
     "outcome": "[code, time_s, reason]: 0 in flight, 1 captured, 2 diverged (systems/outcome.py)",
+}
+
+
+# Exported only when the diagram holds the model behind them.
+OPTIONAL_OUTPUTS = {
+    "air_velocity": "the air's velocity through N in m/s (with the air model: air with drag)",
 }
 
 
@@ -461,10 +466,17 @@ def MakeRecoveryDiagram(
     ``arm_plant`` (MultibodyPlant of recovery_arm.urdf, continuous time),
     ``ik_planner`` (Appendix 3), ``pd_gravity_controller`` (eq 11, Drake's
     JointStiffnessController), ``capture_monitor`` (assumption 8) and
-    ``outcome_monitor`` (systems/outcome.py).  The
-    outputs in EXPORTED_OUTPUTS are exported.  By default the diagram holds
-    no geometry, visualiser or logger, so it converts to AutoDiffXd and
-    Expression.
+    ``outcome_monitor`` (systems/outcome.py).  The models beyond the paper
+    are added only when the scenario turns them on: the air
+    (``air_velocity``, ``aerodynamic_drag``, ``wind_gusts``,
+    ``turbulence_noise`` and ``dryden_turbulence``), the carrier manoeuvres
+    (``carrier_inertial_force``, ``arm_carrier_forces``,
+    ``carrier_air_velocity_change``), the ``rotors`` and the
+    ``joint_motor_limits``; ``external_forces`` sums the forces on the
+    quadrotor.  The outputs in EXPORTED_OUTPUTS (and OPTIONAL_OUTPUTS, with
+    their models) are exported.  By default the diagram holds no geometry,
+    visualiser or logger, so it converts to AutoDiffXd and Expression (not
+    with turbulence: Drake's RandomSource is double only).
 
     Args:
         scenario: a validated Scenario.

@@ -1,6 +1,6 @@
 """How much each model of the realistic scenario changes the paper run, on its own.
 
-Run ``.venv/bin/python -m tools.model_effects``: it simulates the paper
+Run ``.venv/bin/python -m recovery_drake.report.model_effects``: it simulates the paper
 scenario, then the paper scenario with one part of
 ``recovery_drake/scenarios/realistic.yaml`` at a time, then the realistic
 scenario itself, and prints a Markdown table of the outcome, the scope entry
