@@ -54,11 +54,17 @@ bench: $(TEST_STAMP)
 	$(PY) -m benchmarks.bench_paper
 	$(PY) -m benchmarks.speed_alternatives
 
-## figures: re-make the README's pictures (docs/) from a paper run
+## figures: re-make the README's pictures (docs/) from a paper run and a realistic run
 figures: demo browser
 	cp results/paper/fig4_positions.png results/paper/fig5_angles.png docs/
 	$(PY) -m tools.screenshot results/paper/animation.html docs/animation.png \
 		--time 0 --time 2 --time 4 --time 10
+	$(VENV)/bin/recovery-drake simulate --scenario realistic --output results/realistic \
+		--animation results/realistic/animation.html
+	cp results/realistic/fig4_positions.png docs/realistic_fig4_positions.png
+	cp results/realistic/fig6_disturbances.png docs/realistic_fig6_disturbances.png
+	$(PY) -m tools.screenshot results/realistic/animation.html docs/realistic_animation.png \
+		--time 0 --time 3 --time 4.4 --time 8
 
 ## diagrams: re-make every diagrams/*.svg (each script builds, simulates, draws)
 diagrams: $(BASE_STAMP) graphviz

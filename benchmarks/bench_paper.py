@@ -44,6 +44,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 from benchmarks.scipy_peer import PlainClosedLoop
 from benchmarks.timing import REPEATS, best_of, microseconds_per_derivative
 from recovery_drake.model.state import POSITION as QUADROTOR_POSITION
+from recovery_drake.report.model_effects import variants
 from recovery_drake.scenario import SYSTEMS_BACKENDS, LoadScenario
 from recovery_drake.systems.arm_plant import MakeArmPlant
 from recovery_drake.systems.diagrams import AddPdGravityController, MakeRecoveryDiagram
@@ -138,6 +139,27 @@ def arm_floor_diagram(scenario):
     desired = builder.AddSystem(ConstantVectorSource(np.zeros(2 * plant.num_positions())))
     builder.Connect(desired.get_output_port(), pd_gravity.get_input_port_desired_state())
     return builder.Build()
+
+
+def realistic_costs(paper_wall: float) -> None:
+    """The realistic scenario on each backend, and each of its models on its own,
+    timed in this process beside the paper run (best of REPEATS)."""
+    print()
+    print("the realistic scenario (scenarios/realistic.yaml) and each of its models alone:")
+    print(f"  {'run':<40}{'wall s':>8}{'RTF':>7}{'nfev':>7}{'x paper':>9}  outcome")
+    realistic = LoadScenario(scenario_name="realistic")
+    rows = [
+        (f"realistic, {name} backend", dataclasses.replace(realistic, systems=name))
+        for name in SYSTEMS_BACKENDS
+    ]
+    rows += [(name, scenario) for name, scenario in variants() if name != "paper"][:-1]
+    for name, scenario in rows:
+        wall, run = best_of(lambda s=scenario: run_scenario(s))
+        _, evaluations = integrator_counts(scenario)
+        print(
+            f"  {name:<40}{wall:>8.3f}{scenario.duration_s / wall:>7.1f}{evaluations:>7}"
+            f"{wall / paper_wall:>9.2f}  {run.outcome}"
+        )
 
 
 def main():
@@ -304,6 +326,8 @@ def main():
             f"  {seconds:>5g} s simulated: {wall:7.2f} s wall, {seconds / wall:6.1f}x real time, "
             f"{wall / seconds * 15:6.3f} s per 15 s, peak {peak_mb:5.0f} MB"
         )
+
+    realistic_costs(drake[default][1])
 
     for name, backend_scenario in backends.items():
         profiler = cProfile.Profile()

@@ -23,8 +23,8 @@ air:
     noise_sample_period_s: 0.01
 random_seed: 1
 # The headwind pushes the quadrotor downwind by d v / (g K_xy_p) (the cascade
-# law has no integral action): 0.45 m.  The rally point is set upwind so that
-# the quadrotor hovers at about (0.37, 0.54, 0.5), 0.66 m from the shoulder.
+# law has no integral action): 0.44 m.  The rally point is set upwind so that
+# the quadrotor hovers at about (0.38, 0.54, 0.53), 0.66 m from the shoulder.
 rally_point_m: [0.8, 0.4, 0.5]
 # The carrier climbs 1.5 m/s over 2 s from 7 s (a 1-cosine bump, model/carrier.py).
 carrier_manoeuvres:
