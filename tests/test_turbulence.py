@@ -28,7 +28,7 @@ from recovery_drake.systems.aerodynamics import (
     dryden_state_space,
 )
 from recovery_drake.systems.diagrams import MakeQuadrotorControlDiagram, MakeRecoveryDiagram
-from recovery_drake.systems.names import DRYDEN_TURBULENCE, TURBULENCE_NOISE
+from recovery_drake.systems.names import DRYDEN_TURBULENCE
 from recovery_drake.systems.simulation import run_scenario
 
 # The carrier flies north at 8 m/s through still air; custom turbulence whose
@@ -98,23 +98,12 @@ def test_the_turbulence_axes_stream_with_the_air():
 def _turbulence_record(scenario: Scenario, duration_s: float, period_s: float):
     """The turbulence of a scenario alone, logged every period_s (3, N)."""
     builder = DiagramBuilder()
-    port = AddDrydenTurbulence(
-        builder, scenario.air, noise_name=TURBULENCE_NOISE, filter_name=DRYDEN_TURBULENCE
-    )
+    port = AddDrydenTurbulence(builder, scenario.air)
     logger = LogVectorOutput(port, builder, publish_period=period_s)
     diagram = builder.Build()
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
-    noise = diagram.GetSubsystemByName(TURBULENCE_NOISE)
-    filters = diagram.GetSubsystemByName(DRYDEN_TURBULENCE)
-    SeedDrydenTurbulence(
-        noise,
-        filters,
-        diagram.GetMutableSubsystemContext(noise, context),
-        diagram.GetMutableSubsystemContext(filters, context),
-        scenario.air,
-        scenario.random_seed,
-    )
+    SeedDrydenTurbulence(diagram, context, scenario.air, scenario.random_seed)
     simulator.AdvanceTo(duration_s)
     return logger.FindLog(context).data()
 

@@ -23,6 +23,7 @@ from recovery_drake.model.turbulence import (
     stationary_covariance,
 )
 from recovery_drake.scenario import AirParameters, QuadrotorParameters
+from recovery_drake.systems.names import DRYDEN_TURBULENCE, TURBULENCE_NOISE
 from recovery_drake.systems.randomness import (
     TURBULENCE_INITIAL_STATE_STREAM,
     TURBULENCE_NOISE_STREAM,
@@ -183,15 +184,16 @@ def dryden_state_space(air: AirParameters):
     return A, B, R_NG_turbulence_axes(mean_air_N) @ C_G
 
 
-def AddDrydenTurbulence(builder, air: AirParameters, *, noise_name: str, filter_name: str):
+def AddDrydenTurbulence(builder, air: AirParameters):
     """Adds the Dryden turbulence: Drake's RandomSource through a LinearSystem.
 
-    ``noise_name`` is a RandomSource of three independent standard normal
-    samples, held for ``noise_sample_period_s`` = h; scaled by 1/sqrt(h) (in
-    the filter's B) they are white noise of unit intensity below about
-    1 / (2 h) Hz.  ``filter_name`` is the LinearSystem of dryden_state_space.
-    Both are C++ systems, double only: a diagram that holds them does not
-    convert to AutoDiffXd or Expression.  Seed them with SeedDrydenTurbulence.
+    ``turbulence_noise`` is a RandomSource of three independent standard
+    normal samples, held for ``noise_sample_period_s`` = h; scaled by
+    1/sqrt(h) (in the filter's B) they are white noise of unit intensity below
+    about 1 / (2 h) Hz.  ``dryden_turbulence`` is the LinearSystem of
+    dryden_state_space.  Both are C++ systems, double only: a diagram that
+    holds them does not convert to AutoDiffXd or Expression.  Seed them with
+    SeedDrydenTurbulence.
 
     Returns:
         The filter's output port: the turbulence velocity through N (m/s).
@@ -199,26 +201,38 @@ def AddDrydenTurbulence(builder, air: AirParameters, *, noise_name: str, filter_
     h = air.turbulence.noise_sample_period_s
     A, B, C = dryden_state_space(air)
     noise = builder.AddNamedSystem(
-        noise_name, RandomSource(RandomDistribution.kGaussian, B.shape[1], h)
+        TURBULENCE_NOISE, RandomSource(RandomDistribution.kGaussian, B.shape[1], h)
     )
     filters = builder.AddNamedSystem(
-        filter_name, LinearSystem(A, B / np.sqrt(h), C, np.zeros((C.shape[0], B.shape[1])))
+        DRYDEN_TURBULENCE,
+        LinearSystem(A, B / np.sqrt(h), C, np.zeros((C.shape[0], B.shape[1]))),
     )
     builder.Connect(noise.get_output_port(), filters.get_input_port())
     return filters.get_output_port()
 
 
-def SeedDrydenTurbulence(noise, filters, noise_context, filter_context, air, seed: int) -> None:
-    """Seeds the turbulence's noise and draws its filters' state from N(0, P).
+def SeedDrydenTurbulence(diagram, context, air: AirParameters, seed: int) -> None:
+    """Seeds the turbulence a diagram holds and draws its filters' state from N(0, P).
 
-    P is the filters' stationary covariance (model/turbulence.py), so the run
-    starts in developed turbulence; both draws come from the seed's streams
-    (systems/randomness.py).
+    The noise's generator and the filters' initial state come from the seed's
+    streams (systems/randomness.py); P is the filters' stationary covariance
+    (model/turbulence.py), so the run starts in developed turbulence.  Does
+    nothing when the diagram holds no turbulence.
+
+    Args:
+        diagram: a diagram with AddDrydenTurbulence's systems among its own.
+        context: that diagram's context.
     """
-    noise.SetRandomContext(noise_context, drake_generator(seed, TURBULENCE_NOISE_STREAM))
+    if not diagram.HasSubsystemNamed(TURBULENCE_NOISE):
+        return
+    noise = diagram.GetSubsystemByName(TURBULENCE_NOISE)
+    filters = diagram.GetSubsystemByName(DRYDEN_TURBULENCE)
+    noise.SetRandomContext(
+        diagram.GetMutableSubsystemContext(noise, context),
+        drake_generator(seed, TURBULENCE_NOISE_STREAM),
+    )
     A, B, _ = dryden_state_space(air)
-    P = stationary_covariance(A, B)
     # P is positive definite for these stable, controllable filters.
-    L = np.linalg.cholesky(P)
+    L = np.linalg.cholesky(stationary_covariance(A, B))
     draw = numpy_generator(seed, TURBULENCE_INITIAL_STATE_STREAM).standard_normal(A.shape[0])
-    filter_context.SetContinuousState(L @ draw)
+    diagram.GetMutableSubsystemContext(filters, context).SetContinuousState(L @ draw)

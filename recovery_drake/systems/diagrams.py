@@ -63,7 +63,6 @@ from recovery_drake.systems.names import (
     CARRIER_AIR_VELOCITY_CHANGE,
     CARRIER_INERTIAL_FORCE,
     CASCADE_CONTROLLER,
-    DRYDEN_TURBULENCE,
     EXTERNAL_FORCE_INPUT,
     EXTERNAL_FORCES,
     IK_PLANNER,
@@ -78,7 +77,6 @@ from recovery_drake.systems.names import (
     RECOVERY_DIAGRAM,
     ROTORS,
     SCENE_GRAPH,
-    TURBULENCE_NOISE,
     WIND,
     WIND_GUSTS,
 )
@@ -318,11 +316,7 @@ def _add_air(builder: DiagramBuilder, scenario: Scenario, quadrotor, analysis_mo
         )
         parts.append(gusts.get_gust_velocity_output_port())
     if air.turbulence.is_on() and not analysis_model:
-        parts.append(
-            AddDrydenTurbulence(
-                builder, air, noise_name=TURBULENCE_NOISE, filter_name=DRYDEN_TURBULENCE
-            )
-        )
+        parts.append(AddDrydenTurbulence(builder, air))
     if scenario.carrier_manoeuvres and not analysis_model:
         change = builder.AddNamedSystem(
             CARRIER_AIR_VELOCITY_CHANGE, CarrierAirVelocityChange(scenario)
@@ -680,14 +674,4 @@ def SetInitialConditions(diagram: Diagram, context: Context, scenario: Scenario)
             diagram.GetMutableSubsystemContext(rotors, context),
             hover_thrusts(scenario.quadrotor, GRAVITY_M_PER_S2),
         )
-    if diagram.HasSubsystemNamed(TURBULENCE_NOISE):
-        noise = diagram.GetSubsystemByName(TURBULENCE_NOISE)
-        filters = diagram.GetSubsystemByName(DRYDEN_TURBULENCE)
-        SeedDrydenTurbulence(
-            noise,
-            filters,
-            diagram.GetMutableSubsystemContext(noise, context),
-            diagram.GetMutableSubsystemContext(filters, context),
-            scenario.air,
-            scenario.random_seed,
-        )
+    SeedDrydenTurbulence(diagram, context, scenario.air, scenario.random_seed)
