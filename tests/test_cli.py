@@ -51,7 +51,8 @@ def simulated(tmp_path_factory):
 def test_simulate_writes_every_output(simulated):
     out, stdout, stderr = simulated
     names = {p.name for p in out.iterdir()}
-    assert {"trajectory.csv", "summary.json", "fig4_positions.png", "fig5_angles.png"} <= names
+    figures = {"fig4_positions.png", "fig5_angles.png", "fig6_disturbances.png"}
+    assert {"trajectory.csv", "summary.json"} | figures <= names
     assert "diagram.dot" in names
     if shutil.which("dot"):
         assert (out / "diagram.svg").read_text().lstrip().startswith("<?xml")
@@ -596,3 +597,20 @@ def test_help_and_version_to_a_full_disk_exit_2(args):
 def test_a_duration_python_reads_but_a_user_would_not_write_is_refused(value, tmp_path):
     code, _, stderr = run("simulate", "--duration", value, "--output", str(tmp_path / "o"))
     assert code == 2 and "--duration" in stderr
+
+
+def test_the_realistic_scenario_runs_from_the_command_line(tmp_path):
+    out = tmp_path / "realistic"
+    code, stdout, stderr = run("simulate", "--scenario", "realistic", "--output", str(out))
+    assert code == 0, stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["outcome"] == "captured" and "outcome            captured" in stdout
+    # The paper's tilted start saturates the rotors; no joint limit is reached.
+    assert summary["limits"]["rotor_thrust"]["first_s"] == 0.0
+    assert summary["limits"]["rotor_thrust"]["active_s"] > 0.1
+    assert summary["limits"]["joint_torque_speed"]["active_s"] == 0.0
+    table = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)
+    air = table[:, EXPECTED_COLUMNS.index("v_air_x") : EXPECTED_COLUMNS.index("v_air_z") + 1]
+    # The air streams south through N (a 5 m/s carrier against a 2 m/s tailwind),
+    # the turbulence moving it about that.
+    assert -6.0 < air[:, 0].mean() < -2.0 and air[:, 0].std() > 0.05

@@ -309,3 +309,54 @@ def test_static_html_holds_the_recording(drawn_run, paper_scenario):
     empty = MakeMeshcat()
     PrepareMeshcatScene(empty, paper_scenario)
     assert not any(b"set_animation" in c for c in _commands(empty.StaticHtml()))
+
+
+def test_the_animation_draws_the_wind_as_an_arrow_on_the_quadrotor(drawn_run):
+    """With the air model the recording animates /wind: placed on the quadrotor,
+    along the air's velocity, 0.1 m long per m/s; still air draws none."""
+    from recovery_drake.model.frames import R_WN, p_WQ_from_p_NQ
+    from recovery_drake.model.state import POSITION
+    from recovery_drake.visualization.meshcat import (
+        WIND_ARROW_M_PER_M_PER_S,
+        AddWindArrow,
+    )
+
+    _, paper_meshcat = drawn_run
+    paper_animation = [c for c in _commands(paper_meshcat.StaticHtml()) if b"set_animation" in c]
+    assert b"/wind" not in paper_animation[0]
+    scenario = LoadScenario(scenario_name="realistic")
+    meshcat = MakeMeshcat()
+    result = run_scenario(scenario, 1.0, meshcat=meshcat)
+    (animation,) = [c for c in _commands(meshcat.StaticHtml()) if b"set_animation" in c]
+    assert b"/wind/pose" in animation and b"/wind/pose/length" in animation
+    # The arrow's pose and length, as AddWindArrow sets them, frame by frame:
+    # recorded into a recording of our own, checked against the log.
+    recorded = []
+
+    class Recording:
+        def frame(self, time):
+            return time
+
+        def SetProperty(self, frame, path, name, value):
+            if name == "scale":
+                recorded.append(("length", frame, value[2]))
+
+        def SetTransform(self, frame, path, X):
+            if path.endswith("/pose"):
+                recorded.append(("pose", frame, X))
+
+    v_air = result.signals["air_velocity"]
+    AddWindArrow(
+        MakeMeshcat(), Recording(), result.times, result.quadrotor_state[:, POSITION], v_air, 0.03
+    )
+    lengths = [(t, value) for kind, t, value in recorded if kind == "length"]
+    poses = [(t, X) for kind, t, X in recorded if kind == "pose"]
+    assert len(lengths) == len(poses) == len(result.times[::3])
+    for (t, length), (_, X), k in zip(lengths, poses, range(0, len(result.times), 3), strict=True):
+        assert t == result.times[k]
+        assert length == pytest.approx(np.linalg.norm(v_air[k]) * WIND_ARROW_M_PER_M_PER_S)
+        v_W = R_WN.matrix() @ v_air[k]
+        np.testing.assert_allclose(X.rotation().col(2), v_W / np.linalg.norm(v_W), atol=1e-12)
+        np.testing.assert_allclose(
+            X.translation(), p_WQ_from_p_NQ(result.quadrotor_state[k, POSITION]), atol=1e-12
+        )
