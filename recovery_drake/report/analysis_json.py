@@ -20,6 +20,7 @@ from recovery_drake.analysis.loops import (
 )
 from recovery_drake.analysis.margins import Margins
 from recovery_drake.analysis.symbolic import PARAMETER_SYMBOLS
+from recovery_drake.systems.diagrams import analysis_model_leaves_out
 
 JSON_NAME = "linearization.json"
 
@@ -150,6 +151,7 @@ def analysis_json(analysis: StabilityAnalysis) -> dict:
     return {
         "scenario": analysis.source,
         "horizontal_model": scenario.horizontal_model,
+        "left_out": analysis_model_leaves_out(scenario),
         "method": (
             "pydrake.systems.primitives.Linearize (AutoDiffXd) of the package's systems; "
             "LQR weights checked with pydrake.systems.controllers.LinearQuadraticRegulator"

@@ -8,6 +8,7 @@ import numpy as np
 from recovery_drake.analysis.analyze import StabilityAnalysis
 from recovery_drake.analysis.gain_sweep import GainSweep, sweep_limits_from_margins
 from recovery_drake.analysis.inverse_lqr import lqr_verdict
+from recovery_drake.systems.diagrams import analysis_model_leaves_out
 
 
 def _format_scale(value) -> str:
@@ -35,8 +36,15 @@ def operating_point_text(analysis: StabilityAnalysis) -> str:
         for matrix, row, column, text in analysis.symbolic.nonzero_entries()
         if text != "1"
     )
+    left_out = analysis_model_leaves_out(analysis.scenario)
     return "\n".join(
         [
+            *textwrap.wrap(
+                ", ".join(left_out),
+                width=100,
+                initial_indent="left out           ",
+                subsequent_indent=" " * 19,
+            ),
             f"operating point    hover at {np.round(point.position, 4).tolist()} m "
             f"({offset * 1000:.3f} mm from the rally point), "
             f"F = {point.thrust_and_torques[0]:.4f} N",

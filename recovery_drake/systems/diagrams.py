@@ -185,6 +185,23 @@ class _QuadrotorLoop:
     air_velocity: object = None
 
 
+def analysis_model_leaves_out(scenario: Scenario) -> list:
+    """The scenario's models that the analysis loops (``analysis_model``) leave out.
+
+    The turbulence (random), the carrier manoeuvres (prescribed in time) and
+    the rotor model (the paper's ideal actuators are analysed).  The arm's
+    torque-speed curve is inactive at the operating point (the arm at rest).
+    """
+    left_out = []
+    if scenario.air.has_drag() and scenario.air.turbulence.is_on():
+        left_out.append("the Dryden turbulence (random)")
+    if scenario.carrier_manoeuvres:
+        left_out.append("the carrier manoeuvres (prescribed in time)")
+    if scenario.rotors.is_limited():
+        left_out.append("the rotor limits and lag (ideal actuators analysed)")
+    return left_out
+
+
 def _add_quadrotor_loop(
     builder: DiagramBuilder, scenario: Scenario, export_inputs=False, analysis_model=False
 ) -> _QuadrotorLoop:
