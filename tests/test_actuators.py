@@ -207,3 +207,18 @@ def test_the_hover_thrust_check_uses_the_quadrotors_mass():
     with pytest.raises(ScenarioError, match=r"8\.04 N is below the hover thrust per rotor"):
         LoadScenario(scenario_name="paper", data=LIMITED + "quadrotor: {mass_kg: 3.4}\n")
     assert math.isclose(3.4 * GRAVITY_M_PER_S2 / 4, 8.3385)
+
+
+def test_the_analysis_says_which_models_it_leaves_out(paper_scenario):
+    from recovery_drake.systems.diagrams import (
+        MakeQuadrotorControlDiagram,
+        analysis_model_leaves_out,
+    )
+
+    assert analysis_model_leaves_out(paper_scenario) == []
+    realistic = LoadScenario(scenario_name="realistic")
+    left_out = analysis_model_leaves_out(realistic)
+    assert len(left_out) == 3 and "rotor" in left_out[2] and "turbulence" in left_out[0]
+    loop = MakeQuadrotorControlDiagram(realistic)
+    assert not loop.HasSubsystemNamed(ROTORS)
+    assert loop.num_continuous_states() == 12  # the paper's 12-state loop, nothing else
