@@ -18,10 +18,9 @@ from recovery_drake.model.state import POSITION, VELOCITY
 from recovery_drake.scenario import LoadScenario, ScenarioError
 from recovery_drake.systems.arm_plant import AddRecoveryArm, MakeArmPlant
 from recovery_drake.systems.carrier import ArmCarrierForces, manoeuvre_table
-from recovery_drake.systems.cascade_controller import CascadeController
+from recovery_drake.systems.compiled import CompiledCascadeController, CompiledQuadrotor
 from recovery_drake.systems.diagrams import MakeRecoveryDiagram, scenario_desired_state
 from recovery_drake.systems.names import ARM_CARRIER_FORCES, CARRIER_INERTIAL_FORCE
-from recovery_drake.systems.quadrotor import Quadrotor
 from recovery_drake.systems.simulation import run_scenario
 
 # A climb of 2 m/s over 2 s from t = 1 s, and a 1 m/s sideways bump.
@@ -73,6 +72,10 @@ class _SeenFromTheCarrier(LeafSystem):
         output.SetFromVector(x)
 
 
+# Both manoeuvres are over by 3 s.
+DURATION_S = 3.5
+
+
 def test_the_quadrotor_in_the_carrier_frame_is_the_inertial_run_seen_from_the_carrier():
     """Inertial frame I (N's axes at t = 0; the carrier starts at rest in it):
     no fictitious force, and the controller sees the state relative to the
@@ -81,14 +84,14 @@ def test_the_quadrotor_in_the_carrier_frame_is_the_inertial_run_seen_from_the_ca
     table = manoeuvre_table(scenario)
     builder = DiagramBuilder()
     quadrotor = builder.AddSystem(
-        Quadrotor(
+        CompiledQuadrotor(
             parameters=scenario.quadrotor,
             horizontal_model=scenario.horizontal_model,
             default_state=scenario.quadrotor_initial_state.to_vector(),
         )
     )
     controller = builder.AddSystem(
-        CascadeController(
+        CompiledCascadeController(
             gains=scenario.cascade_gains,
             mass_kg=scenario.quadrotor.mass_kg,
             horizontal_model=scenario.horizontal_model,
@@ -108,19 +111,16 @@ def test_the_quadrotor_in_the_carrier_frame_is_the_inertial_run_seen_from_the_ca
     log = LogVectorOutput(seen.get_output_port(), builder, publish_period=scenario.log_period_s)
     diagram = builder.Build()
     simulator = Simulator(diagram)
-    simulator.get_mutable_integrator().set_target_accuracy(1e-10)
-    simulator.AdvanceTo(6.0)
+    simulator.get_mutable_integrator().set_target_accuracy(1e-9)
+    simulator.AdvanceTo(DURATION_S)
     inertial = log.FindLog(simulator.get_context()).data().T
 
-    for backend in ("compiled", "python"):
-        accurate = _scenario(
-            f"systems: {backend}\nsimulator_config: {{accuracy: 1.0e-9, max_step_size: 0.01}}\n"
-        )
-        carrier = run_scenario(accurate, 6.0)
-        assert carrier.quadrotor_state.shape == inertial.shape
-        np.testing.assert_allclose(carrier.quadrotor_state, inertial, rtol=0, atol=1e-6)
+    accurate = _scenario("simulator_config: {accuracy: 1.0e-9, max_step_size: 0.01}\n")
+    carrier = run_scenario(accurate, DURATION_S)
+    assert carrier.quadrotor_state.shape == inertial.shape
+    np.testing.assert_allclose(carrier.quadrotor_state, inertial, rtol=0, atol=1e-6)
     # The manoeuvres moved the run: the climb is felt as a push down (+z).
-    calm = run_scenario(LoadScenario(scenario_name="paper"), 6.0)
+    calm = run_scenario(LoadScenario(scenario_name="paper"), DURATION_S)
     assert np.abs(carrier.quadrotor_state[:, 8] - calm.quadrotor_state[:, 8]).max() > 0.05
 
 
@@ -151,6 +151,11 @@ def test_the_arms_generalized_force_is_that_of_gravity_g_minus_a():
             model.SetPositions(model_context, q)
             expected.append(model.CalcGravityGeneralizedForces(model_context))
         np.testing.assert_allclose(tau, expected[0] - expected[1], rtol=0, atol=1e-12)
+
+
+def test_both_backends_give_the_same_run_with_manoeuvres():
+    runs = [run_scenario(_scenario(f"systems: {b}\n"), DURATION_S) for b in ("compiled", "python")]
+    assert np.abs(runs[0].trajectory_table() - runs[1].trajectory_table()).max() < 1e-9
 
 
 def test_the_diagram_holds_the_manoeuvres_and_the_paper_none(paper_scenario):
