@@ -222,3 +222,22 @@ def test_the_analysis_says_which_models_it_leaves_out(paper_scenario):
     loop = MakeQuadrotorControlDiagram(realistic)
     assert not loop.HasSubsystemNamed(ROTORS)
     assert loop.num_continuous_states() == 12  # the paper's 12-state loop, nothing else
+
+
+@pytest.mark.parametrize(
+    "rotors, message",
+    [
+        (
+            "{model: limited, yaw_torque_per_thrust_m: 100}",
+            r"rotors\.yaw_torque_per_thrust_m must be at most 0\.3 m",
+        ),
+        (
+            "{model: ideal, max_thrust_per_rotor_N: 1.0}",
+            r"rotors\.max_thrust_per_rotor_N has no effect with rotors\.model ideal",
+        ),
+        ("{motor_time_constant_s: 0.05}", r"rotors\.motor_time_constant_s has no effect"),
+    ],
+)
+def test_rotor_numbers_are_refused_where_they_mean_nothing(rotors, message):
+    with pytest.raises(ScenarioError, match=message):
+        LoadScenario(scenario_name="paper", data=f"rotors: {rotors}\n")

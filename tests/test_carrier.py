@@ -121,7 +121,8 @@ def test_the_quadrotor_in_the_carrier_frame_is_the_inertial_run_seen_from_the_ca
     np.testing.assert_allclose(carrier.quadrotor_state, inertial, rtol=0, atol=1e-6)
     # The manoeuvres moved the run: the climb is felt as a push down (+z).
     calm = run_scenario(LoadScenario(scenario_name="paper"), DURATION_S)
-    assert np.abs(carrier.quadrotor_state[:, 8] - calm.quadrotor_state[:, 8]).max() > 0.05
+    pressed = carrier.quadrotor_state[:, 8] - calm.quadrotor_state[:, 8]
+    assert pressed.max() > 0.05 and pressed.max() > -5 * pressed.min()
 
 
 def test_the_arms_generalized_force_is_that_of_gravity_g_minus_a():
@@ -181,7 +182,9 @@ def test_the_air_velocity_follows_the_carriers_velocity():
 @pytest.mark.parametrize(
     "manoeuvre, message",
     [
-        ("{start_s: 20.0}", r"carrier_manoeuvres\[0\]\.start_s must be in \[0, duration_s"),
+        ("{start_s: 20.0}", r"carrier_manoeuvres\[0\] runs from 20 s to 22 s: it must lie within"),
+        ("{start_s: 14.5, duration_s: 5.0}", r"runs from 14\.5 s to 19\.5 s: it must lie within"),
+        ("{start_s: -1.0}", r"carrier_manoeuvres\[0\] runs from -1 s"),
         ("{duration_s: 0.0}", r"carrier_manoeuvres\[0\]\.duration_s must be at least 0\.1 s"),
         ("{peak_acceleration_m_per_s2: [0, 0, 0]}", r"must be non-zero and at most 19\.62"),
         ("{peak_acceleration_m_per_s2: [30, 0, 0]}", r"must be non-zero and at most 19\.62"),
@@ -191,3 +194,20 @@ def test_the_air_velocity_follows_the_carriers_velocity():
 def test_bad_manoeuvres_are_refused_naming_the_field(manoeuvre, message):
     with pytest.raises(ScenarioError, match=message):
         LoadScenario(scenario_name="paper", data=f"carrier_manoeuvres: [{manoeuvre}]\n")
+
+
+def test_overlapping_manoeuvres_are_held_to_2_g_together():
+    data = (
+        "carrier_manoeuvres: [{start_s: 1.0, peak_acceleration_m_per_s2: [0, 0, -15]}, "
+        "{start_s: 1.0, peak_acceleration_m_per_s2: [0, 0, -15]}]\n"
+    )
+    with pytest.raises(ScenarioError, match=r"carrier_manoeuvres overlap to 30 m/s\^2"):
+        LoadScenario(scenario_name="paper", data=data)
+    # Apart, the same two are fine.
+    LoadScenario(scenario_name="paper", data=data.replace("start_s: 1.0", "start_s: 5.0", 1))
+
+
+def test_a_shorter_run_is_refused_if_a_manoeuvre_would_outlast_it():
+    scenario = _scenario()
+    with pytest.raises(ScenarioError, match=r"for a run of 2\.5 s: carrier_manoeuvres\[0\] runs"):
+        run_scenario(scenario, 2.5)

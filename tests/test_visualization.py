@@ -1,6 +1,7 @@
 """The 3-D scene: quadrotor geometry, the scene-graph diagram, Meshcat recording."""
 
 import base64
+import dataclasses
 import re
 
 import numpy as np
@@ -324,7 +325,11 @@ def test_the_animation_draws_the_wind_as_an_arrow_on_the_quadrotor(drawn_run):
     _, paper_meshcat = drawn_run
     paper_animation = [c for c in _commands(paper_meshcat.StaticHtml()) if b"set_animation" in c]
     assert b"/wind" not in paper_animation[0]
-    scenario = LoadScenario(scenario_name="realistic")
+    # The realistic air (its turbulence included), without the gust met at 4 s.
+    realistic = LoadScenario(scenario_name="realistic")
+    scenario = dataclasses.replace(
+        LoadScenario(scenario_name="paper"), air=dataclasses.replace(realistic.air, gusts=[])
+    )
     meshcat = MakeMeshcat()
     result = run_scenario(scenario, 1.0, meshcat=meshcat)
     (animation,) = [c for c in _commands(meshcat.StaticHtml()) if b"set_animation" in c]

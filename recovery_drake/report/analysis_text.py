@@ -103,6 +103,27 @@ def margins_text(analysis: StabilityAnalysis) -> str:
             f"{margins.gain_margin_lower:<8.4g} {margins.phase_margin_deg:<9.2f} "
             f"{margins.crossover_rad_s:<11.4g} {margins.delay_margin_s:.4g}"
         )
+    rotors = analysis.scenario.rotors
+    if rotors.is_limited():
+        # A first-order lag 1 / (1 + tau s) in the loop takes atan(tau w) of
+        # phase at the crossover w (and lowers the gain there a little, so the
+        # crossover itself moves): the margins the analysed ideal actuators leave.
+        tau = rotors.motor_time_constant_s
+        lags = ", ".join(
+            f"{name} {math.degrees(math.atan(tau * margins.crossover_rad_s)):.0f}"
+            for name, margins in analysis.margins.items()
+            if name in ("altitude", "x", "y", "roll", "pitch", "yaw")
+            and math.isfinite(margins.crossover_rad_s)
+        )
+        lines.extend(
+            textwrap.wrap(
+                f"the {tau * 1000:g} ms motor lag, left out, would take about this much phase "
+                f"(deg) at each crossover: {lags}",
+                width=100,
+                initial_indent=" " * 19,
+                subsequent_indent=" " * 19,
+            )
+        )
     return "\n".join(lines)
 
 

@@ -1,13 +1,15 @@
 """A run's key figures: the numbers summary.json holds and the CLI prints.
 
 Settling is measured against the hover the closed loop converges to, the
-equilibrium found by analysis/operating_point.find_quadrotor_equilibrium: the
+equilibrium found by analysis/operating_point.find_quadrotor_equilibrium (in
+the air of the carrier's final velocity, after its manoeuvres): the
 rally point without wind, and the offset hover a constant ``wind_force_N``
-pushes it to (the paper's controller has no integral action, so under wind it
+or the air's drag pushes it to (the paper's controller has no integral action, so under wind it
 never reaches the rally point, and settling against the rally point would read
 "never").  Where no hover exists the rally point is the reference.
 """
 
+import dataclasses
 import math
 
 import numpy as np
@@ -15,9 +17,11 @@ import numpy as np
 from recovery_drake.analysis.linearize import AnalysisError
 from recovery_drake.analysis.operating_point import find_quadrotor_equilibrium
 from recovery_drake.model.actuators import joint_torque_limits, mixing_matrix
+from recovery_drake.model.carrier import carrier_velocity_change
 from recovery_drake.model.state import JOINT_RATES, POSITION, QuadrotorState
 from recovery_drake.scenario import Scenario
 from recovery_drake.systems.actuators import joint_motor_limits
+from recovery_drake.systems.carrier import manoeuvre_table
 from recovery_drake.systems.names import ARM_PLANT, RECOVERY_DIAGRAM
 from recovery_drake.systems.simulation import RunResult
 
@@ -38,6 +42,24 @@ def settle_time(times: np.ndarray, error: np.ndarray, tolerance: float) -> float
     return float(times[outside[-1] + 1])
 
 
+def after_the_manoeuvres(scenario: Scenario) -> Scenario:
+    """The scenario as the carrier flies once its manoeuvres are over.
+
+    Each manoeuvre changes the carrier's velocity for good (model/carrier.py),
+    and with it the air's velocity through N, so the hover the quadrotor
+    settles to is that of the final carrier velocity.
+    """
+    if not scenario.carrier_manoeuvres:
+        return scenario
+    air = scenario.air
+    if air.has_drag():
+        table = manoeuvre_table(scenario)
+        over = float(np.max(table[:, 0] + table[:, 1])) + 1.0  # every manoeuvre is over
+        final = np.add(air.carrier_velocity_m_per_s, carrier_velocity_change(over, table))
+        air = dataclasses.replace(air, carrier_velocity_m_per_s=[float(v) for v in final])
+    return dataclasses.replace(scenario, air=air, carrier_manoeuvres=[])
+
+
 def settle_reference(scenario: Scenario):
     """The point the quadrotor settles to, in N, and what it is (module doc).
 
@@ -46,7 +68,8 @@ def settle_reference(scenario: Scenario):
         ``"rally_point"``) where the scenario's wind leaves no hover.
     """
     try:
-        return np.array(find_quadrotor_equilibrium(scenario).position, dtype=float), "hover"
+        final = after_the_manoeuvres(scenario)
+        return np.array(find_quadrotor_equilibrium(final).position, dtype=float), "hover"
     except AnalysisError:
         return np.array(scenario.rally_point_m, dtype=float), "rally_point"
 

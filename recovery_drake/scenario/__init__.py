@@ -45,6 +45,7 @@ from recovery_drake.scenario.validation import (
     MAX_MAGNITUDE,
     MIN_POSITIVE,
     accepted_integration_schemes,
+    check_timed_inputs,
     validate_scenario,
 )
 
@@ -70,6 +71,7 @@ __all__ = [
     "ScenarioError",
     "Turbulence",
     "accepted_integration_schemes",
+    "check_timed_inputs",
     "paper_scenario_path",
     "scenario_differences",
     "scenario_from_argument",

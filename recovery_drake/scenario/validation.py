@@ -20,6 +20,7 @@ from pydrake.common.schema import Transform
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from recovery_drake.model.arm_kinematics import ELBOW_SIGN, JOINT_VELOCITY_REFERENCES, ArmKinematics
+from recovery_drake.model.carrier import carrier_acceleration
 from recovery_drake.model.frames import GRAVITY_M_PER_S2
 from recovery_drake.model.quadrotor_dynamics import HORIZONTAL_SIGN
 from recovery_drake.model.turbulence import FOOT_M, LOW_ALTITUDE_RANGE_FT, low_altitude_parameters
@@ -28,6 +29,7 @@ from recovery_drake.scenario.schema import (
     ROTOR_MODELS,
     SYSTEMS_BACKENDS,
     TURBULENCE_INTENSITIES,
+    RotorParameters,
     Scenario,
     ScenarioError,
 )
@@ -43,6 +45,9 @@ MAX_LOG_SAMPLES = 1e6
 # Above this a rotor drag coefficient (1/s) would make the velocity stiffer
 # than the attitude loop's fast poles (-101.7 and -160.7 /s) and the run crawl.
 MAX_ROTOR_DRAG_PER_S = 100.0
+# A rotor's yaw reaction torque per newton of thrust (m): propellers have
+# c_Q / c_T of 0.01 to 0.03 m; ten times the largest is no propeller.
+MAX_YAW_TORQUE_PER_THRUST_M = 0.3
 # A rotor's thrust lag (s): below 1 ms the lag is stiffer than any step the
 # integrator takes at the paper's accuracy; above 1 s no quadrotor flies.
 MIN_MOTOR_TIME_CONSTANT_S = 1e-3
@@ -537,22 +542,25 @@ def _all_numbers(value, prefix: str):
             yield prefix[:-1], math.copysign(math.inf, value)
 
 
-def _check_manoeuvres(scenario, where: str) -> None:
-    """Each carrier manoeuvre: within the run, a duration, a plausible acceleration."""
+def _check_manoeuvres(scenario, where: str, duration_s: float = None) -> None:
+    """Each carrier manoeuvre: within the run, a duration, a plausible acceleration,
+    and all of them together at most 2 g."""
+    run = scenario.duration_s if duration_s is None else duration_s
     for i, manoeuvre in enumerate(scenario.carrier_manoeuvres):
         name = f"carrier_manoeuvres[{i}]"
         peak = manoeuvre.peak_acceleration_m_per_s2
         if len(peak) != 3:
             raise ScenarioError(f"{where}: {name}.peak_acceleration_m_per_s2 must have 3 numbers")
-        if not 0 <= manoeuvre.start_s < scenario.duration_s:
-            raise ScenarioError(
-                f"{where}: {name}.start_s must be in [0, duration_s = {scenario.duration_s:g}) s, "
-                f"got {manoeuvre.start_s:g}"
-            )
         if not MIN_MANOEUVRE_S <= manoeuvre.duration_s:
             raise ScenarioError(
                 f"{where}: {name}.duration_s must be at least {MIN_MANOEUVRE_S:g} s, "
                 f"got {manoeuvre.duration_s:g}"
+            )
+        if not (0 <= manoeuvre.start_s and manoeuvre.start_s + manoeuvre.duration_s <= run):
+            raise ScenarioError(
+                f"{where}: {name} runs from {manoeuvre.start_s:g} s to "
+                f"{manoeuvre.start_s + manoeuvre.duration_s:g} s: it must lie within the run, "
+                f"[0, {run:g}] s"
             )
         magnitude = float(np.linalg.norm(peak))
         if not 0 < magnitude <= MAX_CARRIER_ACCELERATION_M_PER_S2:
@@ -560,6 +568,33 @@ def _check_manoeuvres(scenario, where: str) -> None:
                 f"{where}: {name}.peak_acceleration_m_per_s2 must be non-zero and at most "
                 f"{MAX_CARRIER_ACCELERATION_M_PER_S2:g} m/s^2 (2 g), got {list(peak)}"
             )
+    if len(scenario.carrier_manoeuvres) > 1:
+        # Overlapping bumps add: the sum's peak, sampled finely and at every
+        # bump's middle (where each peaks), must stay within the bound too.
+        table = [
+            [m.start_s, m.duration_s, *m.peak_acceleration_m_per_s2]
+            for m in scenario.carrier_manoeuvres
+        ]
+        times = np.concatenate(
+            [np.linspace(0.0, run, 2001), [row[0] + row[1] / 2 for row in table]]
+        )
+        peak = max(float(np.linalg.norm(carrier_acceleration(t, table))) for t in times)
+        if peak > MAX_CARRIER_ACCELERATION_M_PER_S2 * (1 + 1e-9):
+            raise ScenarioError(
+                f"{where}: carrier_manoeuvres overlap to {peak:.4g} m/s^2, more than the "
+                f"{MAX_CARRIER_ACCELERATION_M_PER_S2:g} m/s^2 (2 g) a carrier is modelled for"
+            )
+
+
+def check_timed_inputs(scenario: Scenario, duration_s: float) -> None:
+    """The gusts and manoeuvres against a run of ``duration_s`` (a --duration or
+    run_scenario's), as validate_scenario checks them against duration_s.
+
+    Raises:
+        ScenarioError: naming the run's duration and the field.
+    """
+    _check_gusts(scenario, f"for a run of {duration_s:g} s", duration_s)
+    _check_manoeuvres(scenario, f"for a run of {duration_s:g} s", duration_s)
 
 
 def _check_rotors(scenario, where: str) -> None:
@@ -571,7 +606,21 @@ def _check_rotors(scenario, where: str) -> None:
             f"got {_excerpt(rotors.model)}"
         )
     if not rotors.is_limited():
+        defaults = RotorParameters()
+        for name in ("max_thrust_per_rotor_N", "yaw_torque_per_thrust_m", "motor_time_constant_s"):
+            if getattr(rotors, name) != getattr(defaults, name):
+                raise ScenarioError(
+                    f"{where}: rotors.{name} has no effect with rotors.model ideal: set "
+                    "rotors.model: limited, or leave it at its default "
+                    f"{getattr(defaults, name):g}"
+                )
         return
+    if rotors.yaw_torque_per_thrust_m > MAX_YAW_TORQUE_PER_THRUST_M:
+        raise ScenarioError(
+            f"{where}: rotors.yaw_torque_per_thrust_m must be at most "
+            f"{MAX_YAW_TORQUE_PER_THRUST_M:g} m (propellers have 0.01 to 0.03), got "
+            f"{rotors.yaw_torque_per_thrust_m:g}"
+        )
     hover = scenario.quadrotor.mass_kg * GRAVITY_M_PER_S2 / 4
     if rotors.max_thrust_per_rotor_N <= hover:
         raise ScenarioError(
@@ -658,18 +707,19 @@ def _check_turbulence(scenario, where: str) -> None:
         )
 
 
-def _check_gusts(scenario, where: str) -> None:
+def _check_gusts(scenario, where: str, duration_s: float = None) -> None:
     """Each gust of scenario.air: in the run, built up within it, a direction."""
     airspeed = scenario.air.airspeed()
+    run = scenario.duration_s if duration_s is None else duration_s
     for i, gust in enumerate(scenario.air.gusts):
         name = f"air.gusts[{i}]"
         if len(gust.direction) != 3:
             raise ScenarioError(f"{where}: {name}.direction must have 3 numbers")
         if float(np.linalg.norm(gust.direction)) < MIN_POSITIVE:
             raise ScenarioError(f"{where}: {name}.direction must not be zero")
-        if not 0 <= gust.start_s < scenario.duration_s:
+        if not 0 <= gust.start_s < run:
             raise ScenarioError(
-                f"{where}: {name}.start_s must be in [0, duration_s = {scenario.duration_s:g}), "
+                f"{where}: {name}.start_s must be in [0, duration_s = {run:g}), "
                 f"got {gust.start_s:g}"
             )
         if not 0 < gust.amplitude_m_per_s <= MAX_AIR_SPEED_M_PER_S:
@@ -685,11 +735,11 @@ def _check_gusts(scenario, where: str) -> None:
                 "move through the air (air.carrier_velocity_m_per_s equals air.mean_wind_m_per_s)"
             )
         build_up_s = gust.length_m / airspeed
-        if gust.start_s + build_up_s > scenario.duration_s:
+        if gust.start_s + build_up_s > run:
             raise ScenarioError(
                 f"{where}: {name}.length_m = {gust.length_m:g} m takes {build_up_s:.4g} s to fly "
                 f"at {airspeed:.4g} m/s: the gust is longer than the run "
-                f"(start_s {gust.start_s:g} s, duration_s {scenario.duration_s:g} s)"
+                f"(start_s {gust.start_s:g} s, duration_s {run:g} s)"
             )
 
 

@@ -1,7 +1,8 @@
 """The run's outcome as an output port: captured, diverged, or still in flight.
 
 A run ends in one of OUTCOMES: ``captured`` (the capture event fired,
-assumption 8: the grasp is taken to hold from then on), ``diverged`` (the
+assumption 8's grasp; it stays the outcome whatever follows, though nothing
+yet holds the quadrotor to the tip after it), ``diverged`` (the
 state left the model's domain, systems/divergence.py, before any capture) or
 ``missed`` (neither, by the end of the run).  The ``outcome`` port says
 OutcomeState [code, time, reason]: code 1 captured (time: the capture time),

@@ -24,6 +24,7 @@ from recovery_drake.scenario import (
     MAX_MAGNITUDE,
     Scenario,
     ScenarioError,
+    check_timed_inputs,
     scenario_differences,
     validate_scenario,
 )
@@ -176,7 +177,8 @@ def _seconds(value) -> float | None:
 
 
 def check_duration(duration_s, scenario: Scenario) -> float:
-    """A run's duration as a float, between one log period and MAX_MAGNITUDE s.
+    """A run's duration as a float, between one log period and MAX_MAGNITUDE s,
+    long enough for the scenario's gusts and carrier manoeuvres.
 
     Raises:
         ScenarioError: naming the duration and the bound.
@@ -202,6 +204,9 @@ def check_duration(duration_s, scenario: Scenario) -> float:
             f"{samples:.7g} logged samples, more than the {MAX_LOG_SAMPLES:g} a run keeps "
             "in memory"
         )
+    if duration != scenario.duration_s:
+        # A gust or manoeuvre past a shorter run's end is refused as in a file.
+        check_timed_inputs(scenario, duration)
     return duration
 
 
