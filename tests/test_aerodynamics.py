@@ -13,6 +13,7 @@ from recovery_drake.model.aerodynamics import (
     rotor_drag_force,
 )
 from recovery_drake.model.state import POSITION, QuadrotorState
+from recovery_drake.report.summary import summarize
 from recovery_drake.scenario import LoadScenario, ScenarioError
 from recovery_drake.systems.diagrams import MakeQuadrotorControlDiagram, MakeRecoveryDiagram
 from recovery_drake.systems.names import AERODYNAMIC_DRAG, AIR_VELOCITY
@@ -228,8 +229,8 @@ def test_a_gust_moves_the_hover_downwind_of_it_in_both_backends():
     ("gust", "message"),
     [
         ("{start_s: 14.0, length_m: 10.0}", r"air\.gusts\[0\]\.length_m .* longer than the run"),
-        ("{start_s: 15.0}", r"air\.gusts\[0\]\.start_s must be in"),
-        ("{start_s: -1.0}", r"air\.gusts\[0\]\.start_s must be in"),
+        ("{start_s: 15.0}", r"air\.gusts\[0\]\.start_s must be within the run"),
+        ("{start_s: -1.0}", r"air\.gusts\[0\]\.start_s must be within the run"),
         ("{direction: [0, 0, 0]}", r"air\.gusts\[0\]\.direction must not be zero"),
         ("{amplitude_m_per_s: -1.0}", r"air\.gusts\[0\]\.amplitude_m_per_s must be in"),
         ("{length_m: 0.0}", r"air\.gusts\[0\]\.length_m must be positive"),
@@ -266,3 +267,28 @@ def test_the_air_velocity_is_exported_with_the_air_model():
     np.testing.assert_array_equal(
         diagram.GetOutputPort("air_velocity").Eval(context), [-1.0, 0.0, 0.0]
     )
+
+
+def test_the_settle_reference_is_the_hover_once_the_gust_has_built_up():
+    """A gust holds its speed once built up: the quadrotor settles there."""
+    realistic = LoadScenario(scenario_name="realistic")
+    air = dataclasses.replace(
+        realistic.air, turbulence=dataclasses.replace(realistic.air.turbulence, intensity="none")
+    )
+    scenario = dataclasses.replace(
+        LoadScenario(scenario_name="paper"),
+        air=air,
+        rally_point_m=realistic.rally_point_m,
+        duration_s=20.0,
+    )
+    summary = summarize(run_scenario(scenario))
+    assert summary["quad_settle_time_s"] is not None
+    reference = np.array(summary["settle_reference_m"])
+    calm_hover = np.array(
+        summarize(
+            run_scenario(dataclasses.replace(scenario, air=dataclasses.replace(air, gusts=[])), 2.0)
+        )["settle_reference_m"]
+    )
+    # The 1.5 m/s eastward gust moves the hover east by d V / (g K_xy_p).
+    shift = air.rotor_drag_per_s[1] * 1.5 / (9.81 * scenario.cascade_gains.K_xy[0])
+    assert reference[1] - calm_hover[1] == pytest.approx(shift, rel=0.05)

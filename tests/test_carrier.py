@@ -1,6 +1,8 @@
 """Carrier manoeuvres: the fictitious force -m a_C in the carrier frame, checked
 against the same run in an inertial frame and against a plant with gravity g - a_C."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from pydrake.multibody.plant import MultibodyPlant
@@ -211,3 +213,38 @@ def test_a_shorter_run_is_refused_if_a_manoeuvre_would_outlast_it():
     scenario = _scenario()
     with pytest.raises(ScenarioError, match=r"for a run of 2\.5 s: carrier_manoeuvres\[0\] runs"):
         run_scenario(scenario, 2.5)
+
+
+def test_overlapping_bumps_are_caught_between_their_middles_on_a_long_run():
+    """Offset by T/3, two equal bumps sum to 1.5 times their peak between their
+    middles (1.25 times at each middle): the check samples every bump."""
+    data = (
+        "duration_s: 10000.0\ncarrier_manoeuvres: ["
+        "{start_s: 9.0, duration_s: 3.0, peak_acceleration_m_per_s2: [0, 0, -14.71]}, "
+        "{start_s: 10.0, duration_s: 3.0, peak_acceleration_m_per_s2: [0, 0, -14.71]}]\n"
+    )
+    with pytest.raises(ScenarioError, match=r"overlap to 22\.06 m/s\^2"):
+        LoadScenario(scenario_name="paper", data=data)
+
+
+def test_a_carrier_that_slows_to_the_winds_speed_is_summarised():
+    """The settle reference is the hover in the final air: here the carrier ends
+    moving with the wind, so no gust or turbulence can be met there, and the
+    summary must not validate the final air as a scenario of its own."""
+    from recovery_drake.report.summary import final_air, summarize
+
+    realistic = LoadScenario(scenario_name="realistic")
+    slowing = dataclasses.replace(
+        realistic,
+        carrier_manoeuvres=[
+            dataclasses.replace(
+                realistic.carrier_manoeuvres[0],
+                start_s=10.0,
+                peak_acceleration_m_per_s2=[-3.0, 1.0, 0.0],
+            )
+        ],
+    )
+    final = final_air(slowing)
+    np.testing.assert_allclose(final.air.airspeed(), np.linalg.norm([0.0, 1.5, 0.0]), atol=1e-9)
+    summary = summarize(run_scenario(slowing, 12.5))
+    assert summary["settle_reference"] == "hover"

@@ -2,7 +2,8 @@
 
 Settling is measured against the hover the closed loop converges to, the
 equilibrium found by analysis/operating_point.find_quadrotor_equilibrium (in
-the air of the carrier's final velocity, after its manoeuvres): the
+the final air: the gusts built up, the carrier at its velocity after its
+manoeuvres, final_air): the
 rally point without wind, and the offset hover a constant ``wind_force_N``
 or the air's drag pushes it to (the paper's controller has no integral action, so under wind it
 never reaches the rally point, and settling against the rally point would read
@@ -17,10 +18,12 @@ import numpy as np
 from recovery_drake.analysis.linearize import AnalysisError
 from recovery_drake.analysis.operating_point import find_quadrotor_equilibrium
 from recovery_drake.model.actuators import joint_torque_limits, mixing_matrix
+from recovery_drake.model.aerodynamics import GustRow
 from recovery_drake.model.carrier import carrier_velocity_change
 from recovery_drake.model.state import JOINT_RATES, POSITION, QuadrotorState
-from recovery_drake.scenario import Scenario
+from recovery_drake.scenario import Scenario, ScenarioError, Turbulence
 from recovery_drake.systems.actuators import joint_motor_limits
+from recovery_drake.systems.aerodynamics import gust_table
 from recovery_drake.systems.carrier import manoeuvre_table
 from recovery_drake.systems.names import ARM_PLANT, RECOVERY_DIAGRAM
 from recovery_drake.systems.simulation import RunResult
@@ -42,22 +45,35 @@ def settle_time(times: np.ndarray, error: np.ndarray, tolerance: float) -> float
     return float(times[outside[-1] + 1])
 
 
-def after_the_manoeuvres(scenario: Scenario) -> Scenario:
-    """The scenario as the carrier flies once its manoeuvres are over.
+def final_air(scenario: Scenario) -> Scenario:
+    """The scenario in the air the quadrotor is left in once the timed inputs are over.
 
-    Each manoeuvre changes the carrier's velocity for good (model/carrier.py),
-    and with it the air's velocity through N, so the hover the quadrotor
-    settles to is that of the final carrier velocity.
+    A gust, once built up, holds its speed (MIL-F-8785C's 1-cosine shape), and
+    each carrier manoeuvre changes the carrier's velocity for good
+    (model/carrier.py); the hover the quadrotor settles to is that of the
+    mean wind plus the gusts, at the carrier's final velocity.  The
+    turbulence, random about that mean, is left out.
     """
-    if not scenario.carrier_manoeuvres:
-        return scenario
     air = scenario.air
-    if air.has_drag():
+    if not scenario.carrier_manoeuvres and not air.gusts and not air.turbulence.is_on():
+        return scenario
+    wind = np.array(air.mean_wind_m_per_s, dtype=float)
+    for row in gust_table(air):
+        g = GustRow(row)
+        wind = wind + g.amplitude * np.array([g.x, g.y, g.z])
+    carrier = np.array(air.carrier_velocity_m_per_s, dtype=float)
+    if scenario.carrier_manoeuvres and air.has_drag():
         table = manoeuvre_table(scenario)
         over = float(np.max(table[:, 0] + table[:, 1])) + 1.0  # every manoeuvre is over
-        final = np.add(air.carrier_velocity_m_per_s, carrier_velocity_change(over, table))
-        air = dataclasses.replace(air, carrier_velocity_m_per_s=[float(v) for v in final])
-    return dataclasses.replace(scenario, air=air, carrier_manoeuvres=[])
+        carrier = carrier + carrier_velocity_change(over, table)
+    final = dataclasses.replace(
+        air,
+        mean_wind_m_per_s=[float(v) for v in wind],
+        carrier_velocity_m_per_s=[float(v) for v in carrier],
+        gusts=[],
+        turbulence=Turbulence(),
+    )
+    return dataclasses.replace(scenario, air=final, carrier_manoeuvres=[])
 
 
 def settle_reference(scenario: Scenario):
@@ -68,9 +84,11 @@ def settle_reference(scenario: Scenario):
         ``"rally_point"``) where the scenario's wind leaves no hover.
     """
     try:
-        final = after_the_manoeuvres(scenario)
+        final = final_air(scenario)
         return np.array(find_quadrotor_equilibrium(final).position, dtype=float), "hover"
-    except AnalysisError:
+    except (AnalysisError, ScenarioError):
+        # No hover (AnalysisError), or a final air beyond the model's bounds
+        # (a wind past MAX_AIR_SPEED_M_PER_S after the gusts): the rally point.
         return np.array(scenario.rally_point_m, dtype=float), "rally_point"
 
 

@@ -575,9 +575,9 @@ def _check_manoeuvres(scenario, where: str, duration_s: float = None) -> None:
             [m.start_s, m.duration_s, *m.peak_acceleration_m_per_s2]
             for m in scenario.carrier_manoeuvres
         ]
-        times = np.concatenate(
-            [np.linspace(0.0, run, 2001), [row[0] + row[1] / 2 for row in table]]
-        )
+        # The sum is smooth and zero outside the bumps: 401 samples over each
+        # bump find its largest value to within 1e-5 of the peak.
+        times = np.concatenate([np.linspace(row[0], row[0] + row[1], 401) for row in table])
         peak = max(float(np.linalg.norm(carrier_acceleration(t, table))) for t in times)
         if peak > MAX_CARRIER_ACCELERATION_M_PER_S2 * (1 + 1e-9):
             raise ScenarioError(
@@ -719,7 +719,7 @@ def _check_gusts(scenario, where: str, duration_s: float = None) -> None:
             raise ScenarioError(f"{where}: {name}.direction must not be zero")
         if not 0 <= gust.start_s < run:
             raise ScenarioError(
-                f"{where}: {name}.start_s must be in [0, duration_s = {run:g}), "
+                f"{where}: {name}.start_s must be within the run, [0, {run:g}) s, "
                 f"got {gust.start_s:g}"
             )
         if not 0 < gust.amplitude_m_per_s <= MAX_AIR_SPEED_M_PER_S:
@@ -739,7 +739,7 @@ def _check_gusts(scenario, where: str, duration_s: float = None) -> None:
             raise ScenarioError(
                 f"{where}: {name}.length_m = {gust.length_m:g} m takes {build_up_s:.4g} s to fly "
                 f"at {airspeed:.4g} m/s: the gust is longer than the run "
-                f"(start_s {gust.start_s:g} s, duration_s {run:g} s)"
+                f"(it starts at {gust.start_s:g} s of a {run:g} s run)"
             )
 
 

@@ -188,11 +188,14 @@ class _QuadrotorLoop:
 def analysis_model_leaves_out(scenario: Scenario) -> list:
     """The scenario's models that the analysis loops (``analysis_model``) leave out.
 
-    The turbulence (random), the carrier manoeuvres (prescribed in time) and
-    the rotor model (the paper's ideal actuators are analysed).  The arm's
+    The gusts and the carrier manoeuvres (prescribed in time), the
+    turbulence (random) and the rotor model (the paper's ideal actuators are
+    analysed): the loops are those of the mean air.  The arm's
     torque-speed curve is inactive at the operating point (the arm at rest).
     """
     left_out = []
+    if scenario.air.has_drag() and scenario.air.gusts:
+        left_out.append("the gusts (prescribed in time)")
     if scenario.air.has_drag() and scenario.air.turbulence.is_on():
         left_out.append("the Dryden turbulence (random)")
     if scenario.carrier_manoeuvres:
@@ -210,9 +213,9 @@ def _add_quadrotor_loop(
     With ``export_inputs`` the two constant sources are left out and the
     controller's ``desired_state`` and the quadrotor's ``external_force``
     inputs are exported instead (EXPORTED_INPUTS).  With ``analysis_model``
-    the scenario's Dryden turbulence (random), its carrier manoeuvres
-    (prescribed in time) and its rotor model (``rotors``) are left out: the
-    loop the analysis trims and linearises, with the paper's ideal actuators.
+    the scenario's gusts and carrier manoeuvres (prescribed in time), its
+    Dryden turbulence (random) and its rotor model (``rotors``) are left out:
+    the loop the analysis trims and linearises, with the paper's ideal actuators.
     """
     quadrotor = _add_quadrotor(builder, scenario)
     controller = builder.AddNamedSystem(
@@ -314,7 +317,7 @@ def _add_air(builder: DiagramBuilder, scenario: Scenario, quadrotor, analysis_mo
     with gusts, turbulence or carrier manoeuvres an Adder of
     ``mean_air_velocity``, ``wind_gusts``, ``dryden_turbulence`` and
     ``carrier_air_velocity_change``) and ``aerodynamic_drag`` (the rotor
-    drag).  With ``analysis_model`` the Dryden turbulence (random) and the
+    drag).  With ``analysis_model`` the gusts, the Dryden turbulence and the
     manoeuvres' change are left out: the analysis linearises about the mean air.
 
     Returns:
@@ -324,7 +327,7 @@ def _add_air(builder: DiagramBuilder, scenario: Scenario, quadrotor, analysis_mo
     mean = air_velocity_in_carrier_frame(air.mean_wind_m_per_s, air.carrier_velocity_m_per_s)
     # The air's velocity: its mean plus the gusts and the turbulence.
     parts = []
-    if air.gusts:
+    if air.gusts and not analysis_model:
         gusts = builder.AddNamedSystem(
             WIND_GUSTS,
             _system_class(scenario, WIND_GUSTS)(
@@ -587,8 +590,8 @@ def MakeQuadrotorControlDiagram(scenario: Scenario) -> Diagram:
     ``aerodynamic_drag`` and ``external_forces``), wired as in
     MakeRecoveryDiagram; exports QUADROTOR_CONTROL_OUTPUTS.  The scenario's
     Dryden turbulence (random), carrier manoeuvres (prescribed in time) and
-    rotor model are left out: this is the loop that the analysis trims and
-    linearises, about the mean air (and gusts), with ideal actuators.
+    rotor model are left out, and so are the gusts: this is the loop that the
+    analysis trims and linearises, about the mean air, with ideal actuators.
 
     Args:
         scenario: a validated Scenario (its quadrotor, gains, rally point,
