@@ -45,7 +45,16 @@ _POSITIVE = {
     "max_step_size",
     "accuracy",
 }
-_CHOICE_KEYS = {"elbow_branch", "horizontal_model", "joint_velocity_reference"}
+_CHOICE_KEYS = {
+    "elbow_branch",
+    "horizontal_model",
+    "joint_velocity_reference",
+    "systems",
+    "arm_motor_model",
+    "model",
+    "grade",
+    "intensity",
+}
 _BOOL_KEYS = {"use_error_control", "publish_every_time_step"}
 _WORDS = ["abc", "sideways", "NaN?", "1.2.3", "five", "~~", "yes please", "0x", "1e", "--1"]
 

@@ -24,7 +24,9 @@ from tests.cli_process import command, interrupt, read_until, reap, run, start_m
 EXPECTED_COLUMNS = (
     "t phi theta psi p q r x y z vx vy vz q1 q2 q3 w1 w2 w3 tip_x tip_y tip_z tau1 tau2 tau3 "
     "F_cmd tau_x_cmd tau_y_cmd tau_z_cmd F tau_x tau_y tau_z tau1_cmd tau2_cmd tau3_cmd "
-    "v_air_x v_air_y v_air_z f_ext_x f_ext_y f_ext_z"
+    "v_air_x v_air_y v_air_z f_ext_x f_ext_y f_ext_z "
+    "x_est y_est z_est vx_est vy_est vz_est bx_est by_est bz_est "
+    "sigma_x sigma_y sigma_z sigma_vx sigma_vy sigma_vz sigma_bx sigma_by sigma_bz"
 ).split()
 SUMMARY_KEYS = {
     "scope_entry_time_s",

@@ -36,6 +36,13 @@ JointTorqueCommand = namedview("JointTorqueCommand", ("tau1_cmd", "tau2_cmd", "t
 # The air's velocity through N and the total external force on the quadrotor.
 AirVelocity = namedview("AirVelocity", ("v_air_x", "v_air_y", "v_air_z"))
 ExternalForce = namedview("ExternalForce", ("f_ext_x", "f_ext_y", "f_ext_z"))
+# The estimator's output (systems/estimator.py): position, velocity and
+# acceleration bias in N, and their standard deviations.
+Estimate = namedview(
+    "Estimate",
+    tuple(f"{name}_est" for name in ("x", "y", "z", "vx", "vy", "vz", "bx", "by", "bz"))
+    + tuple(f"sigma_{name}" for name in ("x", "y", "z", "vx", "vy", "vz", "bx", "by", "bz")),
+)
 # A once-only event latched in discrete state (systems/event_latch.py):
 # fired (0 or 1) and the time it fired (s, NaN before).
 EventState = namedview("EventState", ("fired", "time"))

@@ -24,6 +24,8 @@ from recovery_drake.scenario.loading import (
 from recovery_drake.scenario.schema import (
     ARM_MOTOR_MODELS,
     ROTOR_MODELS,
+    SATELLITE_GRADES,
+    SENSING_MODELS,
     SYSTEMS_BACKENDS,
     TURBULENCE_INTENSITIES,
     AirParameters,
@@ -56,6 +58,8 @@ __all__ = [
     "PAPER_SCENARIO",
     "ARM_MOTOR_MODELS",
     "ROTOR_MODELS",
+    "SATELLITE_GRADES",
+    "SENSING_MODELS",
     "SYSTEMS_BACKENDS",
     "TURBULENCE_INTENSITIES",
     "AirParameters",

@@ -127,6 +127,83 @@ class CarrierManoeuvre:
     peak_acceleration_m_per_s2: List[float] = field(default_factory=lambda: [0.0, 0.0, -1.0])
 
 
+# The choices of SensingParameters.model and SatelliteSensor.grade.
+SENSING_MODELS = ("exact", "estimated")
+SATELLITE_GRADES = {
+    # sigma horizontal, vertical (m) of the quadrotor's position relative to
+    # the carrier: code-phase GNSS (both receivers' errors), and RTK.
+    "standard": (0.3, 0.5),
+    "rtk": (0.02, 0.03),
+}
+
+
+@dataclass
+class SatelliteSensor:
+    """Satellite positioning of the quadrotor relative to the carrier (systems/sensors.py)."""
+
+    # SATELLITE_GRADES: "standard" (sigma 0.3 m horizontal, 0.5 m vertical) or
+    # "rtk" (0.02 m, 0.03 m).
+    grade: str = "standard"
+    rate_hz: float = 10.0
+    # A whole number of sample periods (s).
+    latency_s: float = 0.1
+
+
+@dataclass
+class VisionSensor:
+    """A camera at the arm's shoulder measuring the quadrotor's position."""
+
+    rate_hz: float = 30.0
+    sigma_m: float = 0.005
+    # It sees the quadrotor only within this distance of the shoulder (m).
+    range_m: float = 1.5
+    # A whole number of sample periods (s).
+    latency_s: float = 0.0333333333333333
+
+
+@dataclass
+class InertialSensor:
+    """The quadrotor's attitude and body rates, as its flight controller measures them."""
+
+    rate_hz: float = 200.0
+    sigma_attitude_rad: float = 0.005
+    sigma_rate_rad_per_s: float = 0.01
+    # A whole number of sample periods (s).
+    latency_s: float = 0.005
+
+
+@dataclass
+class EstimatorParameters:
+    """The translational Kalman filter (model/estimation.py)."""
+
+    rate_hz: float = 100.0
+    # q_a: the white acceleration noise's density ((m/s^2)^2 / Hz): what the
+    # thrust-and-attitude model misses from step to step.
+    acceleration_noise: float = 0.05
+    # q_b: the random-walk bias's density ((m/s^3)^2 / Hz): how fast the
+    # unmodelled forces (drag, wind, the carrier's manoeuvres) change.
+    bias_noise: float = 0.01
+    # The initial estimate's standard deviations: position (m), velocity
+    # (m/s), bias (m/s^2); the filter starts at the first satellite fix.
+    initial_sigma: List[float] = field(default_factory=lambda: [1.0, 0.5, 1.0])
+
+
+@dataclass
+class SensingParameters:
+    """What the controllers and the planner see (systems/sensors.py); not in the paper."""
+
+    # SENSING_MODELS: "exact" (the paper: the true state) or "estimated" (the
+    # sensors below, and the Kalman filter's position and velocity).
+    model: str = "exact"
+    satellite: SatelliteSensor = field(default_factory=SatelliteSensor)
+    vision: VisionSensor = field(default_factory=VisionSensor)
+    inertial: InertialSensor = field(default_factory=InertialSensor)
+    estimator: EstimatorParameters = field(default_factory=EstimatorParameters)
+
+    def is_estimated(self) -> bool:
+        return self.model == "estimated"
+
+
 # The choices of RotorParameters.model.
 ROTOR_MODELS = ("ideal", "limited")
 # The choices of Scenario.arm_motor_model.
@@ -243,6 +320,8 @@ class Scenario:
     # The carrier's prescribed accelerations (model/carrier.py); none: it flies
     # at the constant air.carrier_velocity_m_per_s, as the paper's does.
     carrier_manoeuvres: List[CarrierManoeuvre] = field(default_factory=list)
+    # The sensors and the estimator the controllers act on; not in the paper.
+    sensing: SensingParameters = field(default_factory=SensingParameters)
     # The rotors between the cascade controller and the quadrotor; not in the paper.
     rotors: RotorParameters = field(default_factory=RotorParameters)
     # ARM_MOTOR_MODELS: "effort_limit" (the URDF's effort limits, which the

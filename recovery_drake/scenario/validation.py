@@ -27,6 +27,8 @@ from recovery_drake.model.turbulence import FOOT_M, LOW_ALTITUDE_RANGE_FT, low_a
 from recovery_drake.scenario.schema import (
     ARM_MOTOR_MODELS,
     ROTOR_MODELS,
+    SATELLITE_GRADES,
+    SENSING_MODELS,
     SYSTEMS_BACKENDS,
     TURBULENCE_INTENSITIES,
     RotorParameters,
@@ -45,6 +47,10 @@ MAX_LOG_SAMPLES = 1e6
 # Above this a rotor drag coefficient (1/s) would make the velocity stiffer
 # than the attitude loop's fast poles (-101.7 and -160.7 /s) and the run crawl.
 MAX_ROTOR_DRAG_PER_S = 100.0
+# Sensor and estimator rates (Hz): below 0.1 Hz a run sees a handful of
+# samples; above 10 kHz the discrete events would take hours.
+MIN_SENSOR_RATE_HZ = 0.1
+MAX_SENSOR_RATE_HZ = 10000.0
 # A rotor's yaw reaction torque per newton of thrust (m): propellers have
 # c_Q / c_T of 0.01 to 0.03 m; ten times the largest is no propeller.
 MAX_YAW_TORQUE_PER_THRUST_M = 0.3
@@ -597,6 +603,59 @@ def check_timed_inputs(scenario: Scenario, duration_s: float) -> None:
     _check_manoeuvres(scenario, f"for a run of {duration_s:g} s", duration_s)
 
 
+def _check_sensing(scenario, where: str) -> None:
+    """scenario.sensing: a known model and grade, rates, latencies in whole samples."""
+    sensing = scenario.sensing
+    if sensing.model not in SENSING_MODELS:
+        raise ScenarioError(
+            f"{where}: sensing.model must be one of {list(SENSING_MODELS)}, "
+            f"got {_excerpt(sensing.model)}"
+        )
+    if sensing.satellite.grade not in SATELLITE_GRADES:
+        raise ScenarioError(
+            f"{where}: sensing.satellite.grade must be one of {list(SATELLITE_GRADES)}, "
+            f"got {_excerpt(sensing.satellite.grade)}"
+        )
+    for name in ("satellite", "vision", "inertial", "estimator"):
+        rate = getattr(sensing, name).rate_hz
+        if not MIN_SENSOR_RATE_HZ <= rate <= MAX_SENSOR_RATE_HZ:
+            raise ScenarioError(
+                f"{where}: sensing.{name}.rate_hz must be in [{MIN_SENSOR_RATE_HZ:g}, "
+                f"{MAX_SENSOR_RATE_HZ:g}] Hz, got {rate:g}"
+            )
+    for name in ("satellite", "vision", "inertial"):
+        sensor = getattr(sensing, name)
+        samples = sensor.latency_s * sensor.rate_hz
+        if sensor.latency_s < 0 or abs(samples - round(samples)) > 1e-6 or samples > 1000:
+            raise ScenarioError(
+                f"{where}: sensing.{name}.latency_s must be a whole number of its sample "
+                f"periods (1 / rate_hz = {1 / sensor.rate_hz:.6g} s), from 0 to 1000 of "
+                f"them, got {sensor.latency_s:g} s ({samples:.6g} periods)"
+            )
+    for name, value in (
+        ("vision.sigma_m", sensing.vision.sigma_m),
+        ("vision.range_m", sensing.vision.range_m),
+        ("inertial.sigma_attitude_rad", sensing.inertial.sigma_attitude_rad),
+        ("inertial.sigma_rate_rad_per_s", sensing.inertial.sigma_rate_rad_per_s),
+        ("estimator.acceleration_noise", sensing.estimator.acceleration_noise),
+        ("estimator.bias_noise", sensing.estimator.bias_noise),
+    ):
+        if not value >= 0:
+            raise ScenarioError(f"{where}: sensing.{name} must be non-negative, got {value:g}")
+    if sensing.vision.sigma_m <= 0 or sensing.vision.range_m <= 0:
+        raise ScenarioError(
+            f"{where}: sensing.vision.sigma_m and range_m must be positive (an exact "
+            f"camera makes the filter singular), got {sensing.vision.sigma_m:g} and "
+            f"{sensing.vision.range_m:g}"
+        )
+    sigma = sensing.estimator.initial_sigma
+    if len(sigma) != 3 or min(sigma) <= 0:
+        raise ScenarioError(
+            f"{where}: sensing.estimator.initial_sigma must be 3 positive numbers "
+            f"[position m, velocity m/s, bias m/s^2], got {list(sigma)}"
+        )
+
+
 def _check_rotors(scenario, where: str) -> None:
     """scenario.rotors: a known model, thrust above hover, a motor lag the steps resolve."""
     rotors = scenario.rotors
@@ -889,6 +948,7 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
                     "air.rotor_drag_per_s (or give a constant force as wind_force_N)"
                 )
     _check_rotors(scenario, where)
+    _check_sensing(scenario, where)
     _check_manoeuvres(scenario, where)
     if scenario.quadrotor.Jr_kg_m2 < 0:
         raise ScenarioError(f"{where}: quadrotor.Jr_kg_m2 must be non-negative")

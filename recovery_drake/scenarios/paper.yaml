@@ -53,6 +53,14 @@ air:
 random_seed: 0
 # The carrier's manoeuvres (not in the paper): none, it flies at constant velocity.
 carrier_manoeuvres: []
+# What the controllers see (not in the paper): "exact", the true state.  The
+# sensors and the estimator below are used with model: estimated.
+sensing:
+  model: exact
+  satellite: {grade: standard, rate_hz: 10.0, latency_s: 0.1}
+  vision: {rate_hz: 30.0, sigma_m: 0.005, range_m: 1.5, latency_s: 0.0333333333333333}
+  inertial: {rate_hz: 200.0, sigma_attitude_rad: 0.005, sigma_rate_rad_per_s: 0.01, latency_s: 0.005}
+  estimator: {rate_hz: 100.0, acceleration_noise: 0.05, bias_noise: 0.01, initial_sigma: [1.0, 0.5, 1.0]}
 # The rotors and the arm's motors (not in the paper): "ideal" applies the
 # controller's [F, tau] as commanded; "effort_limit" is the URDF's 150 N m.
 rotors:

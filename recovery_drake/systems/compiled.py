@@ -321,6 +321,7 @@ class CompiledIkPlanner(Diagram):
         elbow_branch: str = "positive",
         joint_velocity_reference: str = "zero",
         link_lengths_m=None,
+        check_every_step: bool = False,
     ):
         Diagram.__init__(self)
         _check_choice("elbow_branch", elbow_branch, ELBOW_SIGN)
@@ -384,7 +385,9 @@ class CompiledIkPlanner(Diagram):
         self._latch = builder.AddNamedSystem(
             "engagement",
             EventLatchSystem(
-                description="quadrotor enters the arm's reach", output_port_name="scope_entry"
+                description="quadrotor enters the arm's reach",
+                output_port_name="scope_entry",
+                check_every_step=check_every_step,
             ),
         )
         inverse_inputs = builder.AddNamedSystem(

@@ -15,11 +15,22 @@ from pydrake.geometry import SceneGraph
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.controllers import JointStiffnessController
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
-from pydrake.systems.primitives import Adder, ConstantVectorSource
+from pydrake.systems.primitives import Adder, ConstantVectorSource, MatrixGain, Multiplexer
 
+from recovery_drake.model import frames
 from recovery_drake.model.aerodynamics import air_velocity_in_carrier_frame
+from recovery_drake.model.arm_kinematics import ARM_LINK_LENGTHS_M
+from recovery_drake.model.estimation import POSITION_ROWS, VELOCITY_ROWS
 from recovery_drake.model.frames import GRAVITY_M_PER_S2
-from recovery_drake.model.state import VECTOR3_SIZE
+from recovery_drake.model.quadrotor_dynamics import HORIZONTAL_SIGN
+from recovery_drake.model.state import (
+    BODY_RATES,
+    EULER_ANGLES,
+    POSITION,
+    QUADROTOR_STATE_SIZE,
+    VECTOR3_SIZE,
+    VELOCITY,
+)
 from recovery_drake.scenario import ArmGains, Scenario, validate_scenario
 from recovery_drake.systems.actuators import (
     JointMotorLimits,
@@ -52,6 +63,7 @@ from recovery_drake.systems.compiled import (
     CompiledWindGusts,
 )
 from recovery_drake.systems.divergence import flew_away_distance
+from recovery_drake.systems.estimator import ESTIMATE_OUTPUT_SIZE, TranslationalEstimator
 from recovery_drake.systems.ik_planner import IkPlanner
 from recovery_drake.systems.names import (
     AERODYNAMIC_DRAG,
@@ -63,9 +75,12 @@ from recovery_drake.systems.names import (
     CARRIER_AIR_VELOCITY_CHANGE,
     CARRIER_INERTIAL_FORCE,
     CASCADE_CONTROLLER,
+    ESTIMATOR,
+    EXACT_ESTIMATE,
     EXTERNAL_FORCE_INPUT,
     EXTERNAL_FORCES,
     IK_PLANNER,
+    INERTIAL_SENSOR,
     JOINT_MOTOR_LIMITS,
     MEAN_AIR_VELOCITY,
     OUTCOME_MONITOR,
@@ -76,13 +91,26 @@ from recovery_drake.systems.names import (
     RALLY_POINT,
     RECOVERY_DIAGRAM,
     ROTORS,
+    SATELLITE_SENSOR,
     SCENE_GRAPH,
+    SEEN_STATE,
+    SEEN_STATE_INPUTS,
+    VISION_SENSOR,
     WIND,
     WIND_GUSTS,
 )
 from recovery_drake.systems.optional_input import ZeroIfUnconnected
 from recovery_drake.systems.outcome import OutcomeMonitor
-from recovery_drake.systems.quadrotor import Quadrotor
+from recovery_drake.systems.quadrotor import Quadrotor, quadrotor_constant_vector
+from recovery_drake.systems.randomness import (
+    ESTIMATOR_INITIAL_STREAM,
+    INERTIAL_NOISE_STREAM,
+    SATELLITE_NOISE_STREAM,
+    VISION_NOISE_STREAM,
+    drake_generator,
+    numpy_generator,
+)
+from recovery_drake.systems.sensors import INERTIAL_SIZE, AddSensors, satellite_sigmas
 from recovery_drake.visualization.quadrotor_geometry import QuadrotorGeometry
 from recovery_drake.visualization.scene import RegisterSceneGeometry
 
@@ -95,6 +123,7 @@ EXPORTED_OUTPUTS = {
     "thrust_and_torques": "cascade controller output [F tau_x tau_y tau_z] (the command)",
     "applied_thrust_and_torques": "[F tau_x tau_y tau_z] on the quadrotor, after the rotors",
     "quadrotor_external_force": "total external force on the quadrotor's CoM in N (wind, drag)",
+    "estimate": "[p, v, b, sigma(p, v, b)]: the estimator's (sensing: estimated) or the true p, v",
     "arm_state": "arm plant state [q1 q2 q3 w1 w2 w3]",
     "desired_joint_state": "IK planner output [q_d, w_d]",
     "joint_torque_command": "PD + gravity torque before saturation (eq 11)",
@@ -135,6 +164,14 @@ SYSTEM_CLASSES = {
         CAPTURE_MONITOR: CompiledCaptureMonitor,
         JOINT_MOTOR_LIMITS: CompiledJointMotorLimits,
     },
+}
+
+
+# Each sensor's RandomSource (systems/sensors.py) and its stream.
+SENSOR_NOISE_STREAMS = {
+    f"{SATELLITE_SENSOR}_noise": SATELLITE_NOISE_STREAM,
+    f"{VISION_SENSOR}_noise": VISION_NOISE_STREAM,
+    f"{INERTIAL_SENSOR}_noise": INERTIAL_NOISE_STREAM,
 }
 
 
@@ -183,6 +220,78 @@ class _QuadrotorLoop:
     rotors: object = None
     # The air's velocity through N (with the air model), or None.
     air_velocity: object = None
+    # The 12-state the controllers and the planner act on: the true state, or
+    # the estimator's (scenario.sensing).
+    seen_state: object = None
+    # [p, v, b, sigma(p, v, b)] (systems/estimator.py): the estimator's, or the
+    # true p and v with zero bias and sigma.
+    estimate: object = None
+
+
+def _add_sensing(builder: DiagramBuilder, scenario: Scenario, quadrotor, controller):
+    """Adds the sensors (systems/sensors.py) and the estimator (``estimator``).
+
+    Returns:
+        (the estimated 12-state output, the estimate output).
+    """
+    X_NA = scenario.arm_mount.GetDeterministicValue()
+    p_NS = frames.ArmMount(X_NA).p_NQ(frames.p_AS(ARM_LINK_LENGTHS_M[0]))
+    sensors = AddSensors(builder, scenario, quadrotor.get_state_output_port(), p_NS)
+    sensing = scenario.sensing
+    estimator = builder.AddNamedSystem(
+        ESTIMATOR,
+        TranslationalEstimator(
+            rate_hz=sensing.estimator.rate_hz,
+            satellite_covariance=np.diag(satellite_sigmas(scenario) ** 2),
+            vision_covariance=np.eye(3) * sensing.vision.sigma_m**2,
+            acceleration_noise=sensing.estimator.acceleration_noise,
+            bias_noise=sensing.estimator.bias_noise,
+            initial_state=scenario.quadrotor_initial_state.to_vector(),
+            initial_sigma=sensing.estimator.initial_sigma,
+            quadrotor_constants=quadrotor_constant_vector(scenario.quadrotor),
+            horizontal_sign=HORIZONTAL_SIGN[scenario.horizontal_model],
+            # Back to the oldest measurement that can arrive, and a step more.
+            history_s=max(sensing.satellite.latency_s, sensing.vision.latency_s)
+            + 2.0 / sensing.estimator.rate_hz
+            + max(1.0 / sensing.satellite.rate_hz, 1.0 / sensing.vision.rate_hz),
+        ),
+    )
+    for name, port in sensors.items():
+        builder.Connect(port, estimator.get_input_port_of(name))
+    builder.Connect(
+        controller.get_thrust_and_torques_output_port(),
+        estimator.get_thrust_and_torques_input_port(),
+    )
+    # What the controllers see: the inertial sensor's attitude and rates as
+    # they come (at its rate, not the filter's: the attitude loops' delay
+    # margins are 15 ms and 9.5 ms), and the filter's position and velocity.
+    seen = builder.AddNamedSystem(
+        SEEN_STATE_INPUTS, Multiplexer([INERTIAL_SIZE, ESTIMATE_OUTPUT_SIZE])
+    )
+    builder.Connect(sensors["inertial"], seen.get_input_port(0))
+    builder.Connect(estimator.get_estimate_output_port(), seen.get_input_port(1))
+    select = np.zeros((QUADROTOR_STATE_SIZE, INERTIAL_SIZE + ESTIMATE_OUTPUT_SIZE))
+    for row in range(6):  # attitude and rates
+        select[row, row] = 1.0
+    for row in range(6):  # position and velocity
+        select[POSITION.start + row, INERTIAL_SIZE + POSITION_ROWS.start + row] = 1.0
+    state = builder.AddNamedSystem(SEEN_STATE, MatrixGain(select))
+    builder.Connect(seen.get_output_port(), state.get_input_port())
+    return state.get_output_port(), estimator.get_estimate_output_port()
+
+
+def _exact_estimate(builder: DiagramBuilder, quadrotor):
+    """The estimate output of exact sensing: the true p and v, zero bias and sigma."""
+    E = np.zeros((ESTIMATE_OUTPUT_SIZE, QUADROTOR_STATE_SIZE))
+    for row, column in zip(
+        range(POSITION_ROWS.start, VELOCITY_ROWS.stop),
+        [*range(POSITION.start, POSITION.stop), *range(VELOCITY.start, VELOCITY.stop)],
+        strict=True,
+    ):
+        E[row, column] = 1.0
+    exact = builder.AddNamedSystem(EXACT_ESTIMATE, MatrixGain(E))
+    builder.Connect(quadrotor.get_state_output_port(), exact.get_input_port())
+    return exact.get_output_port()
 
 
 def analysis_model_leaves_out(scenario: Scenario) -> list:
@@ -226,7 +335,10 @@ def _add_quadrotor_loop(
             horizontal_model=scenario.horizontal_model,
         ),
     )
-    builder.Connect(quadrotor.get_state_output_port(), controller.get_quadrotor_state_input_port())
+    seen, estimate = quadrotor.get_state_output_port(), None
+    if scenario.sensing.is_estimated() and not analysis_model:
+        seen, estimate = _add_sensing(builder, scenario, quadrotor, controller)
+    builder.Connect(seen, controller.get_quadrotor_state_input_port())
     applied = controller.get_thrust_and_torques_output_port()
     rotors = None
     if scenario.rotors.is_limited() and not analysis_model:
@@ -262,6 +374,8 @@ def _add_quadrotor_loop(
         other_force if total_force is None else total_force,
         rotors=rotors,
         air_velocity=air_velocity,
+        seen_state=seen,
+        estimate=estimate if estimate is not None else _exact_estimate(builder, quadrotor),
     )
 
 
@@ -448,6 +562,8 @@ def _add_arm_control(builder: DiagramBuilder, scenario: Scenario, plant: Multibo
             elbow_branch=scenario.elbow_branch,
             joint_velocity_reference=scenario.joint_velocity_reference,
             link_lengths_m=link_lengths_from_plant(plant),
+            # A sampled estimate jumps into the reach between steps.
+            check_every_step=scenario.sensing.is_estimated(),
         ),
     )
     motor_limits = None
@@ -538,7 +654,8 @@ def MakeRecoveryDiagram(
             link_lengths_m=link_lengths_from_plant(plant),
         ),
     )
-    builder.Connect(quadrotor.get_state_output_port(), planner.get_quadrotor_state_input_port())
+    # The planner acts on what the controllers see; the capture is physical.
+    builder.Connect(loop.seen_state, planner.get_quadrotor_state_input_port())
     builder.Connect(quadrotor.get_state_output_port(), monitor.get_quadrotor_state_input_port())
     builder.Connect(plant.get_state_output_port(), monitor.get_arm_state_input_port())
     outcome = builder.AddNamedSystem(
@@ -556,6 +673,7 @@ def MakeRecoveryDiagram(
         "thrust_and_torques": controller.get_thrust_and_torques_output_port(),
         "applied_thrust_and_torques": loop.applied_thrust_and_torques,
         "quadrotor_external_force": loop.external_force,
+        "estimate": loop.estimate,
         "arm_state": plant.get_state_output_port(),
         "desired_joint_state": planner.get_desired_state_output_port(),
         "joint_torque_command": pd_gravity.get_output_port_actuation(),
@@ -695,3 +813,25 @@ def SetInitialConditions(diagram: Diagram, context: Context, scenario: Scenario)
             hover_thrusts(scenario.quadrotor, GRAVITY_M_PER_S2),
         )
     SeedDrydenTurbulence(diagram, context, scenario.air, scenario.random_seed)
+    for name, stream in SENSOR_NOISE_STREAMS.items():
+        if diagram.HasSubsystemNamed(name):
+            noise = diagram.GetSubsystemByName(name)
+            noise.SetRandomContext(
+                diagram.GetMutableSubsystemContext(noise, context),
+                drake_generator(scenario.random_seed, stream),
+            )
+    if diagram.HasSubsystemNamed(INERTIAL_SENSOR):
+        # The flight controller had been measuring before t = 0: its delay
+        # line holds the initial attitude and rates, valid, not zeros.
+        sensor = diagram.GetSubsystemByName(INERTIAL_SENSOR)
+        sensor_context = diagram.GetMutableSubsystemContext(sensor, context)
+        x0 = scenario.quadrotor_initial_state.to_vector()
+        sample = np.concatenate([x0[EULER_ANGLES], x0[BODY_RATES], [0.0, 1.0]])
+        blocks = sensor_context.get_discrete_state_vector().size() // sample.size
+        sensor_context.SetDiscreteState(np.tile(sample, blocks))
+    if diagram.HasSubsystemNamed(ESTIMATOR):
+        estimator = diagram.GetSubsystemByName(ESTIMATOR)
+        estimator.set_initial_estimate(
+            diagram.GetMutableSubsystemContext(estimator, context),
+            numpy_generator(scenario.random_seed, ESTIMATOR_INITIAL_STREAM),
+        )

@@ -35,10 +35,21 @@ class EventLatch:
         description: what the event is, for Drake's witness logs.
         signed_distance: ``f(context) -> T``, positive before the event.
         output_port_name: the name of the ``[fired, time]`` output port.
+        check_every_step: also test the condition at the start of every
+            integration step.  A witness function sees a crossing only within
+            a continuous step; an input that jumps at a discrete update (a
+            sampled estimate) crosses between steps, so its latch must look
+            at every step (it then fires at that step's time).
     """
 
     def __init__(
-        self, system, T, description: str, signed_distance: Callable, output_port_name: str
+        self,
+        system,
+        T,
+        description: str,
+        signed_distance: Callable,
+        output_port_name: str,
+        check_every_step: bool = False,
     ):
         self._signed_distance = signed_distance
         initial = EventState.Zero()
@@ -54,6 +65,8 @@ class EventLatch:
             UnrestrictedUpdateEvent_[T](self._fire),
         )
         system.DeclareInitializationUnrestrictedUpdateEvent(self._fire_if_inside)
+        if check_every_step:
+            system.DeclarePerStepUnrestrictedUpdateEvent(self._fire_if_inside)
 
     @property
     def state_index(self):
@@ -116,10 +129,17 @@ def EventLatchSystem_(T):
         ``output_port_name``.
         """
 
-        def _construct(self, description="event", output_port_name="event", converter=None):
+        def _construct(
+            self,
+            description="event",
+            output_port_name="event",
+            check_every_step=False,
+            converter=None,
+        ):
             LeafSystem_[T].__init__(self, converter)
             self._description = description
             self._output_port_name = output_port_name
+            self._check_every_step = check_every_step
             self._distance_port = self.DeclareVectorInputPort("signed_distance", 1)
             self._latch = EventLatch(
                 self,
@@ -127,6 +147,7 @@ def EventLatchSystem_(T):
                 description,
                 lambda context: self._distance_port.Eval(context)[0],
                 output_port_name=output_port_name,
+                check_every_step=check_every_step,
             )
 
         def _construct_copy(self, other, converter=None):
@@ -134,6 +155,7 @@ def EventLatchSystem_(T):
                 self,
                 description=other._description,
                 output_port_name=other._output_port_name,
+                check_every_step=other._check_every_step,
                 converter=converter,
             )
 

@@ -58,9 +58,11 @@ def IkPlanner_(T):
             elbow_branch: str = "positive",
             joint_velocity_reference: str = "zero",
             link_lengths_m=None,
+            check_every_step: bool = False,
             converter=None,
         ):
             LeafSystem_[T].__init__(self, converter)
+            self._check_every_step = check_every_step
             if elbow_branch not in ELBOW_SIGN:
                 raise ValueError(f"elbow_branch must be one of {sorted(ELBOW_SIGN)}")
             if joint_velocity_reference not in JOINT_VELOCITY_REFERENCES:
@@ -85,6 +87,7 @@ def IkPlanner_(T):
                 "quadrotor enters the arm's reach",
                 self._distance_outside_reach,
                 output_port_name="scope_entry",
+                check_every_step=check_every_step,
             )
             self._desired_state_port = self.DeclareVectorOutputPort(
                 "desired_state",
@@ -101,6 +104,7 @@ def IkPlanner_(T):
                 elbow_branch=other._elbow_branch,
                 joint_velocity_reference=other._velocity_reference,
                 link_lengths_m=other._link_lengths,
+                check_every_step=other._check_every_step,
                 converter=converter,
             )
 

@@ -38,6 +38,18 @@ ARM_CARRIER_FORCES = "arm_carrier_forces"
 CARRIER_AIR_VELOCITY_CHANGE = "carrier_air_velocity_change"
 # MakeRecoveryDiagram(export_inputs=True): external_force as zero while unconnected.
 EXTERNAL_FORCE_INPUT = "external_force_input"
+# The sensors (sensing.model: estimated) and the Kalman filter.
+SENSOR_CLOCK = "sensor_clock"
+SATELLITE_SENSOR = "satellite_sensor"
+VISION_SENSOR = "vision_sensor"
+INERTIAL_SENSOR = "inertial_sensor"
+ESTIMATOR = "estimator"
+# What the controllers see with estimated sensing: the inertial sensor's
+# attitude and rates with the filter's position and velocity.
+SEEN_STATE_INPUTS = "seen_state_inputs"
+SEEN_STATE = "seen_state"
+# With exact sensing, the estimate output: the true p and v.
+EXACT_ESTIMATE = "exact_estimate"
 ARM_PLANT = "arm_plant"
 IK_PLANNER = "ik_planner"
 PD_GRAVITY_CONTROLLER = "pd_gravity_controller"

@@ -13,6 +13,10 @@ from pydrake.common import RandomGenerator
 # The stream number of each random source (never reuse or renumber one).
 TURBULENCE_NOISE_STREAM = 0
 TURBULENCE_INITIAL_STATE_STREAM = 1
+SATELLITE_NOISE_STREAM = 2
+VISION_NOISE_STREAM = 3
+INERTIAL_NOISE_STREAM = 4
+ESTIMATOR_INITIAL_STREAM = 5
 
 
 def drake_generator(seed: int, stream: int) -> RandomGenerator:

@@ -16,6 +16,7 @@ from recovery_drake.model.state import (
     POSITION,
     AirVelocity,
     ArmState,
+    Estimate,
     ExternalForce,
     JointTorque,
     JointTorqueCommand,
@@ -61,6 +62,7 @@ LOGGED_OUTPUTS = {
     "joint_torque_command": JointTorqueCommand,
     "air_velocity": AirVelocity,
     "quadrotor_external_force": ExternalForce,
+    "estimate": Estimate,
 }
 # Logged outputs that a recovery diagram without an air model does not export:
 # its air is still (validation refuses a wind or a carrier speed without drag),
