@@ -228,8 +228,11 @@ class _QuadrotorLoop:
     estimate: object = None
 
 
-def _add_sensing(builder: DiagramBuilder, scenario: Scenario, quadrotor, controller):
+def _add_sensing(builder: DiagramBuilder, scenario: Scenario, quadrotor, applied_thrust):
     """Adds the sensors (systems/sensors.py) and the estimator (``estimator``).
+
+    The estimator's thrust is the one applied (after the rotors' limits and
+    lag): a flight controller knows what its motors deliver.
 
     Returns:
         (the estimated 12-state output, the estimate output).
@@ -258,10 +261,7 @@ def _add_sensing(builder: DiagramBuilder, scenario: Scenario, quadrotor, control
     )
     for name, port in sensors.items():
         builder.Connect(port, estimator.get_input_port_of(name))
-    builder.Connect(
-        controller.get_thrust_and_torques_output_port(),
-        estimator.get_thrust_and_torques_input_port(),
-    )
+    builder.Connect(applied_thrust, estimator.get_thrust_and_torques_input_port())
     # What the controllers see: the inertial sensor's attitude and rates as
     # they come (at its rate, not the filter's: the attitude loops' delay
     # margins are 15 ms and 9.5 ms), and the filter's position and velocity.
@@ -335,10 +335,6 @@ def _add_quadrotor_loop(
             horizontal_model=scenario.horizontal_model,
         ),
     )
-    seen, estimate = quadrotor.get_state_output_port(), None
-    if scenario.sensing.is_estimated() and not analysis_model:
-        seen, estimate = _add_sensing(builder, scenario, quadrotor, controller)
-    builder.Connect(seen, controller.get_quadrotor_state_input_port())
     applied = controller.get_thrust_and_torques_output_port()
     rotors = None
     if scenario.rotors.is_limited() and not analysis_model:
@@ -346,6 +342,10 @@ def _add_quadrotor_loop(
         builder.Connect(applied, rotors.get_thrust_and_torques_command_input_port())
         applied = rotors.get_thrust_and_torques_output_port()
     builder.Connect(applied, quadrotor.get_thrust_and_torques_input_port())
+    seen, estimate = quadrotor.get_state_output_port(), None
+    if scenario.sensing.is_estimated() and not analysis_model:
+        seen, estimate = _add_sensing(builder, scenario, quadrotor, applied)
+    builder.Connect(seen, controller.get_quadrotor_state_input_port())
     external_force, total_force, air_velocity = _external_force_input(
         builder, scenario, quadrotor, analysis_model
     )

@@ -1,0 +1,252 @@
+"""Sensors and the translational Kalman filter: tags, latencies, noise, consistency."""
+
+import numpy as np
+import pytest
+from pydrake.common import RandomDistribution
+from pydrake.symbolic import Expression, Variable
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import (
+    ConstantVectorSource,
+    LinearSystem,
+    LogVectorOutput,
+    RandomSource,
+    SymbolicVectorSystem,
+)
+
+from recovery_drake.model.frames import GRAVITY_M_PER_S2
+from recovery_drake.scenario import LoadScenario, ScenarioError
+from recovery_drake.systems.diagrams import MakeRecoveryDiagram, SetInitialConditions
+from recovery_drake.systems.estimator import TranslationalEstimator
+from recovery_drake.systems.names import ESTIMATOR, SATELLITE_SENSOR
+from recovery_drake.systems.quadrotor import quadrotor_constant_vector
+from recovery_drake.systems.randomness import drake_generator
+from recovery_drake.systems.sensors import AddSensors, satellite_sigmas
+from recovery_drake.systems.simulation import run_scenario
+
+ESTIMATED = "sensing: {model: estimated}\n"
+SHOULDER = np.array([0.0, 0.0, 0.5])
+
+
+def _ramp_state(builder):
+    """A 12-state whose position is (t, 2t, 3t) + (0, 0, 0.5): it leaves the shoulder."""
+    t = Variable("t")
+    outputs = [Expression(0.0)] * 12
+    outputs[6], outputs[7], outputs[8] = Expression(t), 2 * Expression(t), 3 * Expression(t) + 0.5
+    outputs[9], outputs[10], outputs[11] = Expression(1.0), Expression(2.0), Expression(3.0)
+    return builder.AddSystem(
+        SymbolicVectorSystem(time=t, dynamics=[Expression(0.0)], output=outputs)
+    ).get_output_port()
+
+
+def _seed(diagram, context, seed):
+    for index, name in enumerate(
+        ("satellite_sensor_noise", "vision_sensor_noise", "inertial_sensor_noise")
+    ):
+        noise = diagram.GetSubsystemByName(name)
+        noise.SetRandomContext(
+            diagram.GetMutableSubsystemContext(noise, context), drake_generator(seed, 10 + index)
+        )
+
+
+def _sensor_log(scenario, duration, seed=0):
+    builder = DiagramBuilder()
+    ports = AddSensors(builder, scenario, _ramp_state(builder), SHOULDER)
+    logs = {
+        name: LogVectorOutput(port, builder, publish_period=1e-3) for name, port in ports.items()
+    }
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    _seed(diagram, simulator.get_mutable_context(), seed)
+    simulator.AdvanceTo(duration)
+    context = simulator.get_context()
+    return {
+        name: (log.FindLog(context).sample_times(), log.FindLog(context).data())
+        for name, log in logs.items()
+    }
+
+
+def _samples(times, data):
+    """The distinct samples a sensor delivered: (arrival time, value, tag), valid only."""
+    valid = data[-1] == 1.0
+    tags, first = np.unique(data[-2][valid], return_index=True)
+    arrival = times[valid][first]
+    return arrival, data[:-2, valid][:, first], tags
+
+
+def test_a_sample_is_the_true_value_at_its_tag_plus_noise_delivered_after_the_latency():
+    scenario = LoadScenario(scenario_name="paper", data=ESTIMATED)
+    logs = _sensor_log(scenario, 60.0)
+    arrival, values, tags = _samples(*logs["satellite"])
+    satellite = scenario.sensing.satellite
+    # Tagged at the sensor's sample instants, delivered one latency later
+    # (to the logger's 1 ms), one every period.
+    np.testing.assert_allclose(
+        tags, np.round(tags * satellite.rate_hz) / satellite.rate_hz, atol=1e-9
+    )
+    np.testing.assert_allclose(arrival - tags, satellite.latency_s, atol=1.5e-3)
+    assert len(tags) == pytest.approx(
+        60.0 * satellite.rate_hz - satellite.latency_s * satellite.rate_hz, abs=2
+    )
+    truth = np.vstack([tags, 2 * tags, 3 * tags + 0.5])
+    errors = values - truth
+    # 590 samples: the standard deviation is within 10 % (about 3.5 sigma).
+    np.testing.assert_allclose(errors.std(axis=1), satellite_sigmas(scenario), rtol=0.1)
+    assert np.abs(errors.mean(axis=1)).max() < 0.1
+
+
+def test_the_camera_sees_the_quadrotor_only_within_range_of_the_shoulder():
+    scenario = LoadScenario(scenario_name="paper", data=ESTIMATED)
+    times, data = _sensor_log(scenario, 2.0)["vision"]
+    tags = data[3]
+    distance = np.linalg.norm(np.vstack([tags, 2 * tags, 3 * tags]), axis=0)
+    seen = data[4] == 1.0
+    assert seen.any() and not seen.all()
+    assert np.all(distance[seen] <= scenario.sensing.vision.range_m + 1e-9)
+    # After the quadrotor left the range (at |(1, 2, 3)| t = 1.5 m), nothing comes.
+    assert np.all(~seen[times > 1.5 / np.linalg.norm([1, 2, 3]) + 0.1])
+
+
+def test_the_same_seed_gives_the_same_measurements():
+    scenario = LoadScenario(scenario_name="paper", data=ESTIMATED)
+    first = _sensor_log(scenario, 3.0, seed=4)["satellite"][1]
+    np.testing.assert_array_equal(first, _sensor_log(scenario, 3.0, seed=4)["satellite"][1])
+    assert np.abs(first - _sensor_log(scenario, 3.0, seed=5)["satellite"][1]).max() > 0.01
+
+
+def _synthetic_run(scenario, duration, seed):
+    """The filter on a truth drawn from its own model: white acceleration of
+    density q_a and a random-walk bias of density q_b, level and hovering
+    (so the thrust's acceleration a_u is zero)."""
+    estimator = scenario.sensing.estimator
+    q_a, q_b = estimator.acceleration_noise, estimator.bias_noise
+    h = 0.002
+    builder = DiagramBuilder()
+    zero, eye = np.zeros((3, 3)), np.eye(3)
+    A = np.block([[zero, eye, zero], [zero, zero, eye], [zero, zero, zero]])
+    B = np.block([[zero, zero], [eye * np.sqrt(q_a / h), zero], [zero, eye * np.sqrt(q_b / h)]])
+    C = np.zeros((12, 9))
+    C[6:9, 0:3] = eye
+    C[9:12, 3:6] = eye
+    truth = builder.AddNamedSystem("truth", LinearSystem(A, B, C, np.zeros((12, 6))))
+    noise = builder.AddNamedSystem("truth_noise", RandomSource(RandomDistribution.kGaussian, 6, h))
+    builder.Connect(noise.get_output_port(), truth.get_input_port())
+    sensors = AddSensors(builder, scenario, truth.get_output_port(), SHOULDER)
+    filt = builder.AddNamedSystem(
+        ESTIMATOR,
+        TranslationalEstimator(
+            rate_hz=estimator.rate_hz,
+            satellite_covariance=np.diag(satellite_sigmas(scenario) ** 2),
+            vision_covariance=np.eye(3) * scenario.sensing.vision.sigma_m**2,
+            acceleration_noise=q_a,
+            bias_noise=q_b,
+            initial_state=np.zeros(12),
+            initial_sigma=estimator.initial_sigma,
+            quadrotor_constants=quadrotor_constant_vector(scenario.quadrotor),
+            horizontal_sign=1.0,
+            history_s=0.3,
+        ),
+    )
+    for name, port in sensors.items():
+        builder.Connect(port, filt.get_input_port_of(name))
+    hover = builder.AddSystem(
+        ConstantVectorSource([scenario.quadrotor.mass_kg * GRAVITY_M_PER_S2, 0.0, 0.0, 0.0])
+    )
+    builder.Connect(hover.get_output_port(), filt.get_thrust_and_torques_input_port())
+    # The filter's output at a publish instant is its estimate of its last
+    # step, one step earlier (a step at the same instant comes after the
+    # publish): the truth is logged every step and taken one step back.
+    step = 1.0 / estimator.rate_hz
+    period = 25 * step
+    estimate = LogVectorOutput(filt.get_estimate_output_port(), builder, publish_period=period)
+    true = LogVectorOutput(truth.get_output_port(), builder, publish_period=step)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    _seed(diagram, context, seed)
+    noise.SetRandomContext(
+        diagram.GetMutableSubsystemContext(noise, context), drake_generator(seed, 20)
+    )
+    rng = np.random.default_rng(seed)
+    # The truth starts at a draw of the filter's prior about its initial estimate.
+    sigma_p, sigma_v, sigma_b = estimator.initial_sigma
+    x0 = rng.standard_normal(9) * np.repeat([sigma_p, sigma_v, sigma_b], 3)
+    diagram.GetMutableSubsystemContext(truth, context).SetContinuousState(x0)
+    simulator.AdvanceTo(duration)
+    e = estimate.FindLog(context).data().T
+    truth_steps = true.FindLog(context).data().T
+    # At t = 0 the estimate is the initial one; at 25 k steps, that of step 25 k - 1.
+    x = np.vstack([truth_steps[:1], truth_steps[24::25][: len(e) - 1]])
+    errors = np.hstack([e[:, 0:6] - x[:, 6:12]])
+    return errors / e[:, 9:15]
+
+
+def test_the_filter_is_consistent_on_a_truth_drawn_from_its_model():
+    """NEES (Bar-Shalom et al. 2001, section 5.4): on a truth that follows the
+    filter's own model, with both sensors' latencies and the camera's samples
+    arriving before older satellite ones, the normalised errors of p and v
+    have unit variance.  Averaged over 4 runs at each of 60 instants, each
+    instant's NEES is chi^2(24) / 4: 95 % of them lie in [3.10, 9.91]; and the
+    mean over all 240 (correlated) values lies within 20 % of 6."""
+    scenario = LoadScenario(
+        scenario_name="paper",
+        data="sensing: {model: estimated, vision: {range_m: 100.0}, inertial: "
+        "{sigma_attitude_rad: 0.0, sigma_rate_rad_per_s: 0.0}, estimator: {rate_hz: 50.0}}\n",
+    )
+    runs = np.array([_synthetic_run(scenario, 30.0, seed) for seed in range(4)])
+    nees = (runs[:, 1:, :] ** 2).sum(axis=2)  # (runs, instants): each chi^2(6)
+    per_instant = nees.mean(axis=0)
+    inside = (per_instant >= 3.10) & (per_instant <= 9.91)
+    assert inside.mean() >= 0.85, per_instant
+    assert nees.mean() == pytest.approx(6.0, rel=0.2)
+
+
+def test_the_paper_run_on_estimates_is_caught_and_hands_over_to_vision():
+    scenario = LoadScenario(scenario_name="paper", data=ESTIMATED)
+    result = run_scenario(scenario, 8.0)
+    assert result.outcome == "captured"
+    estimate = result.signals["estimate"]
+    truth = result.quadrotor_state
+    distance = np.linalg.norm(truth[:, 6:9] - SHOULDER, axis=1)
+    in_range = np.flatnonzero(distance <= scenario.sensing.vision.range_m)
+    handover = result.times[in_range[0]]
+    sigma = estimate[:, 9:12].max(axis=1)
+    before = sigma[result.times < handover].min()
+    # Satellite only: about its 0.3 m; within 0.3 s of the hand-over, vision's.
+    assert 0.1 < before < 0.5
+    after = sigma[result.times > handover + 0.3]
+    assert after.max() < 0.02
+    # No jump: the first vision-dominated estimate is within 3 sigma of the
+    # satellite-only one it replaces.
+    error = np.linalg.norm(estimate[:, 0:3] - truth[:, 6:9], axis=1)
+    assert error[result.times > handover + 0.3].max() < 0.03
+    k = in_range[0]
+    jump = np.linalg.norm(estimate[k + 30, 0:3] - estimate[k - 1, 0:3])
+    assert jump < 3 * np.sqrt(3) * before
+
+
+def test_exact_sensing_holds_no_sensor_and_estimated_holds_them(paper_scenario):
+    assert not MakeRecoveryDiagram(paper_scenario).HasSubsystemNamed(ESTIMATOR)
+    diagram = MakeRecoveryDiagram(LoadScenario(scenario_name="paper", data=ESTIMATED))
+    assert diagram.HasSubsystemNamed(ESTIMATOR) and diagram.HasSubsystemNamed(SATELLITE_SENSOR)
+    context = diagram.CreateDefaultContext()
+    SetInitialConditions(diagram, context, LoadScenario(scenario_name="paper", data=ESTIMATED))
+
+
+@pytest.mark.parametrize(
+    "sensing, message",
+    [
+        ("{model: guessed}", r"sensing\.model must be one of \['exact', 'estimated'\]"),
+        ("{satellite: {grade: ppp}}", r"sensing\.satellite\.grade must be one of"),
+        ("{satellite: {rate_hz: 0.0}}", r"sensing\.satellite\.rate_hz must be in"),
+        ("{vision: {latency_s: 0.05}}", r"sensing\.vision\.latency_s must be a whole number"),
+        ("{inertial: {latency_s: -0.005}}", r"sensing\.inertial\.latency_s must be a whole"),
+        ("{vision: {sigma_m: -0.01}}", r"sensing\.vision\.sigma_m must be non-negative"),
+        ("{vision: {range_m: 0.0}}", r"sensing\.vision\.sigma_m and range_m must be positive"),
+        ("{estimator: {initial_sigma: [1.0, 0.0, 1.0]}}", r"initial_sigma must be 3 positive"),
+        ("{estimator: {rate_hz: 1.0e6}}", r"sensing\.estimator\.rate_hz must be in"),
+    ],
+)
+def test_bad_sensing_is_refused_naming_the_field(sensing, message):
+    with pytest.raises(ScenarioError, match=message):
+        LoadScenario(scenario_name="paper", data=f"sensing: {sensing}\n")
