@@ -210,3 +210,19 @@ def test_a_quadrotor_starting_at_the_shoulder_runs():
     result = run_scenario(scenario)
     assert result.scope_entry_time_s == 0.0  # inside the reach from the start
     assert np.all(np.isfinite(result.arm_state))
+
+
+def test_the_relative_speed_at_capture_is_the_tips_velocity_less_the_quadrotors(paper_run):
+    """Against a central difference of the logged tip-to-quadrotor vector."""
+    from recovery_drake.report.summary import relative_speed_at_capture
+
+    speed = relative_speed_at_capture(paper_run)
+    k = int(np.flatnonzero(paper_run.times >= paper_run.capture_time_s)[0])
+    gap = paper_run.tip_position - paper_run.quadrotor_state[:, 6:9]
+    dt = paper_run.times[k + 1] - paper_run.times[k - 1]
+    difference = np.linalg.norm((gap[k + 1] - gap[k - 1]) / dt)
+    assert speed == pytest.approx(difference, rel=0.02)
+    assert 0.05 < speed < 1.0
+    assert summarize(paper_run)["relative_speed_at_capture_m_per_s"] == pytest.approx(
+        speed, abs=1e-6
+    )

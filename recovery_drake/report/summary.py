@@ -17,10 +17,12 @@ import numpy as np
 
 from recovery_drake.analysis.linearize import AnalysisError
 from recovery_drake.analysis.operating_point import find_quadrotor_equilibrium
+from recovery_drake.model import frames
 from recovery_drake.model.actuators import joint_torque_limits, mixing_matrix
 from recovery_drake.model.aerodynamics import GustRow
+from recovery_drake.model.arm_kinematics import ArmKinematics
 from recovery_drake.model.carrier import carrier_velocity_change
-from recovery_drake.model.state import JOINT_RATES, POSITION, QuadrotorState
+from recovery_drake.model.state import JOINT_RATES, POSITION, VELOCITY, ArmState, QuadrotorState
 from recovery_drake.scenario import Scenario, ScenarioError, Turbulence
 from recovery_drake.systems.actuators import joint_motor_limits
 from recovery_drake.systems.aerodynamics import gust_table
@@ -172,6 +174,26 @@ def limit_activity(result: RunResult) -> dict:
 LIMIT_TOLERANCE = 1e-9
 
 
+def relative_speed_at_capture(result: RunResult) -> float:
+    """|v_NT - v_NQ| at the first logged sample from the capture on (m/s; NaN without).
+
+    The tip's velocity is the arm's Jacobian (model/arm_kinematics.py) times
+    the joint rates, re-expressed from A in N by the mount.
+    """
+    if not math.isfinite(result.capture_time_s):
+        return math.nan
+    after = np.flatnonzero(result.times >= result.capture_time_s)
+    if after.size == 0:
+        return math.nan
+    k = int(after[0])
+    arm = ArmState(result.arm_state[k])
+    q, w = np.array([arm.q1, arm.q2, arm.q3]), np.array([arm.w1, arm.w2, arm.w3])
+    mount = frames.ArmMount(result.scenario.arm_mount.GetDeterministicValue())
+    v_NT = mount.X_NA.rotation().matrix() @ (ArmKinematics().jacobian(q) @ w)
+    v_NQ = result.quadrotor_state[k, VELOCITY]
+    return float(np.linalg.norm(v_NT - v_NQ))
+
+
 def _max_after(times: np.ndarray, values: np.ndarray, start: float) -> float:
     """The largest value from ``start`` on (NaN if start is NaN or past the log)."""
     after = values[times >= start] if math.isfinite(start) else values[:0]
@@ -208,6 +230,7 @@ def summarize(result: RunResult) -> dict:
         "tip_converged_1mm_time_s": _number(settle_time(result.times, tip_error, FINE_TOLERANCE_M)),
         "final_tip_error_m": _number(tip_error[-1]),
         "closest_approach_m": _number(tip_error.min()),
+        "relative_speed_at_capture_m_per_s": _number(relative_speed_at_capture(result)),
         "max_tip_error_after_capture_m": _number(
             _max_after(result.times, tip_error, result.capture_time_s)
         ),
