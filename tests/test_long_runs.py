@@ -90,8 +90,9 @@ def test_a_slow_run_shows_a_progress_bar_on_a_terminal(tmp_path, columns):
             str(scenario),
             "--output",
             str(tmp_path / "out"),
+            # 10 s simulated take about 5 s: well past the bar's 2 s delay, also on a busy machine.
             "--duration",
-            "5",
+            "10",
         ),
         stdin=subprocess.DEVNULL,
         stdout=subprocess.PIPE,
@@ -119,7 +120,7 @@ def test_a_slow_run_shows_a_progress_bar_on_a_terminal(tmp_path, columns):
     assert "results written to" in stdout
     bars = [line for line in shown.decode().split("\r") if line.startswith("simulated: ")]
     assert bars, shown
-    assert "/5 s |" in bars[-1] and "elapsed" in bars[-1]
+    assert "/10 s |" in bars[-1] and "elapsed" in bars[-1]
 
 
 @pytest.mark.parametrize("until", [-1.0, float("nan"), float("inf"), "abc", None, True])

@@ -184,10 +184,14 @@ def _synthetic_run(scenario, duration, seed):
 def test_the_filter_is_consistent_on_a_truth_drawn_from_its_model():
     """NEES (Bar-Shalom et al. 2001, section 5.4): on a truth that follows the
     filter's own model, with both sensors' latencies and the camera's samples
-    arriving before older satellite ones, the normalised errors of p and v
-    have unit variance.  Averaged over 4 runs at each of 60 instants, each
-    instant's NEES is chi^2(24) / 4: 95 % of them lie in [3.10, 9.91]; and the
-    mean over all 240 (correlated) values lies within 20 % of 6."""
+    arriving before older satellite ones, each error of p and v normalised by
+    its own sigma (the filter outputs the diagonal) has unit variance, and
+    their six squares sum to 6 on average.  Averaged over 4 runs at each of 60
+    instants that sum is about chi^2(24) / 4 (about: the components are
+    correlated): 85 % of the instants must lie in its 95 % range [3.10, 9.91],
+    and the mean over all 240 within 20 % of 6.  This catches the filter
+    ignoring the latencies, re-running nothing, applying a measurement twice
+    and an R too small; the covariance tests below catch a mis-scaled R or Q."""
     scenario = LoadScenario(
         scenario_name="paper",
         data="sensing: {model: estimated, vision: {range_m: 100.0}, inertial: "
@@ -245,8 +249,59 @@ def test_exact_sensing_holds_no_sensor_and_estimated_holds_them(paper_scenario):
         ("{vision: {range_m: 0.0}}", r"sensing\.vision\.sigma_m and range_m must be positive"),
         ("{estimator: {initial_sigma: [1.0, 0.0, 1.0]}}", r"initial_sigma must be 3 positive"),
         ("{estimator: {rate_hz: 1.0e6}}", r"sensing\.estimator\.rate_hz must be in"),
+        ("{satellite: {rate_hz: 200.0, latency_s: 0.1}}", r"faster than the estimator's 100 Hz"),
+        ("{vision: {latency_s: 33.33333333333333}}", r"sensing\.vision\.latency_s must be a whole"),
+        ("{estimator: {acceleration_noise: 0.0}}", r"acceleration_noise must be positive"),
     ],
 )
 def test_bad_sensing_is_refused_naming_the_field(sensing, message):
     with pytest.raises(ScenarioError, match=message):
         LoadScenario(scenario_name="paper", data=f"sensing: {sensing}\n")
+
+
+def test_the_discrete_model_is_van_loans_of_the_continuous_one():
+    """F and Q of model/estimation.py against scipy's matrix exponential
+    (Van Loan 1978) of p' = v, v' = b + w_a, b' = w_b."""
+    from scipy.linalg import expm
+
+    from recovery_drake.model.estimation import process_noise, transition
+
+    q_a, q_b, dt = 0.3, 0.02, 0.07
+    zero, eye = np.zeros((3, 3)), np.eye(3)
+    A = np.block([[zero, eye, zero], [zero, zero, eye], [zero, zero, zero]])
+    G = np.block([[zero, zero], [eye, zero], [zero, eye]])
+    W = np.diag([q_a] * 3 + [q_b] * 3)
+    n = 9
+    M = np.block([[-A, G @ W @ G.T], [np.zeros((n, n)), A.T]]) * dt
+    C = expm(M)
+    Phi = C[n:, n:].T
+    Q = Phi @ C[:n, n:]
+    F, _ = transition(dt)
+    np.testing.assert_allclose(F, Phi, atol=1e-14)
+    np.testing.assert_allclose(process_noise(dt, q_a, q_b), Q, rtol=1e-9, atol=1e-15)
+
+
+def test_the_filters_covariance_converges_to_the_riccati_solution():
+    """Predict and update with position fixes every dt: the prior covariance
+    tends to the discrete Riccati equation's solution (Drake's), which holds
+    R and Q as given (so a mis-scaled R or Q fails here)."""
+    from pydrake.math import DiscreteAlgebraicRiccatiEquation
+
+    from recovery_drake.model.estimation import (
+        H_POSITION,
+        predict,
+        process_noise,
+        transition,
+        update_position,
+    )
+
+    q_a, q_b, dt = 0.05, 0.01, 0.1
+    R = np.diag([0.3, 0.3, 0.5]) ** 2
+    F, _ = transition(dt)
+    expected = DiscreteAlgebraicRiccatiEquation(F.T, H_POSITION.T, process_noise(dt, q_a, q_b), R)
+    x, P = np.zeros(9), np.eye(9)
+    for _ in range(2000):
+        x, P = predict(x, P, np.zeros(3), dt, q_a, q_b)
+        prior = P
+        x, P = update_position(x, P, np.zeros(3), R)
+    np.testing.assert_allclose(prior, expected, rtol=1e-7, atol=1e-12)

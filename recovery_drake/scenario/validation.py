@@ -51,6 +51,9 @@ MAX_ROTOR_DRAG_PER_S = 100.0
 # samples; above 10 kHz the discrete events would take hours.
 MIN_SENSOR_RATE_HZ = 0.1
 MAX_SENSOR_RATE_HZ = 10000.0
+# A sensor's latency (s): more than a second is no recovery's sensing, and
+# the filter re-runs its history over it.
+MAX_SENSOR_LATENCY_S = 1.0
 # A rotor's yaw reaction torque per newton of thrust (m): propellers have
 # c_Q / c_T of 0.01 to 0.03 m; ten times the largest is no propeller.
 MAX_YAW_TORQUE_PER_THRUST_M = 0.3
@@ -626,12 +629,29 @@ def _check_sensing(scenario, where: str) -> None:
     for name in ("satellite", "vision", "inertial"):
         sensor = getattr(sensing, name)
         samples = sensor.latency_s * sensor.rate_hz
-        if sensor.latency_s < 0 or abs(samples - round(samples)) > 1e-6 or samples > 1000:
+        if (
+            not 0 <= sensor.latency_s <= MAX_SENSOR_LATENCY_S
+            or abs(samples - round(samples)) > 1e-6
+        ):
             raise ScenarioError(
                 f"{where}: sensing.{name}.latency_s must be a whole number of its sample "
-                f"periods (1 / rate_hz = {1 / sensor.rate_hz:.6g} s), from 0 to 1000 of "
-                f"them, got {sensor.latency_s:g} s ({samples:.6g} periods)"
+                f"periods (1 / rate_hz = {1 / sensor.rate_hz:.6g} s) from 0 to "
+                f"{MAX_SENSOR_LATENCY_S:g} s, got {sensor.latency_s:g} s ({samples:.6g} periods)"
             )
+    for name in ("satellite", "vision"):
+        rate = getattr(sensing, name).rate_hz
+        if rate > sensing.estimator.rate_hz:
+            raise ScenarioError(
+                f"{where}: sensing.{name}.rate_hz = {rate:g} Hz is faster than the "
+                f"estimator's {sensing.estimator.rate_hz:g} Hz: the filter reads each sensor "
+                "once a step and would drop samples"
+            )
+    if not sensing.estimator.acceleration_noise > 0:
+        raise ScenarioError(
+            f"{where}: sensing.estimator.acceleration_noise must be positive (with none the "
+            "filter trusts its model exactly and stops listening), got "
+            f"{sensing.estimator.acceleration_noise:g}"
+        )
     for name, value in (
         ("vision.sigma_m", sensing.vision.sigma_m),
         ("vision.range_m", sensing.vision.range_m),
