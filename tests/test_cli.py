@@ -54,6 +54,7 @@ def test_simulate_writes_every_output(simulated):
     out, stdout, stderr = simulated
     names = {p.name for p in out.iterdir()}
     figures = {"fig4_positions.png", "fig5_angles.png", "fig6_disturbances.png"}
+    figures |= {"fig7_estimate.png"}
     assert {"trajectory.csv", "summary.json"} | figures <= names
     assert "diagram.dot" in names
     if shutil.which("dot"):

@@ -46,7 +46,7 @@ def test_a_full_disk_is_one_line_and_keeps_the_older_set(tmp_path):
     disk.mkdir()
     out = disk / "out"
     script = (
-        f"mount -t tmpfs -o size=400k tmpfs {disk} && "
+        f"mount -t tmpfs -o size=500k tmpfs {disk} && "
         f"{' '.join(command('simulate', '--duration', '0.5', '--output', str(out)))} >/dev/null && "
         f"{' '.join(command('simulate', '--duration', '15', '--output', str(out)))}; "
         f"echo exit=$?; python3 -c \"import json; print(json.load(open('{out}/summary.json'))"

@@ -305,3 +305,22 @@ def test_the_filters_covariance_converges_to_the_riccati_solution():
         prior = P
         x, P = update_position(x, P, np.zeros(3), R)
     np.testing.assert_allclose(prior, expected, rtol=1e-7, atol=1e-12)
+
+
+def test_fig7_draws_the_estimate_its_band_and_the_handover(tmp_path):
+    import matplotlib.pyplot as plt
+
+    from recovery_drake.report.figures import figure7_estimate
+
+    result = run_scenario(LoadScenario(scenario_name="paper", data=ESTIMATED), 5.0)
+    figure = figure7_estimate(result)
+    axes = figure.axes
+    assert len(axes) == 6
+    labels = [text.get_text() for text in axes[0].get_legend().get_texts()]
+    assert "estimate" in labels and "truth" in labels
+    assert any(label.startswith("vision from ") for label in labels)
+    # The band is the estimate +- 2 sigma: its widest at the start (2 x 1 m prior).
+    band = axes[1].collections[0].get_paths()[0].vertices
+    assert band[:, 1].max() == pytest.approx(2.0, rel=0.05)
+    figure.savefig(tmp_path / "fig7.png")
+    plt.close(figure)

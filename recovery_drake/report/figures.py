@@ -1,4 +1,5 @@
-"""The paper's Fig. 4 and Fig. 5, and Fig. 6 (the air and the limits), from a run."""
+"""The paper's Fig. 4 and Fig. 5, Fig. 6 (the air and the limits) and Fig. 7
+(the estimate against the truth), from a run."""
 
 import math
 
@@ -8,7 +9,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from recovery_drake.model import frames  # noqa: E402
 from recovery_drake.model.actuators import mixing_matrix  # noqa: E402
+from recovery_drake.model.arm_kinematics import ARM_LINK_LENGTHS_M  # noqa: E402
 from recovery_drake.model.state import (  # noqa: E402
     ARM_JOINT_COUNT,
     EULER_ANGLES,
@@ -134,4 +137,58 @@ def figure6_disturbances(result: RunResult, limits: dict):
         ax.legend(loc="upper right", fontsize="x-small", ncol=2, framealpha=0.9)
     axes[-1].set_xlabel("time [s]")
     figure.suptitle("Fig. 6: air, external forces and actuator limits")
+    return figure
+
+
+def figure7_estimate(result: RunResult):
+    """Fig. 7 (not in the paper): what the controllers saw against the truth.
+
+    For each axis of N, the estimated position with its +-2 sigma band and
+    the true position; below, the estimation error with the same band; the
+    vision hand-over (the first instant the quadrotor was within the camera's
+    range) marked.  With ``sensing: exact`` the estimate is the truth.
+    """
+    scenario = result.scenario
+    t = result.times
+    estimate = result.signals["estimate"]
+    truth = result.quadrotor_state[:, POSITION]
+    figure, axes = plt.subplots(3, 2, sharex=True, figsize=(10, 8), constrained_layout=True)
+    exact = not scenario.sensing.is_estimated()
+    handover = math.nan
+    if not exact:
+        mount = frames.ArmMount(scenario.arm_mount.GetDeterministicValue())
+        p_NS = mount.p_NQ(frames.p_AS(ARM_LINK_LENGTHS_M[0]))
+        inside = np.flatnonzero(
+            np.linalg.norm(truth - p_NS, axis=1) <= scenario.sensing.vision.range_m
+        )
+        if inside.size:
+            handover = t[inside[0]]
+    for i, name in enumerate(_AXES):
+        value, sigma = estimate[:, i], estimate[:, 9 + i]
+        ax, error_ax = axes[i]
+        ax.plot(t, truth[:, i], color="k", linewidth=1.0, label="truth")
+        ax.plot(t, value, color="tab:blue", linewidth=1.0, label="estimate")
+        ax.fill_between(
+            t, value - 2 * sigma, value + 2 * sigma, color="tab:blue", alpha=0.2, label="+-2 sigma"
+        )
+        error_ax.plot(t, value - truth[:, i], color="tab:blue", linewidth=1.0)
+        error_ax.fill_between(t, -2 * sigma, 2 * sigma, color="tab:blue", alpha=0.2)
+        ax.set_ylabel(f"{name} [m]")
+        error_ax.set_ylabel("error [m]")
+        for a in (ax, error_ax):
+            if math.isfinite(handover):
+                a.axvline(
+                    handover,
+                    color="tab:green",
+                    linestyle="--",
+                    linewidth=1.0,
+                    label=f"vision from {handover:.2f} s",
+                )
+            _mark_events(a, result)
+            a.grid(True, alpha=0.3)
+    axes[0][0].legend(loc="upper right", fontsize="x-small")
+    for a in axes[-1]:
+        a.set_xlabel("time [s]")
+    title = "exact state (sensing: exact)" if exact else "Kalman filter on satellite and vision"
+    figure.suptitle(f"Fig. 7: the position the controllers act on, {title}")
     return figure

@@ -56,6 +56,7 @@ RUN_FILE_NAMES = (
     "fig4_positions.png",
     "fig5_angles.png",
     "fig6_disturbances.png",
+    "fig7_estimate.png",
     "diagram.dot",
     "diagram.svg",
 )
@@ -289,6 +290,7 @@ def write_run(result: RunResult, output_dir: Path, *, animation: tuple | None = 
         figure4_positions,
         figure5_angles,
         figure6_disturbances,
+        figure7_estimate,
     )
 
     summary = summarize(result)
@@ -302,6 +304,7 @@ def write_run(result: RunResult, output_dir: Path, *, animation: tuple | None = 
             ("fig4_positions.png", figure4_positions),
             ("fig5_angles.png", figure5_angles),
             ("fig6_disturbances.png", lambda run: figure6_disturbances(run, summary["limits"])),
+            ("fig7_estimate.png", figure7_estimate),
         ):
             figure = make(result)
             figure.savefig(staging / name, dpi=120)
