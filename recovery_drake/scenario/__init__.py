@@ -23,6 +23,7 @@ from recovery_drake.scenario.loading import (
 )
 from recovery_drake.scenario.schema import (
     ARM_MOTOR_MODELS,
+    GRASP_MODELS,
     ROTOR_MODELS,
     SATELLITE_GRADES,
     SENSING_MODELS,
@@ -32,6 +33,7 @@ from recovery_drake.scenario.schema import (
     ArmGains,
     CarrierManoeuvre,
     CascadeGains,
+    GraspParameters,
     Gust,
     QuadrotorInitialState,
     QuadrotorParameters,
@@ -57,6 +59,8 @@ __all__ = [
     "MIN_POSITIVE",
     "PAPER_SCENARIO",
     "ARM_MOTOR_MODELS",
+    "GRASP_MODELS",
+    "GraspParameters",
     "ROTOR_MODELS",
     "SATELLITE_GRADES",
     "SENSING_MODELS",

@@ -204,6 +204,27 @@ class SensingParameters:
         return self.model == "estimated"
 
 
+# The choices of GraspParameters.model.
+GRASP_MODELS = ("none", "spring_damper")
+
+
+@dataclass
+class GraspParameters:
+    """The gripper that holds the quadrotor once captured (model/grasp.py); not in the paper."""
+
+    # GRASP_MODELS: "none" (the paper: assumption 8's capture is a distance,
+    # nothing holds the quadrotor after it) or "spring_damper" (the gripper
+    # closes at the capture; the run ends "held" or "lost").
+    model: str = "none"
+    stiffness_N_per_m: float = 2000.0
+    damping_N_s_per_m: float = 80.0
+    # Past this force the grasp breaks (N).
+    max_force_N: float = 40.0
+
+    def is_on(self) -> bool:
+        return self.model != "none"
+
+
 # The choices of RotorParameters.model.
 ROTOR_MODELS = ("ideal", "limited")
 # The choices of Scenario.arm_motor_model.
@@ -320,6 +341,8 @@ class Scenario:
     # The carrier's prescribed accelerations (model/carrier.py); none: it flies
     # at the constant air.carrier_velocity_m_per_s, as the paper's does.
     carrier_manoeuvres: List[CarrierManoeuvre] = field(default_factory=list)
+    # The gripper; not in the paper.
+    grasp: GraspParameters = field(default_factory=GraspParameters)
     # The sensors and the estimator the controllers act on; not in the paper.
     sensing: SensingParameters = field(default_factory=SensingParameters)
     # The rotors between the cascade controller and the quadrotor; not in the paper.

@@ -26,6 +26,7 @@ from recovery_drake.model.quadrotor_dynamics import HORIZONTAL_SIGN
 from recovery_drake.model.turbulence import FOOT_M, LOW_ALTITUDE_RANGE_FT, low_altitude_parameters
 from recovery_drake.scenario.schema import (
     ARM_MOTOR_MODELS,
+    GRASP_MODELS,
     ROTOR_MODELS,
     SATELLITE_GRADES,
     SENSING_MODELS,
@@ -54,6 +55,8 @@ MAX_SENSOR_RATE_HZ = 10000.0
 # A sensor's latency (s): more than a second is no recovery's sensing, and
 # the filter re-runs its history over it.
 MAX_SENSOR_LATENCY_S = 1.0
+# The held quadrotor's natural frequency on the gripper's spring (rad/s).
+MAX_GRASP_FREQUENCY_RAD_PER_S = 200.0
 # A rotor's yaw reaction torque per newton of thrust (m): propellers have
 # c_Q / c_T of 0.01 to 0.03 m; ten times the largest is no propeller.
 MAX_YAW_TORQUE_PER_THRUST_M = 0.3
@@ -606,6 +609,34 @@ def check_timed_inputs(scenario: Scenario, duration_s: float) -> None:
     _check_manoeuvres(scenario, f"for a run of {duration_s:g} s", duration_s)
 
 
+def _check_grasp(scenario, where: str) -> None:
+    """scenario.grasp: a known model, a stiffness, a damping and a force limit."""
+    grasp = scenario.grasp
+    if grasp.model not in GRASP_MODELS:
+        raise ScenarioError(
+            f"{where}: grasp.model must be one of {list(GRASP_MODELS)}, got {_excerpt(grasp.model)}"
+        )
+    for name in ("stiffness_N_per_m", "max_force_N"):
+        if not getattr(grasp, name) > 0:
+            raise ScenarioError(
+                f"{where}: grasp.{name} must be positive, got {getattr(grasp, name):g}"
+            )
+    if grasp.damping_N_s_per_m < 0:
+        raise ScenarioError(
+            f"{where}: grasp.damping_N_s_per_m must be non-negative, got "
+            f"{grasp.damping_N_s_per_m:g}"
+        )
+    # The grasp's natural frequency sqrt(k / m): past the attitude loops'
+    # fastest pole it would make the run stiff (and no gripper is that stiff).
+    omega = math.sqrt(grasp.stiffness_N_per_m / scenario.quadrotor.mass_kg)
+    if omega > MAX_GRASP_FREQUENCY_RAD_PER_S:
+        raise ScenarioError(
+            f"{where}: grasp.stiffness_N_per_m = {grasp.stiffness_N_per_m:g} N/m gives the "
+            f"held quadrotor a natural frequency of {omega:.4g} rad/s, above the "
+            f"{MAX_GRASP_FREQUENCY_RAD_PER_S:g} rad/s this model resolves"
+        )
+
+
 def _check_sensing(scenario, where: str) -> None:
     """scenario.sensing: a known model and grade, rates, latencies in whole samples."""
     sensing = scenario.sensing
@@ -969,6 +1000,7 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
                 )
     _check_rotors(scenario, where)
     _check_sensing(scenario, where)
+    _check_grasp(scenario, where)
     _check_manoeuvres(scenario, where)
     if scenario.quadrotor.Jr_kg_m2 < 0:
         raise ScenarioError(f"{where}: quadrotor.Jr_kg_m2 must be non-negative")

@@ -64,10 +64,12 @@ from recovery_drake.systems.compiled import (
 )
 from recovery_drake.systems.divergence import flew_away_distance
 from recovery_drake.systems.estimator import ESTIMATE_OUTPUT_SIZE, TranslationalEstimator
+from recovery_drake.systems.grasp import Grasp
 from recovery_drake.systems.ik_planner import IkPlanner
 from recovery_drake.systems.names import (
     AERODYNAMIC_DRAG,
     AIR_VELOCITY,
+    ARM_APPLIED_FORCES,
     ARM_CARRIER_FORCES,
     ARM_CONTROL_DIAGRAM,
     ARM_PLANT,
@@ -79,6 +81,7 @@ from recovery_drake.systems.names import (
     EXACT_ESTIMATE,
     EXTERNAL_FORCE_INPUT,
     EXTERNAL_FORCES,
+    GRASP,
     IK_PLANNER,
     INERTIAL_SENSOR,
     JOINT_MOTOR_LIMITS,
@@ -404,13 +407,25 @@ def _external_force_input(
     if scenario.carrier_manoeuvres and not analysis_model:
         inertial = builder.AddNamedSystem(CARRIER_INERTIAL_FORCE, CarrierInertialForce(scenario))
         forces.append(inertial.get_output_port())
-    if not forces:
+    # The grasp's force comes from the arm, added later: its input is the last.
+    grasp = scenario.grasp.is_on() and not analysis_model
+    if not forces and not grasp:
         return quadrotor.get_external_force_input_port(), None, None
-    total = builder.AddNamedSystem(EXTERNAL_FORCES, Adder(1 + len(forces), VECTOR3_SIZE))
+    total = builder.AddNamedSystem(
+        EXTERNAL_FORCES, Adder(1 + len(forces) + int(grasp), VECTOR3_SIZE)
+    )
     for i, port in enumerate(forces, start=1):
         builder.Connect(port, total.get_input_port(i))
     builder.Connect(total.get_output_port(), quadrotor.get_external_force_input_port())
     return total.get_input_port(0), total.get_output_port(), air_velocity
+
+
+def diagram_external_forces(builder: DiagramBuilder):
+    """The ``external_forces`` Adder already in a builder."""
+    for system in builder.GetSystems():
+        if system.get_name() == EXTERNAL_FORCES:
+            return system
+    raise ValueError("the builder holds no external_forces")
 
 
 def _add_wind(builder: DiagramBuilder, scenario: Scenario, external_force):
@@ -547,11 +562,14 @@ def AddPdGravityController(
     return pd_gravity
 
 
-def _add_arm_control(builder: DiagramBuilder, scenario: Scenario, plant: MultibodyPlant):
+def _add_arm_control(
+    builder: DiagramBuilder, scenario: Scenario, plant: MultibodyPlant, with_grasp=False
+):
     """Adds the IK planner and the PD + gravity controller around the arm plant.
 
     Returns:
-        (IK planner, PD + gravity controller).  The planner's quadrotor_state
+        (IK planner, PD + gravity controller, the plant's input for the
+        grasp's generalized force or None).  The planner's quadrotor_state
         input is left for the caller to connect.
     """
     planner = builder.AddNamedSystem(
@@ -574,16 +592,34 @@ def _add_arm_control(builder: DiagramBuilder, scenario: Scenario, plant: Multibo
         )
     pd_gravity = AddPdGravityController(builder, plant, scenario.arm_gains, motor_limits)
     builder.Connect(plant.get_state_output_port(), planner.get_arm_state_input_port())
+    applied = []
     if scenario.carrier_manoeuvres:
         # The fictitious force -m a_C on every link (model/carrier.py); the PD +
         # gravity controller does not know of it, as the arm's would not.
         forces = builder.AddNamedSystem(ARM_CARRIER_FORCES, ArmCarrierForces(plant, scenario))
         builder.Connect(plant.get_state_output_port(), forces.get_input_port())
-        builder.Connect(forces.get_output_port(), plant.get_applied_generalized_force_input_port())
+        applied.append(forces.get_output_port())
+    grasp_input = None
+    if with_grasp and scenario.grasp.is_on():
+        applied.append(None)  # the grasp's, connected by the caller
+    if len(applied) == 1 and applied[0] is not None:
+        builder.Connect(applied[0], plant.get_applied_generalized_force_input_port())
+    elif len(applied) == 1:
+        grasp_input = plant.get_applied_generalized_force_input_port()
+    elif applied:
+        total = builder.AddNamedSystem(
+            ARM_APPLIED_FORCES, Adder(len(applied), plant.num_velocities())
+        )
+        for i, port in enumerate(applied):
+            if port is None:
+                grasp_input = total.get_input_port(i)
+            else:
+                builder.Connect(port, total.get_input_port(i))
+        builder.Connect(total.get_output_port(), plant.get_applied_generalized_force_input_port())
     builder.Connect(
         planner.get_desired_state_output_port(), pd_gravity.get_input_port_desired_state()
     )
-    return planner, pd_gravity
+    return planner, pd_gravity, grasp_input
 
 
 def MakeRecoveryDiagram(
@@ -601,12 +637,14 @@ def MakeRecoveryDiagram(
     (``air_velocity``, ``aerodynamic_drag``, ``wind_gusts``,
     ``turbulence_noise`` and ``dryden_turbulence``), the carrier manoeuvres
     (``carrier_inertial_force``, ``arm_carrier_forces``,
-    ``carrier_air_velocity_change``), the ``rotors`` and the
-    ``joint_motor_limits``; ``external_forces`` sums the forces on the
-    quadrotor.  The outputs in EXPORTED_OUTPUTS (and OPTIONAL_OUTPUTS, with
-    their models) are exported.  By default the diagram holds no geometry,
-    visualiser or logger, so it converts to AutoDiffXd and Expression (not
-    with turbulence: Drake's RandomSource is double only).
+    ``carrier_air_velocity_change``), the ``rotors``, the
+    ``joint_motor_limits``, the sensors and the ``estimator`` and the
+    ``grasp``; ``external_forces`` sums the forces on the quadrotor and
+    ``arm_applied_forces`` those applied to the arm.  The outputs in
+    EXPORTED_OUTPUTS (and OPTIONAL_OUTPUTS, with their models) are exported.
+    By default the diagram holds no geometry, visualiser or logger, so it
+    converts to AutoDiffXd and Expression (not with turbulence or sensors:
+    Drake's RandomSource is double only).
 
     Args:
         scenario: a validated Scenario.
@@ -645,7 +683,9 @@ def MakeRecoveryDiagram(
     plant = _add_arm_plant(builder, scenario, scene_graph=scene)
     loop = _add_quadrotor_loop(builder, scenario, export_inputs)
     quadrotor, controller = loop.quadrotor, loop.controller
-    planner, pd_gravity = _add_arm_control(builder, scenario, plant)
+    planner, pd_gravity, grasp_arm_input = _add_arm_control(
+        builder, scenario, plant, with_grasp=True
+    )
     monitor = builder.AddNamedSystem(
         CAPTURE_MONITOR,
         _system_class(scenario, CAPTURE_MONITOR)(
@@ -658,12 +698,30 @@ def MakeRecoveryDiagram(
     builder.Connect(loop.seen_state, planner.get_quadrotor_state_input_port())
     builder.Connect(quadrotor.get_state_output_port(), monitor.get_quadrotor_state_input_port())
     builder.Connect(plant.get_state_output_port(), monitor.get_arm_state_input_port())
+    grasp = None
+    if scenario.grasp.is_on():
+        grasp = builder.AddNamedSystem(
+            GRASP, Grasp(scenario.grasp, X_NA, link_lengths_from_plant(plant))
+        )
+        builder.Connect(plant.get_state_output_port(), grasp.get_arm_state_input_port())
+        builder.Connect(quadrotor.get_state_output_port(), grasp.get_quadrotor_state_input_port())
+        builder.Connect(monitor.get_capture_output_port(), grasp.get_capture_input_port())
+        builder.Connect(grasp.get_arm_generalized_force_output_port(), grasp_arm_input)
+        forces = diagram_external_forces(builder)
+        builder.Connect(
+            grasp.get_force_on_quadrotor_output_port(),
+            forces.get_input_port(forces.num_input_ports() - 1),
+        )
     outcome = builder.AddNamedSystem(
         OUTCOME_MONITOR,
         OutcomeMonitor(
-            rally_point=scenario.rally_point_m, max_distance_m=flew_away_distance(scenario)
+            rally_point=scenario.rally_point_m,
+            max_distance_m=flew_away_distance(scenario),
+            grasp=grasp is not None,
         ),
     )
+    if grasp is not None:
+        builder.Connect(grasp.get_grasp_lost_output_port(), outcome.get_grasp_lost_input_port())
     builder.Connect(quadrotor.get_state_output_port(), outcome.get_quadrotor_state_input_port())
     builder.Connect(plant.get_state_output_port(), outcome.get_arm_state_input_port())
     builder.Connect(monitor.get_capture_output_port(), outcome.get_capture_input_port())
@@ -774,7 +832,7 @@ def MakeArmControlDiagram(scenario: Scenario) -> Diagram:
     validate_scenario(scenario)
     builder = DiagramBuilder()
     plant = _add_arm_plant(builder, scenario)
-    planner, pd_gravity = _add_arm_control(builder, scenario, plant)
+    planner, pd_gravity, _ = _add_arm_control(builder, scenario, plant)
     builder.ExportInput(planner.get_quadrotor_state_input_port(), "quadrotor_state")
     builder.ExportOutput(plant.get_state_output_port(), "arm_state")
     builder.ExportOutput(planner.get_desired_state_output_port(), "desired_joint_state")

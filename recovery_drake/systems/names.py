@@ -35,6 +35,10 @@ DRYDEN_TURBULENCE = "dryden_turbulence"
 # quadrotor, on the arm's links, and the change of the air's velocity.
 CARRIER_INERTIAL_FORCE = "carrier_inertial_force"
 ARM_CARRIER_FORCES = "arm_carrier_forces"
+# The sum of the generalized forces applied to the arm (carrier, grasp).
+ARM_APPLIED_FORCES = "arm_applied_forces"
+# The gripper (grasp.model: spring_damper).
+GRASP = "grasp"
 CARRIER_AIR_VELOCITY_CHANGE = "carrier_air_velocity_change"
 # MakeRecoveryDiagram(export_inputs=True): external_force as zero while unconnected.
 EXTERNAL_FORCE_INPUT = "external_force_input"

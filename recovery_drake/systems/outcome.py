@@ -26,15 +26,17 @@ from recovery_drake.model.state import (
 )
 from recovery_drake.systems.divergence import DIVERGENCE_REASONS, divergence
 
-# The outcomes a run ends in (summary.json's "outcome").
-OUTCOMES = ("captured", "missed", "diverged")
+# The outcomes a run ends in (summary.json's "outcome"): with a gripper
+# (grasp.model: spring_damper) a capture ends "held" or "lost".
+OUTCOMES = ("captured", "held", "lost", "missed", "diverged")
 # The outcome port's codes.
-IN_FLIGHT, CAPTURED, DIVERGED = 0.0, 1.0, 2.0
+IN_FLIGHT, CAPTURED, DIVERGED, HELD, LOST = 0.0, 1.0, 2.0, 3.0, 4.0
 
 
 def outcome_name(code: float) -> str:
     """The OUTCOMES entry of the outcome port's code at the end of a run."""
-    return {CAPTURED: "captured", DIVERGED: "diverged"}.get(float(code), "missed")
+    names = {CAPTURED: "captured", DIVERGED: "diverged", HELD: "held", LOST: "lost"}
+    return names.get(float(code), "missed")
 
 
 @TemplateSystem.define("OutcomeMonitor_")
@@ -57,8 +59,15 @@ def OutcomeMonitor_(T):
         diagram, but its output is computed in double only.
         """
 
-        def _construct(self, rally_point=(0.0, 0.0, 0.0), max_distance_m=math.inf, converter=None):
+        def _construct(
+            self,
+            rally_point=(0.0, 0.0, 0.0),
+            max_distance_m=math.inf,
+            grasp=False,
+            converter=None,
+        ):
             LeafSystem_[T].__init__(self, converter)
+            self._grasp = bool(grasp)
             self._rally_point = [float(v) for v in rally_point]
             self._max_distance = float(max_distance_m)
             self._quadrotor_port = self.DeclareVectorInputPort(
@@ -66,6 +75,12 @@ def OutcomeMonitor_(T):
             )
             self._arm_port = self.DeclareVectorInputPort("arm_state", ARM_STATE_SIZE)
             self._capture_port = self.DeclareVectorInputPort("capture", EVENT_STATE_SIZE)
+            # With a gripper: [lost, time] of the grasp (systems/grasp.py).
+            self._lost_port = (
+                self.DeclareVectorInputPort("grasp_lost", EVENT_STATE_SIZE) if grasp else None
+            )
+            inputs = [self._quadrotor_port, self._arm_port, self._capture_port]
+            inputs += [self._lost_port] if grasp else []
             # Its prerequisites, named, tell Drake the feedthrough without
             # evaluating the output symbolically (which it cannot be).
             self._outcome_port = self.DeclareVectorOutputPort(
@@ -74,10 +89,7 @@ def OutcomeMonitor_(T):
                 self._calc,
                 {
                     self.time_ticket(),
-                    *(
-                        self.input_port_ticket(port.get_index())
-                        for port in (self._quadrotor_port, self._arm_port, self._capture_port)
-                    ),
+                    *(self.input_port_ticket(port.get_index()) for port in inputs),
                 },
             )
 
@@ -86,6 +98,7 @@ def OutcomeMonitor_(T):
                 self,
                 rally_point=other._rally_point,
                 max_distance_m=other._max_distance,
+                grasp=other._grasp,
                 converter=converter,
             )
 
@@ -98,6 +111,9 @@ def OutcomeMonitor_(T):
         def get_capture_input_port(self):
             return self._capture_port
 
+        def get_grasp_lost_input_port(self):
+            return self._lost_port
+
         def get_outcome_output_port(self):
             return self._outcome_port
 
@@ -108,6 +124,12 @@ def OutcomeMonitor_(T):
             capture = EventState(self._capture_port.Eval(context))
             if capture.fired == 1.0:
                 outcome.code, outcome.time = CAPTURED, capture.time
+                if self._grasp:
+                    lost = EventState(self._lost_port.Eval(context))
+                    if lost.fired == 1.0:
+                        outcome.code, outcome.time = LOST, lost.time
+                    else:
+                        outcome.code = HELD
             else:
                 found = divergence(
                     context.get_time(),

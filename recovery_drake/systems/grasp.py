@@ -1,0 +1,116 @@
+"""The gripper as a system: the grasp's forces and the latch of its loss (model/grasp.py).
+
+``Grasp`` is a small Diagram: ``forces``, a SymbolicVectorSystem traced from
+grasp_forces and grasp_margin (C++ for both backends), and ``lost``, an
+EventLatchSystem that fires when the grasp force passes its limit.  The
+gripper is closed from the capture on until it is lost.
+"""
+
+import numpy as np
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import Demultiplexer, Multiplexer
+
+from recovery_drake.model.arm_kinematics import ArmKinematics
+from recovery_drake.model.grasp import grasp_forces, grasp_margin
+from recovery_drake.model.state import (
+    ARM_STATE_SIZE,
+    EVENT_STATE_SIZE,
+    QUADROTOR_STATE_SIZE,
+    VECTOR3_SIZE,
+    ArmState,
+    EventState,
+    QuadrotorState,
+)
+from recovery_drake.scenario import GraspParameters
+from recovery_drake.systems.compiled import _stateless_system, _tracing, _variables
+from recovery_drake.systems.event_latch import EventLatchSystem
+
+
+class Grasp(Diagram):
+    """The grasp's force on the quadrotor and on the arm, and whether it was lost.
+
+    .. pydrake_system::
+
+        name: Grasp
+        input_ports:
+        - arm_state
+        - quadrotor_state
+        - capture
+        output_ports:
+        - force_on_quadrotor
+        - arm_generalized_force
+        - grasp_lost
+
+    ``force_on_quadrotor`` is f_Q along N (N); ``arm_generalized_force`` the
+    joint torques of -f_Q at the tip (N m); ``grasp_lost`` is ``[lost, time]``.
+    """
+
+    def __init__(self, grasp: GraspParameters, X_NA, link_lengths_m):
+        Diagram.__init__(self)
+        kinematics = ArmKinematics(link_lengths_m)
+        R_NA = X_NA.rotation().matrix()
+        p_NA = X_NA.translation()
+        with _tracing():
+            arm, arm_e = _variables("arm", ArmState)
+            quad, quad_e = _variables("quad", QuadrotorState)
+            capture, capture_e = _variables("capture", EventState)
+            lost, lost_e = _variables("lost", EventState)
+            closed = capture_e[0] * (1.0 - lost_e[0])
+            f_Q, tau = grasp_forces(
+                arm_e,
+                quad_e,
+                closed,
+                grasp.stiffness_N_per_m,
+                grasp.damping_N_s_per_m,
+                kinematics,
+                R_NA,
+                p_NA,
+            )
+            margin = grasp_margin(f_Q, grasp.max_force_N)
+        builder = DiagramBuilder()
+        inputs = builder.AddNamedSystem(
+            "inputs",
+            Multiplexer([ARM_STATE_SIZE, QUADROTOR_STATE_SIZE, EVENT_STATE_SIZE, EVENT_STATE_SIZE]),
+        )
+        forces = builder.AddNamedSystem(
+            "forces",
+            _stateless_system(
+                np.concatenate([arm, quad, capture, lost]), np.concatenate([f_Q, tau, [margin]])
+            ),
+        )
+        split = builder.AddNamedSystem("outputs", Demultiplexer([VECTOR3_SIZE, VECTOR3_SIZE, 1]))
+        latch = builder.AddNamedSystem(
+            "lost",
+            EventLatchSystem(
+                description="the grasp force passes its limit", output_port_name="grasp_lost"
+            ),
+        )
+        builder.Connect(inputs.get_output_port(), forces.get_input_port())
+        builder.Connect(forces.get_output_port(), split.get_input_port())
+        builder.Connect(split.get_output_port(2), latch.get_input_port())
+        builder.Connect(latch.get_output_port(), inputs.get_input_port(3))
+        self._arm_index = builder.ExportInput(inputs.get_input_port(0), "arm_state")
+        self._quad_index = builder.ExportInput(inputs.get_input_port(1), "quadrotor_state")
+        self._capture_index = builder.ExportInput(inputs.get_input_port(2), "capture")
+        self._force_index = builder.ExportOutput(split.get_output_port(0), "force_on_quadrotor")
+        self._tau_index = builder.ExportOutput(split.get_output_port(1), "arm_generalized_force")
+        self._lost_index = builder.ExportOutput(latch.get_output_port(), "grasp_lost")
+        builder.BuildInto(self)
+
+    def get_arm_state_input_port(self):
+        return self.get_input_port(self._arm_index)
+
+    def get_quadrotor_state_input_port(self):
+        return self.get_input_port(self._quad_index)
+
+    def get_capture_input_port(self):
+        return self.get_input_port(self._capture_index)
+
+    def get_force_on_quadrotor_output_port(self):
+        return self.get_output_port(self._force_index)
+
+    def get_arm_generalized_force_output_port(self):
+        return self.get_output_port(self._tau_index)
+
+    def get_grasp_lost_output_port(self):
+        return self.get_output_port(self._lost_index)

@@ -1,0 +1,93 @@
+"""The gripper: equal and opposite forces, a grasp that holds, and one that breaks."""
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform, RotationMatrix
+
+from recovery_drake.model import frames
+from recovery_drake.model.arm_kinematics import ArmKinematics
+from recovery_drake.model.grasp import grasp_forces, grasp_margin
+from recovery_drake.scenario import LoadScenario, ScenarioError
+from recovery_drake.systems.diagrams import MakeRecoveryDiagram
+from recovery_drake.systems.names import GRASP
+from recovery_drake.systems.simulation import run_scenario
+
+GRASPING = "grasp: {model: spring_damper}\n"
+
+
+def test_the_grasp_forces_are_equal_and_opposite():
+    """f_Q = k dp + c dv on the quadrotor; on the arm tau = J^T (-f_Q), so the
+    power tau . w the arm receives is that of -f_Q at the tip, -f_Q . v_T."""
+    rng = np.random.default_rng(2)
+    kinematics = ArmKinematics()
+    mount = frames.ArmMount(RigidTransform(RotationMatrix.MakeXRotation(0.3), [0.1, 0, 0]))
+    R_NA, p_NA = mount.X_NA.rotation().matrix(), mount.X_NA.translation()
+    k, c = 2000.0, 80.0
+    for _ in range(20):
+        arm = rng.uniform(-2, 2, 6)
+        quad = rng.uniform(-1, 1, 12)
+        f_Q, tau = grasp_forces(arm, quad, 1.0, k, c, kinematics, R_NA, p_NA)
+        q, w = arm[:3], arm[3:]
+        p_NT = R_NA @ kinematics.forward(q) + p_NA
+        v_NT = R_NA @ (kinematics.jacobian(q) @ w)
+        np.testing.assert_allclose(f_Q, k * (p_NT - quad[6:9]) + c * (v_NT - quad[9:12]))
+        assert tau @ w == pytest.approx(-f_Q @ v_NT, rel=1e-12, abs=1e-9)
+        open_f, open_tau = grasp_forces(arm, quad, 0.0, k, c, kinematics, R_NA, p_NA)
+        assert not open_f.any() and not open_tau.any()
+        assert grasp_margin(f_Q, 40.0) == pytest.approx(1600.0 - f_Q @ f_Q)
+
+
+def test_the_captured_quadrotor_is_held_at_the_tip():
+    result = run_scenario(LoadScenario(scenario_name="paper", data=GRASPING), 10.0)
+    assert result.outcome == "held"
+    gap = np.linalg.norm(result.tip_position - result.quadrotor_state[:, 6:9], axis=1)
+    after = result.times > result.capture_time_s + 1.0
+    assert gap[after].max() < 0.005  # the spring holds it within 5 mm
+    # Without the gripper it is the paper's run: captured, nothing holds it.
+    assert run_scenario(LoadScenario(scenario_name="paper"), 6.0).outcome == "captured"
+
+
+def _gusted(amplitude):
+    return LoadScenario(
+        scenario_name="paper",
+        data="grasp: {model: spring_damper, max_force_N: 5.0}\n"
+        "air: {carrier_velocity_m_per_s: [1.0, 0, 0], rotor_drag_per_s: [0.4, 0.4, 0.1], "
+        f"gusts: [{{start_s: 7.0, length_m: 1.0, amplitude_m_per_s: {amplitude}, "
+        "direction: [0, 1, 0]}]}\n",
+    )
+
+
+def test_a_gust_within_the_grasps_limit_does_not_break_it_and_one_above_does():
+    """Drag m d V: 4 m/s of sideways gust pull 2.6 N, within the 5 N limit;
+    12 m/s pull 7.9 N, past it: the grasp is lost at the gust."""
+    held = run_scenario(_gusted(4.0), 10.0)
+    assert held.outcome == "held"
+    lost = run_scenario(_gusted(12.0), 10.0)
+    assert lost.outcome == "lost"
+    gap = np.linalg.norm(lost.tip_position - lost.quadrotor_state[:, 6:9], axis=1)
+    assert gap[-1] > 0.05  # blown off the tip
+
+
+def test_the_paper_diagram_holds_no_gripper(paper_scenario):
+    assert not MakeRecoveryDiagram(paper_scenario).HasSubsystemNamed(GRASP)
+
+
+@pytest.mark.parametrize(
+    "grasp, message",
+    [
+        ("{model: glue}", r"grasp\.model must be one of \['none', 'spring_damper'\]"),
+        (
+            "{model: spring_damper, stiffness_N_per_m: 0.0}",
+            r"grasp\.stiffness_N_per_m must be positive",
+        ),
+        (
+            "{model: spring_damper, damping_N_s_per_m: -1.0}",
+            r"grasp\.damping_N_s_per_m must be non-negative",
+        ),
+        ("{model: spring_damper, max_force_N: 0.0}", r"grasp\.max_force_N must be positive"),
+        ("{model: spring_damper, stiffness_N_per_m: 1.0e6}", r"natural frequency of 780\.9 rad/s"),
+    ],
+)
+def test_bad_grasps_are_refused_naming_the_field(grasp, message):
+    with pytest.raises(ScenarioError, match=message):
+        LoadScenario(scenario_name="paper", data=f"grasp: {grasp}\n")
