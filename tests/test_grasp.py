@@ -42,15 +42,17 @@ def test_the_captured_quadrotor_is_held_at_the_tip():
     assert result.outcome == "held"
     gap = np.linalg.norm(result.tip_position - result.quadrotor_state[:, 6:9], axis=1)
     after = result.times > result.capture_time_s + 1.0
-    assert gap[after].max() < 0.005  # the spring holds it within 5 mm
+    assert gap[after].max() < 0.01  # the spring holds it within 1 cm
     # Without the gripper it is the paper's run: captured, nothing holds it.
     assert run_scenario(LoadScenario(scenario_name="paper"), 6.0).outcome == "captured"
 
 
 def _gusted(amplitude):
+    """A soft gripper (200 N/m: 10 N as it closes at 5 cm) that breaks at 12 N."""
     return LoadScenario(
         scenario_name="paper",
-        data="grasp: {model: spring_damper, max_force_N: 5.0}\n"
+        data="grasp: {model: spring_damper, stiffness_N_per_m: 200.0, damping_N_s_per_m: 25.0, "
+        "max_force_N: 12.0}\n"
         "air: {carrier_velocity_m_per_s: [1.0, 0, 0], rotor_drag_per_s: [0.4, 0.4, 0.1], "
         f"gusts: [{{start_s: 7.0, length_m: 1.0, amplitude_m_per_s: {amplitude}, "
         "direction: [0, 1, 0]}]}\n",
@@ -58,11 +60,11 @@ def _gusted(amplitude):
 
 
 def test_a_gust_within_the_grasps_limit_does_not_break_it_and_one_above_does():
-    """Drag m d V: 4 m/s of sideways gust pull 2.6 N, within the 5 N limit;
-    12 m/s pull 7.9 N, past it: the grasp is lost at the gust."""
+    """Drag m d V: 4 m/s of sideways gust pull 2.6 N, within the 12 N limit;
+    30 m/s pull 19.7 N, past it: the grasp is lost at the gust (7 s)."""
     held = run_scenario(_gusted(4.0), 10.0)
     assert held.outcome == "held"
-    lost = run_scenario(_gusted(12.0), 10.0)
+    lost = run_scenario(_gusted(30.0), 10.0)
     assert lost.outcome == "lost"
     gap = np.linalg.norm(lost.tip_position - lost.quadrotor_state[:, 6:9], axis=1)
     assert gap[-1] > 0.05  # blown off the tip
@@ -85,9 +87,36 @@ def test_the_paper_diagram_holds_no_gripper(paper_scenario):
             r"grasp\.damping_N_s_per_m must be non-negative",
         ),
         ("{model: spring_damper, max_force_N: 0.0}", r"grasp\.max_force_N must be positive"),
-        ("{model: spring_damper, stiffness_N_per_m: 1.0e6}", r"natural frequency of 780\.9 rad/s"),
+        (
+            "{model: spring_damper, stiffness_N_per_m: 1.0e6, max_force_N: 1.0e5}",
+            r"natural frequency of 780\.9 rad/s",
+        ),
+        ("{model: spring_damper, max_force_N: 20.0}", r"the grasp would break as it closes"),
     ],
 )
 def test_bad_grasps_are_refused_naming_the_field(grasp, message):
     with pytest.raises(ScenarioError, match=message):
         LoadScenario(scenario_name="paper", data=f"grasp: {grasp}\n")
+
+
+def test_the_gripper_closes_only_on_a_soft_catch():
+    """With a 0.1 m/s limit the tip must also match the quadrotor's velocity:
+    the capture comes later than at 0.5 m/s, and slower."""
+    from recovery_drake.report.summary import relative_speed_at_capture
+
+    runs = {
+        limit: run_scenario(
+            LoadScenario(
+                scenario_name="paper",
+                data=f"grasp: {{model: spring_damper, max_capture_speed_m_per_s: {limit}}}\n",
+            ),
+            8.0,
+        )
+        for limit in (0.5, 0.1)
+    }
+    assert runs[0.1].capture_time_s > runs[0.5].capture_time_s + 0.1
+    assert relative_speed_at_capture(runs[0.1]) < 0.12
+    assert relative_speed_at_capture(runs[0.5]) < 0.52
+    # Without a gripper, assumption 8: the distance alone (the paper's 4.856 s).
+    paper = run_scenario(LoadScenario(scenario_name="paper"), 6.0)
+    assert paper.capture_time_s == pytest.approx(4.856261, abs=1e-6)

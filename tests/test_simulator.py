@@ -217,7 +217,7 @@ def test_the_relative_speed_at_capture_is_the_tips_velocity_less_the_quadrotors(
     from recovery_drake.report.summary import relative_speed_at_capture
 
     speed = relative_speed_at_capture(paper_run)
-    k = int(np.flatnonzero(paper_run.times >= paper_run.capture_time_s)[0])
+    k = int(np.flatnonzero(paper_run.times <= paper_run.capture_time_s)[-1])
     gap = paper_run.tip_position - paper_run.quadrotor_state[:, 6:9]
     dt = paper_run.times[k + 1] - paper_run.times[k - 1]
     difference = np.linalg.norm((gap[k + 1] - gap[k - 1]) / dt)

@@ -13,6 +13,7 @@ a point).  The grasp breaks (is lost) once ``|f_Q|`` exceeds its limit.
 """
 
 import numpy as np
+import pydrake.math as drake_math
 
 from recovery_drake.model.state import ArmState, QuadrotorState
 
@@ -29,12 +30,10 @@ def grasp_forces(arm_state, quadrotor_state, closed, stiffness, damping, kinemat
     arm = ArmState(np.asarray(arm_state))
     quad = QuadrotorState(np.asarray(quadrotor_state))
     q = np.array([arm.q1, arm.q2, arm.q3])
-    w = np.array([arm.w1, arm.w2, arm.w3])
     p_AT = kinematics.forward(q)
     J = kinematics.jacobian(q)
     p_NT = [sum(R_NA[i, j] * p_AT[j] for j in range(3)) + p_NA[i] for i in range(3)]
-    v_AT = [sum(J[i, j] * w[j] for j in range(3)) for i in range(3)]
-    v_NT = [sum(R_NA[i, j] * v_AT[j] for j in range(3)) for i in range(3)]
+    v_NT = tip_velocity(arm_state, kinematics, R_NA)
     p_NQ = [quad.x, quad.y, quad.z]
     v_NQ = [quad.vx, quad.vy, quad.vz]
     f_Q = [
@@ -49,3 +48,32 @@ def grasp_forces(arm_state, quadrotor_state, closed, stiffness, damping, kinemat
 def grasp_margin(f_Q, max_force):
     """``max_force^2 - |f_Q|^2``: positive while the grasp holds (smooth, for a witness)."""
     return max_force * max_force - sum(f * f for f in f_Q)
+
+
+# The time scale that turns the speed margin into metres for the witness (s).
+SPEED_WITNESS_SCALE_S = 1.0
+
+
+def soft_catch_margin(distance, relative_speed, capture_radius, max_capture_speed):
+    """Positive until a soft catch: within the radius and slower than the limit.
+
+    ``max(d - r, (|v_T - v_Q| - v_max) * 1 s)`` crosses zero, from above, when
+    both hold; a smooth enough function of the state for a witness.  Without a
+    speed limit (None) it is assumption 8's ``d - r`` alone.
+    """
+    if max_capture_speed is None:
+        return distance - capture_radius
+    return drake_math.max(
+        distance - capture_radius,
+        (relative_speed - max_capture_speed) * SPEED_WITNESS_SCALE_S,
+    )
+
+
+def tip_velocity(arm_state, kinematics, R_NA):
+    """v_NT: the tip's velocity along N from the arm's [q, w], any scalar type."""
+    arm = ArmState(np.asarray(arm_state))
+    q = np.array([arm.q1, arm.q2, arm.q3])
+    w = np.array([arm.w1, arm.w2, arm.w3])
+    J = kinematics.jacobian(q)
+    v_AT = [sum(J[i, j] * w[j] for j in range(3)) for i in range(3)]
+    return np.array([sum(R_NA[i, j] * v_AT[j] for j in range(3)) for i in range(3)])

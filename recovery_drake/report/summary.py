@@ -175,17 +175,19 @@ LIMIT_TOLERANCE = 1e-9
 
 
 def relative_speed_at_capture(result: RunResult) -> float:
-    """|v_NT - v_NQ| at the first logged sample from the capture on (m/s; NaN without).
+    """|v_NT - v_NQ| at the last logged sample before the capture (m/s; NaN without).
+
+    Before, not after: from the capture on a gripper pulls the two together.
 
     The tip's velocity is the arm's Jacobian (model/arm_kinematics.py) times
     the joint rates, re-expressed from A in N by the mount.
     """
     if not math.isfinite(result.capture_time_s):
         return math.nan
-    after = np.flatnonzero(result.times >= result.capture_time_s)
-    if after.size == 0:
+    before = np.flatnonzero(result.times <= result.capture_time_s)
+    if before.size == 0:
         return math.nan
-    k = int(after[0])
+    k = int(before[-1])
     arm = ArmState(result.arm_state[k])
     q, w = np.array([arm.q1, arm.q2, arm.q3]), np.array([arm.w1, arm.w2, arm.w3])
     mount = frames.ArmMount(result.scenario.arm_mount.GetDeterministicValue())

@@ -216,10 +216,15 @@ class GraspParameters:
     # nothing holds the quadrotor after it) or "spring_damper" (the gripper
     # closes at the capture; the run ends "held" or "lost").
     model: str = "none"
-    stiffness_N_per_m: float = 2000.0
-    damping_N_s_per_m: float = 80.0
-    # Past this force the grasp breaks (N).
+    # k and c: closing at the capture radius (5 cm) it pulls with k r = 25 N;
+    # c gives a damping ratio of 0.7 for the paper's 1.64 kg.
+    stiffness_N_per_m: float = 500.0
+    damping_N_s_per_m: float = 40.0
+    # Past this force the grasp breaks (N); more than k r, or it breaks as it closes.
     max_force_N: float = 40.0
+    # A soft catch: the gripper closes only when the tip is within
+    # capture_radius_m and the relative speed is below this (m/s).
+    max_capture_speed_m_per_s: float = 0.5
 
     def is_on(self) -> bool:
         return self.model != "none"

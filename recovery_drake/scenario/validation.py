@@ -616,7 +616,7 @@ def _check_grasp(scenario, where: str) -> None:
         raise ScenarioError(
             f"{where}: grasp.model must be one of {list(GRASP_MODELS)}, got {_excerpt(grasp.model)}"
         )
-    for name in ("stiffness_N_per_m", "max_force_N"):
+    for name in ("stiffness_N_per_m", "max_force_N", "max_capture_speed_m_per_s"):
         if not getattr(grasp, name) > 0:
             raise ScenarioError(
                 f"{where}: grasp.{name} must be positive, got {getattr(grasp, name):g}"
@@ -625,6 +625,13 @@ def _check_grasp(scenario, where: str) -> None:
         raise ScenarioError(
             f"{where}: grasp.damping_N_s_per_m must be non-negative, got "
             f"{grasp.damping_N_s_per_m:g}"
+        )
+    closing = grasp.stiffness_N_per_m * scenario.capture_radius_m
+    if grasp.is_on() and closing >= grasp.max_force_N:
+        raise ScenarioError(
+            f"{where}: grasp.max_force_N = {grasp.max_force_N:g} N is no more than the pull "
+            f"of closing at the capture radius, stiffness_N_per_m x capture_radius_m = "
+            f"{closing:g} N: the grasp would break as it closes"
         )
     # The grasp's natural frequency sqrt(k / m): past the attitude loops'
     # fastest pole it would make the run stiff (and no gripper is that stiff).

@@ -54,7 +54,8 @@ random_seed: 0
 # The carrier's manoeuvres (not in the paper): none, it flies at constant velocity.
 carrier_manoeuvres: []
 # The gripper (not in the paper): none, assumption 8's capture is a distance.
-grasp: {model: none, stiffness_N_per_m: 2000.0, damping_N_s_per_m: 80.0, max_force_N: 40.0}
+grasp: {model: none, stiffness_N_per_m: 500.0, damping_N_s_per_m: 40.0, max_force_N: 40.0,
+  max_capture_speed_m_per_s: 0.5}
 # What the controllers see (not in the paper): "exact", the true state.  The
 # sensors and the estimator below are used with model: estimated.
 sensing:

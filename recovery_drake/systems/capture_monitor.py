@@ -8,12 +8,14 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from recovery_drake.model import frames
 from recovery_drake.model.arm_kinematics import ArmKinematics
+from recovery_drake.model.grasp import soft_catch_margin, tip_velocity
 from recovery_drake.model.scalar import norm
 from recovery_drake.model.state import (
     ARM_STATE_SIZE,
     JOINT_ANGLES,
     POSITION,
     QUADROTOR_STATE_SIZE,
+    VELOCITY,
     TipPosition,
     size,
 )
@@ -41,7 +43,9 @@ def CaptureMonitor_(T):
         witness function on ``|p_NT - p_NQ| - capture_radius`` stops the
         integrator at the crossing and records ``[captured, capture_time]``
         in the discrete state (NaN time before capture).  Assumption (8):
-        capture depends on this distance only, whatever the other states.
+        capture depends on this distance only, whatever the other states;
+        with ``max_capture_speed_m_per_s`` (a gripper's soft catch) the
+        relative speed must also be below it (model/grasp.soft_catch_margin).
         """
 
         def _construct(
@@ -49,9 +53,11 @@ def CaptureMonitor_(T):
             X_NA: RigidTransform = None,
             capture_radius_m: float = Scenario.capture_radius_m,
             link_lengths_m=None,
+            max_capture_speed_m_per_s=None,
             converter=None,
         ):
             LeafSystem_[T].__init__(self, converter)
+            self._max_speed = max_capture_speed_m_per_s
             self._mount = frames.ArmMount(X_NA)
             self._capture_radius = float(capture_radius_m)
             self._link_lengths = link_lengths_m
@@ -86,6 +92,7 @@ def CaptureMonitor_(T):
                 X_NA=other._mount.X_NA,
                 capture_radius_m=other._capture_radius,
                 link_lengths_m=other._link_lengths,
+                max_capture_speed_m_per_s=other._max_speed,
                 converter=converter,
             )
 
@@ -130,7 +137,14 @@ def CaptureMonitor_(T):
             output.SetFromVector([self._distance(context)])
 
         def _distance_outside_capture(self, context):
-            return self._distance(context) - self._capture_radius
+            speed = None
+            if self._max_speed is not None:
+                arm = self._arm_state_port.Eval(context)
+                v_NT = tip_velocity(arm, self._kinematics, self._mount.X_NA.rotation().matrix())
+                speed = norm(v_NT - self._quadrotor_state_port.Eval(context)[VELOCITY])
+            return soft_catch_margin(
+                self._distance(context), speed, self._capture_radius, self._max_speed
+            )
 
     return Impl
 

@@ -53,6 +53,7 @@ from recovery_drake.model.arm_kinematics import (
     damped_solve,
 )
 from recovery_drake.model.cascade_law import CascadeParameters, cascade_control_law
+from recovery_drake.model.grasp import soft_catch_margin, tip_velocity
 from recovery_drake.model.quadrotor_dynamics import (
     HORIZONTAL_SIGN,
     QuadrotorConstants,
@@ -478,6 +479,7 @@ class CompiledCaptureMonitor(Diagram):
         X_NA: RigidTransform = None,
         capture_radius_m: float = Scenario.capture_radius_m,
         link_lengths_m=None,
+        max_capture_speed_m_per_s=None,
     ):
         Diagram.__init__(self)
         mount = frames.ArmMount(X_NA)
@@ -488,7 +490,14 @@ class CompiledCaptureMonitor(Diagram):
             arm, arm_e = _variables("arm", ArmState)
             p_NT = mount.p_NQ(kinematics.forward(arm_e[JOINT_ANGLES]))
             distance = norm(p_NT - x_e[POSITION])
-            outputs = [*p_NT, distance, distance - self._capture_radius]
+            speed = None
+            if max_capture_speed_m_per_s is not None:
+                v_NT = tip_velocity(arm_e, kinematics, mount.X_NA.rotation().matrix())
+                speed = norm(v_NT - x_e[VELOCITY])
+            margin = soft_catch_margin(
+                distance, speed, self._capture_radius, max_capture_speed_m_per_s
+            )
+            outputs = [*p_NT, distance, margin]
         builder = DiagramBuilder()
         inputs = builder.AddNamedSystem(
             "inputs", Multiplexer([QUADROTOR_STATE_SIZE, ARM_STATE_SIZE])

@@ -692,6 +692,10 @@ def MakeRecoveryDiagram(
             X_NA=X_NA,
             capture_radius_m=scenario.capture_radius_m,
             link_lengths_m=link_lengths_from_plant(plant),
+            # A gripper closes only on a soft catch (model/grasp.py).
+            max_capture_speed_m_per_s=(
+                scenario.grasp.max_capture_speed_m_per_s if scenario.grasp.is_on() else None
+            ),
         ),
     )
     # The planner acts on what the controllers see; the capture is physical.

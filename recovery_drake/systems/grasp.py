@@ -81,8 +81,13 @@ class Grasp(Diagram):
         split = builder.AddNamedSystem("outputs", Demultiplexer([VECTOR3_SIZE, VECTOR3_SIZE, 1]))
         latch = builder.AddNamedSystem(
             "lost",
+            # The gripper closes at the capture, a discrete update: a force
+            # past the limit from that instant is a jump no witness sees, so
+            # the latch also looks at every step.
             EventLatchSystem(
-                description="the grasp force passes its limit", output_port_name="grasp_lost"
+                description="the grasp force passes its limit",
+                output_port_name="grasp_lost",
+                check_every_step=True,
             ),
         )
         builder.Connect(inputs.get_output_port(), forces.get_input_port())
