@@ -37,22 +37,30 @@ def test_the_grasp_forces_are_equal_and_opposite():
         assert grasp_margin(f_Q, 40.0) == pytest.approx(1600.0 - f_Q @ f_Q)
 
 
+def scenario_grasp():
+    return LoadScenario(scenario_name="paper", data=GRASPING).grasp
+
+
 def test_the_captured_quadrotor_is_held_at_the_tip():
     result = run_scenario(LoadScenario(scenario_name="paper", data=GRASPING), 10.0)
     assert result.outcome == "held"
     gap = np.linalg.norm(result.tip_position - result.quadrotor_state[:, 6:9], axis=1)
-    after = result.times > result.capture_time_s + 1.0
-    assert gap[after].max() < 0.01  # the spring holds it within 1 cm
+    # Still flying itself (before the thrust ramps to idle), it is held within 1 cm.
+    flying = (result.times > result.capture_time_s + 0.3) & (
+        result.times < result.capture_time_s + scenario_grasp().confirmation_s
+    )
+    assert flying.any() and gap[flying].max() < 0.01
     # Without the gripper it is the paper's run: captured, nothing holds it.
     assert run_scenario(LoadScenario(scenario_name="paper"), 6.0).outcome == "captured"
 
 
 def _gusted(amplitude):
-    """A soft gripper (200 N/m: 10 N as it closes at 5 cm) that breaks at 12 N."""
+    """A soft gripper (200 N/m: 10 N as it closes at 5 cm) that breaks at 20 N:
+    from 6.4 s, at idle thrust, it carries 14.5 N of the weight."""
     return LoadScenario(
         scenario_name="paper",
         data="grasp: {model: spring_damper, stiffness_N_per_m: 200.0, damping_N_s_per_m: 25.0, "
-        "max_force_N: 12.0}\n"
+        "max_force_N: 20.0}\n"
         "air: {carrier_velocity_m_per_s: [1.0, 0, 0], rotor_drag_per_s: [0.4, 0.4, 0.1], "
         f"gusts: [{{start_s: 7.0, length_m: 1.0, amplitude_m_per_s: {amplitude}, "
         "direction: [0, 1, 0]}]}\n",
@@ -60,8 +68,8 @@ def _gusted(amplitude):
 
 
 def test_a_gust_within_the_grasps_limit_does_not_break_it_and_one_above_does():
-    """Drag m d V: 4 m/s of sideways gust pull 2.6 N, within the 12 N limit;
-    30 m/s pull 19.7 N, past it: the grasp is lost at the gust (7 s)."""
+    """Drag m d V: 4 m/s of sideways gust pull 2.6 N, with the weight's 14.5 N
+    within the 20 N limit; 30 m/s pull 19.7 N, past it: lost at the gust (7 s)."""
     held = run_scenario(_gusted(4.0), 10.0)
     assert held.outcome == "held"
     lost = run_scenario(_gusted(30.0), 10.0)
@@ -120,3 +128,30 @@ def test_the_gripper_closes_only_on_a_soft_catch():
     # Without a gripper, assumption 8: the distance alone (the paper's 4.856 s).
     paper = run_scenario(LoadScenario(scenario_name="paper"), 6.0)
     assert paper.capture_time_s == pytest.approx(4.856261, abs=1e-6)
+
+
+def test_held_at_idle_thrust_the_arm_carries_the_quadrotor_to_the_stow_pose():
+    """After the confirmation time the thrust ramps to idle (10 % of m g) and
+    the arm carries the 1.64 kg to the stow pose, within its effort limits."""
+    scenario = LoadScenario(scenario_name="paper", data=GRASPING)
+    result = run_scenario(scenario, 13.0)
+    assert result.outcome == "held"
+    grasp = scenario.grasp
+    done = result.capture_time_s + grasp.confirmation_s + max(grasp.thrust_ramp_s, grasp.stow_s)
+    after = result.times > done + 2.5
+    idle = grasp.idle_thrust_fraction * scenario.quadrotor.mass_kg * frames.GRAVITY_M_PER_S2
+    applied = result.signals["applied_thrust_and_torques"]
+    np.testing.assert_allclose(applied[after, 0], idle, rtol=1e-9)
+    np.testing.assert_allclose(applied[after, 1:], 0.0, atol=1e-9)
+    # Before the confirmation, the controller's own command.
+    before = result.times < result.capture_time_s + grasp.confirmation_s
+    np.testing.assert_array_equal(applied[before], result.signals["thrust_and_torques"][before])
+    stowed = result.arm_state[after, :3] - np.array(grasp.stow_positions_rad)
+    assert np.abs(stowed).max() < 0.01
+    assert np.abs(result.joint_torque).max() < 150.0
+    # The spring carries the weight less the idle thrust: k x sag = m g - F_idle.
+    gap = np.linalg.norm(result.tip_position - result.quadrotor_state[:, 6:9], axis=1)
+    sag = (scenario.quadrotor.mass_kg * frames.GRAVITY_M_PER_S2 - idle) / grasp.stiffness_N_per_m
+    assert gap[after].mean() == pytest.approx(sag, rel=0.05)
+    # The held weight pulls joint 2 harder than the arm alone (its 33.2 N m at rest).
+    assert np.abs(result.joint_torque[after, 1]).max() > 34.0

@@ -15,6 +15,7 @@ a point).  The grasp breaks (is lost) once ``|f_Q|`` exceeds its limit.
 import numpy as np
 import pydrake.math as drake_math
 
+from recovery_drake.model.scalar import clip, select
 from recovery_drake.model.state import ArmState, QuadrotorState
 
 
@@ -77,3 +78,17 @@ def tip_velocity(arm_state, kinematics, R_NA):
     J = kinematics.jacobian(q)
     v_AT = [sum(J[i, j] * w[j] for j in range(3)) for i in range(3)]
     return np.array([sum(R_NA[i, j] * v_AT[j] for j in range(3)) for i in range(3)])
+
+
+def handover_fraction(t, capture, lost, delay_s, duration_s):
+    """0 until ``delay_s`` after a held capture, then a smooth rise to 1 over
+    ``duration_s`` (3 s^2 - 2 s^3, no step in rate); 0 again once lost.
+
+    Args:
+        t: the time; capture, lost: EventState [fired, time] of the capture
+            and of the grasp's loss; any scalar type (symbolic: if_then_else).
+    """
+    held = capture[0] * (1.0 - lost[0])
+    s = clip((t - capture[1] - delay_s) / duration_s, 0.0, 1.0)
+    # Before the capture its time is NaN: the fraction is 0 there, not NaN.
+    return select(capture[0] > 0.5, held * s * s * (3.0 - 2.0 * s), 0.0 * t)

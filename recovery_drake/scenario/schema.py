@@ -225,6 +225,16 @@ class GraspParameters:
     # A soft catch: the gripper closes only when the tip is within
     # capture_radius_m and the relative speed is below this (m/s).
     max_capture_speed_m_per_s: float = 0.5
+    # After the capture and this confirmation time (s) the quadrotor ramps
+    # its thrust to idle over thrust_ramp_s, and the arm carries it to the
+    # stow pose over stow_s (model/grasp.py).
+    confirmation_s: float = 0.5
+    thrust_ramp_s: float = 1.0
+    # Idle: this fraction of the hover thrust m g, and no torques.
+    idle_thrust_fraction: float = 0.1
+    stow_s: float = 3.0
+    # The arm's joint angles when stowed (rad): the tip 0.7 m below the carrier.
+    stow_positions_rad: List[float] = field(default_factory=lambda: [0.0, -0.5, 1.6])
 
     def is_on(self) -> bool:
         return self.model != "none"

@@ -55,7 +55,8 @@ random_seed: 0
 carrier_manoeuvres: []
 # The gripper (not in the paper): none, assumption 8's capture is a distance.
 grasp: {model: none, stiffness_N_per_m: 500.0, damping_N_s_per_m: 40.0, max_force_N: 40.0,
-  max_capture_speed_m_per_s: 0.5}
+  max_capture_speed_m_per_s: 0.5, confirmation_s: 0.5, thrust_ramp_s: 1.0,
+  idle_thrust_fraction: 0.1, stow_s: 3.0, stow_positions_rad: [0.0, -0.5, 1.6]}
 # What the controllers see (not in the paper): "exact", the true state.  The
 # sensors and the estimator below are used with model: estimated.
 sensing:

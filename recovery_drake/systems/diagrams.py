@@ -15,7 +15,7 @@ from pydrake.geometry import SceneGraph
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.controllers import JointStiffnessController
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
-from pydrake.systems.primitives import Adder, ConstantVectorSource, MatrixGain, Multiplexer
+from pydrake.systems.primitives import Adder, ConstantVectorSource, Gain, MatrixGain, Multiplexer
 
 from recovery_drake.model import frames
 from recovery_drake.model.aerodynamics import air_velocity_in_carrier_frame
@@ -64,7 +64,7 @@ from recovery_drake.systems.compiled import (
 )
 from recovery_drake.systems.divergence import flew_away_distance
 from recovery_drake.systems.estimator import ESTIMATE_OUTPUT_SIZE, TranslationalEstimator
-from recovery_drake.systems.grasp import Grasp
+from recovery_drake.systems.grasp import Grasp, GraspHandover, idle_thrust, stow_state
 from recovery_drake.systems.ik_planner import IkPlanner
 from recovery_drake.systems.names import (
     AERODYNAMIC_DRAG,
@@ -73,6 +73,7 @@ from recovery_drake.systems.names import (
     ARM_CARRIER_FORCES,
     ARM_CONTROL_DIAGRAM,
     ARM_PLANT,
+    ARM_TORQUE_FEEDFORWARD,
     CAPTURE_MONITOR,
     CARRIER_AIR_VELOCITY_CHANGE,
     CARRIER_INERTIAL_FORCE,
@@ -82,6 +83,7 @@ from recovery_drake.systems.names import (
     EXTERNAL_FORCE_INPUT,
     EXTERNAL_FORCES,
     GRASP,
+    GRASP_COMPENSATION,
     IK_PLANNER,
     INERTIAL_SENSOR,
     JOINT_MOTOR_LIMITS,
@@ -98,6 +100,8 @@ from recovery_drake.systems.names import (
     SCENE_GRAPH,
     SEEN_STATE,
     SEEN_STATE_INPUTS,
+    STOW,
+    THRUST_TO_IDLE,
     VISION_SENSOR,
     WIND,
     WIND_GUSTS,
@@ -229,6 +233,8 @@ class _QuadrotorLoop:
     # [p, v, b, sigma(p, v, b)] (systems/estimator.py): the estimator's, or the
     # true p and v with zero bias and sigma.
     estimate: object = None
+    # With a gripper: the ramp of the thrust to idle once held.
+    thrust_handover: object = None
 
 
 def _add_sensing(builder: DiagramBuilder, scenario: Scenario, quadrotor, applied_thrust):
@@ -339,6 +345,20 @@ def _add_quadrotor_loop(
         ),
     )
     applied = controller.get_thrust_and_torques_output_port()
+    thrust_handover = None
+    if scenario.grasp.is_on() and not analysis_model:
+        # Held, the quadrotor ramps its thrust to idle (its capture and loss
+        # inputs are connected once the arm's side exists).
+        thrust_handover = builder.AddNamedSystem(
+            THRUST_TO_IDLE,
+            GraspHandover(
+                scenario.grasp,
+                idle_thrust(scenario.grasp, scenario.quadrotor),
+                scenario.grasp.thrust_ramp_s,
+            ),
+        )
+        builder.Connect(applied, thrust_handover.get_u_input_port())
+        applied = thrust_handover.get_y_output_port()
     rotors = None
     if scenario.rotors.is_limited() and not analysis_model:
         rotors = builder.AddNamedSystem(ROTORS, Rotors(scenario.rotors, scenario.quadrotor))
@@ -379,6 +399,7 @@ def _add_quadrotor_loop(
         air_velocity=air_velocity,
         seen_state=seen,
         estimate=estimate if estimate is not None else _exact_estimate(builder, quadrotor),
+        thrust_handover=thrust_handover,
     )
 
 
@@ -420,12 +441,17 @@ def _external_force_input(
     return total.get_input_port(0), total.get_output_port(), air_velocity
 
 
+def _builder_system(builder: DiagramBuilder, name: str):
+    """The system of that name already in a builder."""
+    for system in builder.GetSystems():
+        if system.get_name() == name:
+            return system
+    raise ValueError(f"the builder holds no {name}")
+
+
 def diagram_external_forces(builder: DiagramBuilder):
     """The ``external_forces`` Adder already in a builder."""
-    for system in builder.GetSystems():
-        if system.get_name() == EXTERNAL_FORCES:
-            return system
-    raise ValueError("the builder holds no external_forces")
+    return _builder_system(builder, EXTERNAL_FORCES)
 
 
 def _add_wind(builder: DiagramBuilder, scenario: Scenario, external_force):
@@ -519,7 +545,11 @@ def _add_arm_plant(builder: DiagramBuilder, scenario: Scenario, scene_graph=None
 
 
 def AddPdGravityController(
-    builder: DiagramBuilder, plant: MultibodyPlant, gains: ArmGains, motor_limits=None
+    builder: DiagramBuilder,
+    plant: MultibodyPlant,
+    gains: ArmGains,
+    motor_limits=None,
+    feedforward: bool = False,
 ):
     """Adds eq (11) around the arm plant: the one place it is wired.
 
@@ -542,6 +572,8 @@ def AddPdGravityController(
             builder, put between the controller and the plant's actuation
             (the motors' torque-speed curve); None: the controller drives the
             actuation directly (the plant applies the URDF's effort limits).
+        feedforward: add ``arm_torque_feedforward``, an Adder after the
+            controller whose second input (for the caller) adds a torque.
 
     Returns:
         The JointStiffnessController, named ``pd_gravity_controller``.
@@ -551,12 +583,15 @@ def AddPdGravityController(
         JointStiffnessController(plant, np.array(gains.kp, float), np.array(gains.kd, float)),
     )
     builder.Connect(plant.get_state_output_port(), pd_gravity.get_input_port_estimated_state())
+    command = pd_gravity.get_output_port_actuation()
+    if feedforward:
+        total = builder.AddNamedSystem(ARM_TORQUE_FEEDFORWARD, Adder(2, plant.num_actuated_dofs()))
+        builder.Connect(command, total.get_input_port(0))
+        command = total.get_output_port()
     if motor_limits is None:
-        builder.Connect(pd_gravity.get_output_port_actuation(), plant.get_actuation_input_port())
+        builder.Connect(command, plant.get_actuation_input_port())
         return pd_gravity
-    builder.Connect(
-        pd_gravity.get_output_port_actuation(), motor_limits.get_joint_torque_command_input_port()
-    )
+    builder.Connect(command, motor_limits.get_joint_torque_command_input_port())
     builder.Connect(plant.get_state_output_port(), motor_limits.get_arm_state_input_port())
     builder.Connect(motor_limits.get_joint_torque_output_port(), plant.get_actuation_input_port())
     return pd_gravity
@@ -590,7 +625,10 @@ def _add_arm_control(
             JOINT_MOTOR_LIMITS,
             _system_class(scenario, JOINT_MOTOR_LIMITS)(*joint_motor_limits(plant)),
         )
-    pd_gravity = AddPdGravityController(builder, plant, scenario.arm_gains, motor_limits)
+    grasp = with_grasp and scenario.grasp.is_on()
+    pd_gravity = AddPdGravityController(
+        builder, plant, scenario.arm_gains, motor_limits, feedforward=grasp
+    )
     builder.Connect(plant.get_state_output_port(), planner.get_arm_state_input_port())
     applied = []
     if scenario.carrier_manoeuvres:
@@ -616,10 +654,17 @@ def _add_arm_control(
             else:
                 builder.Connect(port, total.get_input_port(i))
         builder.Connect(total.get_output_port(), plant.get_applied_generalized_force_input_port())
-    builder.Connect(
-        planner.get_desired_state_output_port(), pd_gravity.get_input_port_desired_state()
-    )
-    return planner, pd_gravity, grasp_input
+    desired = planner.get_desired_state_output_port()
+    stow = None
+    if grasp:
+        # Held, the arm carries the quadrotor to the stow pose.
+        stow = builder.AddNamedSystem(
+            STOW, GraspHandover(scenario.grasp, stow_state(scenario.grasp), scenario.grasp.stow_s)
+        )
+        builder.Connect(desired, stow.get_u_input_port())
+        desired = stow.get_y_output_port()
+    builder.Connect(desired, pd_gravity.get_input_port_desired_state())
+    return planner, pd_gravity, grasp_input, stow
 
 
 def MakeRecoveryDiagram(
@@ -683,7 +728,7 @@ def MakeRecoveryDiagram(
     plant = _add_arm_plant(builder, scenario, scene_graph=scene)
     loop = _add_quadrotor_loop(builder, scenario, export_inputs)
     quadrotor, controller = loop.quadrotor, loop.controller
-    planner, pd_gravity, grasp_arm_input = _add_arm_control(
+    planner, pd_gravity, grasp_arm_input, stow = _add_arm_control(
         builder, scenario, plant, with_grasp=True
     )
     monitor = builder.AddNamedSystem(
@@ -711,6 +756,19 @@ def MakeRecoveryDiagram(
         builder.Connect(quadrotor.get_state_output_port(), grasp.get_quadrotor_state_input_port())
         builder.Connect(monitor.get_capture_output_port(), grasp.get_capture_input_port())
         builder.Connect(grasp.get_arm_generalized_force_output_port(), grasp_arm_input)
+        for handover in (loop.thrust_handover, stow):
+            builder.Connect(monitor.get_capture_output_port(), handover.get_capture_input_port())
+            builder.Connect(
+                grasp.get_grasp_lost_output_port(), handover.get_grasp_lost_input_port()
+            )
+        # The arm's controller feels the held quadrotor through a wrist force
+        # sensor and cancels its pull: it adds -tau_grasp to its command.
+        cancel = builder.AddNamedSystem(GRASP_COMPENSATION, Gain(-1.0, plant.num_actuated_dofs()))
+        builder.Connect(grasp.get_arm_generalized_force_output_port(), cancel.get_input_port())
+        builder.Connect(
+            cancel.get_output_port(),
+            _builder_system(builder, ARM_TORQUE_FEEDFORWARD).get_input_port(1),
+        )
         forces = diagram_external_forces(builder)
         builder.Connect(
             grasp.get_force_on_quadrotor_output_port(),
@@ -836,7 +894,7 @@ def MakeArmControlDiagram(scenario: Scenario) -> Diagram:
     validate_scenario(scenario)
     builder = DiagramBuilder()
     plant = _add_arm_plant(builder, scenario)
-    planner, pd_gravity, _ = _add_arm_control(builder, scenario, plant)
+    planner, pd_gravity, _, _ = _add_arm_control(builder, scenario, plant)
     builder.ExportInput(planner.get_quadrotor_state_input_port(), "quadrotor_state")
     builder.ExportOutput(plant.get_state_output_port(), "arm_state")
     builder.ExportOutput(planner.get_desired_state_output_port(), "desired_joint_state")

@@ -7,11 +7,13 @@ gripper is closed from the capture on until it is lost.
 """
 
 import numpy as np
+from pydrake.symbolic import Expression, Variable
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import Demultiplexer, Multiplexer
+from pydrake.systems.primitives import Demultiplexer, Multiplexer, SymbolicVectorSystem
 
 from recovery_drake.model.arm_kinematics import ArmKinematics
-from recovery_drake.model.grasp import grasp_forces, grasp_margin
+from recovery_drake.model.frames import GRAVITY_M_PER_S2
+from recovery_drake.model.grasp import grasp_forces, grasp_margin, handover_fraction
 from recovery_drake.model.state import (
     ARM_STATE_SIZE,
     EVENT_STATE_SIZE,
@@ -22,7 +24,12 @@ from recovery_drake.model.state import (
     QuadrotorState,
 )
 from recovery_drake.scenario import GraspParameters
-from recovery_drake.systems.compiled import _stateless_system, _tracing, _variables
+from recovery_drake.systems.compiled import (
+    _expressions,
+    _stateless_system,
+    _tracing,
+    _variables,
+)
 from recovery_drake.systems.event_latch import EventLatchSystem
 
 
@@ -119,3 +126,79 @@ class Grasp(Diagram):
 
     def get_grasp_lost_output_port(self):
         return self.get_output_port(self._lost_index)
+
+
+def _handover_system(grasp: GraspParameters, size_n: int, target, delay_s, duration_s):
+    """``(1 - s) u + s target`` with s = handover_fraction: a SymbolicVectorSystem
+    with input [u (n), capture (2), lost (2)] and time."""
+    t = Variable("t")
+    with _tracing():
+        u, u_e = _variables("u", size_n)
+        capture, capture_e = _variables("capture", EventState)
+        lost, lost_e = _variables("lost", EventState)
+        s = handover_fraction(Expression(t), capture_e, lost_e, delay_s, duration_s)
+        out = [(1.0 - s) * u_e[i] + s * float(target[i]) for i in range(size_n)]
+    return SymbolicVectorSystem(
+        time=t,
+        input=np.concatenate([u, capture, lost]),
+        dynamics=_expressions([0.0]),
+        output=_expressions(out),
+    )
+
+
+class GraspHandover(Diagram):
+    """Once the grasp holds: a blend from a signal to a target (model/grasp.py).
+
+    .. pydrake_system::
+
+        name: GraspHandover
+        input_ports:
+        - u
+        - capture
+        - grasp_lost
+        output_ports:
+        - y
+
+    Used twice: the quadrotor's thrust and torques ramp to idle, and the
+    arm's desired state moves to the stow pose, each ``confirmation_s``
+    after the capture, over its own duration.
+    """
+
+    def __init__(self, grasp: GraspParameters, target, duration_s):
+        Diagram.__init__(self)
+        n = len(target)
+        builder = DiagramBuilder()
+        inputs = builder.AddNamedSystem(
+            "inputs", Multiplexer([n, EVENT_STATE_SIZE, EVENT_STATE_SIZE])
+        )
+        blend = builder.AddNamedSystem(
+            "blend", _handover_system(grasp, n, target, grasp.confirmation_s, duration_s)
+        )
+        builder.Connect(inputs.get_output_port(), blend.get_input_port())
+        self._u = builder.ExportInput(inputs.get_input_port(0), "u")
+        self._capture = builder.ExportInput(inputs.get_input_port(1), "capture")
+        self._lost = builder.ExportInput(inputs.get_input_port(2), "grasp_lost")
+        self._y = builder.ExportOutput(blend.get_output_port(), "y")
+        builder.BuildInto(self)
+
+    def get_u_input_port(self):
+        return self.get_input_port(self._u)
+
+    def get_capture_input_port(self):
+        return self.get_input_port(self._capture)
+
+    def get_grasp_lost_input_port(self):
+        return self.get_input_port(self._lost)
+
+    def get_y_output_port(self):
+        return self.get_output_port(self._y)
+
+
+def idle_thrust(grasp: GraspParameters, quadrotor) -> np.ndarray:
+    """[F_idle, 0, 0, 0]: the idle fraction of the hover thrust m g, no torques."""
+    return np.array([grasp.idle_thrust_fraction * quadrotor.mass_kg * GRAVITY_M_PER_S2, 0, 0, 0])
+
+
+def stow_state(grasp: GraspParameters) -> np.ndarray:
+    """[q_stow, 0]: the arm's desired state when stowed."""
+    return np.concatenate([np.asarray(grasp.stow_positions_rad, dtype=float), np.zeros(3)])

@@ -39,6 +39,12 @@ ARM_CARRIER_FORCES = "arm_carrier_forces"
 ARM_APPLIED_FORCES = "arm_applied_forces"
 # The gripper (grasp.model: spring_damper).
 GRASP = "grasp"
+# Once held: the thrust's ramp to idle, the arm's move to the stow pose, and
+# the cancelling of the grasp's pull in the arm's command.
+THRUST_TO_IDLE = "thrust_to_idle"
+STOW = "stow"
+GRASP_COMPENSATION = "grasp_compensation"
+ARM_TORQUE_FEEDFORWARD = "arm_torque_feedforward"
 CARRIER_AIR_VELOCITY_CHANGE = "carrier_air_velocity_change"
 # MakeRecoveryDiagram(export_inputs=True): external_force as zero while unconnected.
 EXTERNAL_FORCE_INPUT = "external_force_input"
