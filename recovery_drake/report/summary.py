@@ -17,12 +17,12 @@ import numpy as np
 
 from recovery_drake.analysis.linearize import AnalysisError
 from recovery_drake.analysis.operating_point import find_quadrotor_equilibrium
-from recovery_drake.model import frames
 from recovery_drake.model.actuators import joint_torque_limits, mixing_matrix
 from recovery_drake.model.aerodynamics import GustRow
 from recovery_drake.model.arm_kinematics import ArmKinematics
 from recovery_drake.model.carrier import carrier_velocity_change
-from recovery_drake.model.state import JOINT_RATES, POSITION, VELOCITY, ArmState, QuadrotorState
+from recovery_drake.model.grasp import tip_velocity
+from recovery_drake.model.state import JOINT_RATES, POSITION, VELOCITY, QuadrotorState
 from recovery_drake.scenario import Scenario, ScenarioError, Turbulence
 from recovery_drake.systems.actuators import joint_motor_limits
 from recovery_drake.systems.aerodynamics import gust_table
@@ -188,10 +188,8 @@ def relative_speed_at_capture(result: RunResult) -> float:
     if before.size == 0:
         return math.nan
     k = int(before[-1])
-    arm = ArmState(result.arm_state[k])
-    q, w = np.array([arm.q1, arm.q2, arm.q3]), np.array([arm.w1, arm.w2, arm.w3])
-    mount = frames.ArmMount(result.scenario.arm_mount.GetDeterministicValue())
-    v_NT = mount.X_NA.rotation().matrix() @ (ArmKinematics().jacobian(q) @ w)
+    R_NA = result.scenario.arm_mount.GetDeterministicValue().rotation().matrix()
+    v_NT = tip_velocity(result.arm_state[k], ArmKinematics(), R_NA)
     v_NQ = result.quadrotor_state[k, VELOCITY]
     return float(np.linalg.norm(v_NT - v_NQ))
 

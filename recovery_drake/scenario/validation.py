@@ -122,6 +122,11 @@ _CHOICES = {
     "joint_velocity_reference": JOINT_VELOCITY_REFERENCES,
     "systems": SYSTEMS_BACKENDS,
     "arm_motor_model": ARM_MOTOR_MODELS,
+    "air.turbulence.intensity": TURBULENCE_INTENSITIES,
+    "rotors.model": ROTOR_MODELS,
+    "grasp.model": GRASP_MODELS,
+    "sensing.model": SENSING_MODELS,
+    "sensing.satellite.grade": tuple(SATELLITE_GRADES),
 }
 
 
@@ -610,12 +615,9 @@ def check_timed_inputs(scenario: Scenario, duration_s: float) -> None:
 
 
 def _check_grasp(scenario, where: str) -> None:
-    """scenario.grasp: a known model, a stiffness, a damping and a force limit."""
+    """scenario.grasp (its model a choice, checked first): a stiffness, a damping and a
+    force limit."""
     grasp = scenario.grasp
-    if grasp.model not in GRASP_MODELS:
-        raise ScenarioError(
-            f"{where}: grasp.model must be one of {list(GRASP_MODELS)}, got {_excerpt(grasp.model)}"
-        )
     for name in ("stiffness_N_per_m", "max_force_N", "max_capture_speed_m_per_s"):
         if not getattr(grasp, name) > 0:
             raise ScenarioError(
@@ -645,18 +647,9 @@ def _check_grasp(scenario, where: str) -> None:
 
 
 def _check_sensing(scenario, where: str) -> None:
-    """scenario.sensing: a known model and grade, rates, latencies in whole samples."""
+    """scenario.sensing (its model and grade choices, checked first): rates, latencies
+    in whole samples."""
     sensing = scenario.sensing
-    if sensing.model not in SENSING_MODELS:
-        raise ScenarioError(
-            f"{where}: sensing.model must be one of {list(SENSING_MODELS)}, "
-            f"got {_excerpt(sensing.model)}"
-        )
-    if sensing.satellite.grade not in SATELLITE_GRADES:
-        raise ScenarioError(
-            f"{where}: sensing.satellite.grade must be one of {list(SATELLITE_GRADES)}, "
-            f"got {_excerpt(sensing.satellite.grade)}"
-        )
     for name in ("satellite", "vision", "inertial", "estimator"):
         rate = getattr(sensing, name).rate_hz
         if not MIN_SENSOR_RATE_HZ <= rate <= MAX_SENSOR_RATE_HZ:
@@ -715,13 +708,9 @@ def _check_sensing(scenario, where: str) -> None:
 
 
 def _check_rotors(scenario, where: str) -> None:
-    """scenario.rotors: a known model, thrust above hover, a motor lag the steps resolve."""
+    """scenario.rotors (its model a choice, checked first): thrust above hover, a motor
+    lag the steps resolve."""
     rotors = scenario.rotors
-    if rotors.model not in ROTOR_MODELS:
-        raise ScenarioError(
-            f"{where}: rotors.model must be one of {list(ROTOR_MODELS)}, "
-            f"got {_excerpt(rotors.model)}"
-        )
     if not rotors.is_limited():
         defaults = RotorParameters()
         for name in ("max_thrust_per_rotor_N", "yaw_torque_per_thrust_m", "motor_time_constant_s"):
@@ -754,14 +743,10 @@ def _check_rotors(scenario, where: str) -> None:
 
 
 def _check_turbulence(scenario, where: str) -> None:
-    """scenario.air.turbulence: a known intensity, its parameters, a flow through them."""
+    """scenario.air.turbulence (its intensity a choice, checked first): its parameters,
+    a flow through them."""
     turbulence = scenario.air.turbulence
     name = "air.turbulence"
-    if turbulence.intensity not in TURBULENCE_INTENSITIES:
-        raise ScenarioError(
-            f"{where}: {name}.intensity must be one of {list(TURBULENCE_INTENSITIES)}, "
-            f"got {_excerpt(turbulence.intensity)}"
-        )
     custom = turbulence.intensity == "custom"
     for field_name in ("sigma_m_per_s", "scale_length_m"):
         values = list(getattr(turbulence, field_name))
@@ -969,6 +954,12 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
                 f"{where}: quadrotor.{name} = {value:g} is more than the sum of the other two "
                 f"moments of inertia ({others:g}): no rigid body has such moments"
             )
+    for name, choices in _CHOICES.items():
+        value = _get(scenario, name)
+        if value not in choices:
+            raise ScenarioError(
+                f"{where}: {name} must be one of {list(choices)}, got {_excerpt(value)}"
+            )
     air = scenario.air
     if min(air.rotor_drag_per_s) < 0:
         raise ScenarioError(
@@ -1013,12 +1004,6 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
         raise ScenarioError(f"{where}: quadrotor.Jr_kg_m2 must be non-negative")
     if not 0 < scenario.cascade_gains.min_cos_tilt < 1:
         raise ScenarioError(f"{where}: cascade_gains.min_cos_tilt must be in (0, 1)")
-    for name, choices in _CHOICES.items():
-        value = getattr(scenario, name)
-        if value not in choices:
-            raise ScenarioError(
-                f"{where}: {name} must be one of {list(choices)}, got {_excerpt(value)}"
-            )
     if config.max_step_size < MIN_STEP_S or scenario.log_period_s < MIN_STEP_S:
         raise ScenarioError(
             f"{where}: simulator_config.max_step_size and log_period_s must be at least "

@@ -22,6 +22,7 @@ from recovery_drake.model.carrier import (
     carrier_velocity_change,
 )
 from recovery_drake.scenario import Scenario
+from recovery_drake.systems.compiled import _expressions, _tracing
 
 
 def manoeuvre_table(scenario: Scenario) -> np.ndarray:
@@ -33,14 +34,10 @@ def manoeuvre_table(scenario: Scenario) -> np.ndarray:
     return np.array(rows, dtype=float).reshape(-1, MANOEUVRE_ROW_SIZE)
 
 
-def _expressions(values) -> np.ndarray:
-    return np.array([v if isinstance(v, Expression) else Expression(v) for v in values])
-
-
 def _of_time(function) -> SymbolicVectorSystem:
     """A stateless SymbolicVectorSystem whose output is ``function(t)``."""
     t = Variable("t")
-    with np.errstate(invalid="ignore"):  # see compiled._tracing
+    with _tracing():
         values = function(Expression(t))
     return SymbolicVectorSystem(time=t, dynamics=_expressions([0.0]), output=_expressions(values))
 
@@ -73,7 +70,7 @@ def ArmCarrierForces(plant: MultibodyPlant, scenario: Scenario) -> SymbolicVecto
     v = MakeVectorVariable(plant.num_velocities(), "v")
     t = Variable("t")
     symbolic.SetPositions(context, _expressions(q))
-    with np.errstate(invalid="ignore"):
+    with _tracing():
         field_W = frames.R_WN.matrix() @ (-carrier_acceleration(Expression(t), table))
         tau = np.array([Expression(0.0)] * n)
         world = symbolic.world_frame()
