@@ -22,7 +22,25 @@ first-order lag, ``f_i' = (sat(f_cmd_i) - f_i) / tau_m``, the usual model of
 a brushless motor and propeller's speed response (its time constant, tens of
 milliseconds on small multirotors, is an assumption of the scenario, not a
 datasheet value).  The saturated command drives the lag, so the thrusts stay
-within the limits.  The command is ``f_cmd = M^-1 [F, tau_x, tau_y, tau_z]``.
+within the limits.
+
+Allocation.  The flight controller turns [F, tau_x, tau_y, tau_z] into the
+rotors' commands with the priorities of Faessler, Falanga and Scaramuzza,
+"Thrust mixing, saturation, and body-rate control for accurate aggressive
+quadrotor flight", IEEE RA-L 2(2), 2017, section IV: roll and pitch first,
+then the collective thrust, yaw last.  With ``f = M^-1 u`` split into its
+collective part c = F/4, its roll-pitch part d and its yaw part y::
+
+    d <- d f_max / max(f_max, max(d) - min(d))        (roll-pitch fits [0, f_max])
+    c <- clip(c, -min(d), f_max - max(d))              (thrust within what is left)
+    y <- y s, the largest s in [0, 1] with c + d + y s in [0, f_max]
+
+so ``f_cmd = c + d + y``; a command ``M^-1 u`` already within [0, f_max] is
+used as it is (the steps above could move it: its yaw may be what keeps c + d
+inside).  A
+plain ``M^-1 u`` clipped rotor by rotor instead lets a large yaw command take
+the whole range of the rotors and the roll and pitch loops lose their torque
+(a realistic run with sensing, seed 8, flipped that way).
 
 Joint motors.  A DC motor's torque falls linearly with its speed, from the
 stall torque at rest to zero at the no-load speed (Spong, Hutchinson and
@@ -39,8 +57,9 @@ is braked: this is the joint velocity limit.
 """
 
 import numpy as np
+import pydrake.math as drake_math
 
-from recovery_drake.model.scalar import clip
+from recovery_drake.model.scalar import clip, select
 
 
 def mixing_matrix(arm_length_m: float, yaw_torque_per_thrust_m: float) -> np.ndarray:
@@ -54,6 +73,60 @@ def mixing_matrix(arm_length_m: float, yaw_torque_per_thrust_m: float) -> np.nda
             [k, -k, k, -k],
         ]
     )
+
+
+def _minimum(values):
+    result = values[0]
+    for value in values[1:]:
+        result = drake_math.min(result, value)
+    return result
+
+
+def _maximum(values):
+    result = values[0]
+    for value in values[1:]:
+        result = drake_math.max(result, value)
+    return result
+
+
+def prioritized_rotor_commands(u, arm_length_m, yaw_torque_per_thrust_m, max_thrust_N):
+    """The four rotors' thrust commands for u = [F, tau_x, tau_y, tau_z], any scalar type.
+
+    Roll and pitch first, then the collective thrust, yaw last (the module's
+    docstring, Faessler et al. 2017); each command lies in [0, max_thrust_N]
+    up to rounding, and is ``M^-1 u`` whenever that is.
+    """
+    M_inverse = np.linalg.inv(mixing_matrix(arm_length_m, yaw_torque_per_thrust_m))
+    f_max = float(max_thrust_N)
+    collective = M_inverse[:, 0] * u[0]
+    roll_pitch = M_inverse[:, 1] * u[1] + M_inverse[:, 2] * u[2]
+    # Scale roll and pitch down only if their spread exceeds the rotors' range.
+    spread = _maximum(list(roll_pitch)) - _minimum(list(roll_pitch))
+    roll_pitch = roll_pitch * (f_max / drake_math.max(f_max, spread))
+    low, high = _minimum(list(roll_pitch)), _maximum(list(roll_pitch))
+    base = (
+        np.array([drake_math.min(drake_math.max(c, -low), f_max - high) for c in collective])
+        + roll_pitch
+    )
+    # Yaw: each rotor's yaw part is +-|tau_z| / (4 k); a positive tau_z raises
+    # the rotors whose column entry is positive.  The headroom of a rotor the
+    # yaw raises is f_max - base, of one it lowers base.
+    yaw_column = M_inverse[:, 3]
+    per_rotor = abs(yaw_column[0])
+    raised_if_positive = yaw_column > 0
+    headroom_positive = [
+        f_max - b if up else b for b, up in zip(base, raised_if_positive, strict=True)
+    ]
+    headroom_negative = [
+        b if up else f_max - b for b, up in zip(base, raised_if_positive, strict=True)
+    ]
+    yaw_up = drake_math.min(drake_math.max(u[3], 0.0) * per_rotor, _minimum(headroom_positive))
+    yaw_down = drake_math.min(drake_math.max(-u[3], 0.0) * per_rotor, _minimum(headroom_negative))
+    signs = np.where(raised_if_positive, 1.0, -1.0)
+    prioritized = base + signs * (yaw_up - yaw_down)
+    plain = M_inverse @ np.asarray(u)
+    within = _minimum([drake_math.min(f, f_max - f) for f in plain]) >= 0.0
+    return np.array([select(within, f, g) for f, g in zip(plain, prioritized, strict=True)])
 
 
 def motor_lag_matrices(time_constant_s: float, rotors: int = 4):

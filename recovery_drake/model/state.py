@@ -43,6 +43,17 @@ Estimate = namedview(
     tuple(f"{name}_est" for name in ("x", "y", "z", "vx", "vy", "vz", "bx", "by", "bz"))
     + tuple(f"sigma_{name}" for name in ("x", "y", "z", "vx", "vy", "vz", "bx", "by", "bz")),
 )
+# The position measurements as the estimator receives them (systems/sensors.py):
+# the value in N (m), the time it was taken (s) and whether it is valid (0 or 1).
+SatelliteMeasurement = namedview(
+    "SatelliteMeasurement", ("sat_x", "sat_y", "sat_z", "sat_time", "sat_valid")
+)
+VisionMeasurement = namedview(
+    "VisionMeasurement", ("vis_x", "vis_y", "vis_z", "vis_time", "vis_valid")
+)
+# The gripper's force on the quadrotor in N (systems/grasp.py); the arm gets
+# its opposite.
+GraspForce = namedview("GraspForce", ("f_grasp_x", "f_grasp_y", "f_grasp_z"))
 # A once-only event latched in discrete state (systems/event_latch.py):
 # fired (0 or 1) and the time it fired (s, NaN before).
 EventState = namedview("EventState", ("fired", "time"))

@@ -1,5 +1,6 @@
-"""The paper's Fig. 4 and Fig. 5, Fig. 6 (the air and the limits) and Fig. 7
-(the estimate against the truth), from a run."""
+"""The paper's Fig. 4 and Fig. 5, Fig. 6 (the air and the limits), Fig. 7
+(the estimate against the truth) and Fig. 8 (the catch and the carry), from a
+run."""
 
 import math
 
@@ -11,7 +12,6 @@ import numpy as np  # noqa: E402
 
 from recovery_drake.model import frames  # noqa: E402
 from recovery_drake.model.actuators import mixing_matrix  # noqa: E402
-from recovery_drake.model.arm_kinematics import ARM_LINK_LENGTHS_M  # noqa: E402
 from recovery_drake.model.state import (  # noqa: E402
     ARM_JOINT_COUNT,
     EULER_ANGLES,
@@ -23,14 +23,18 @@ from recovery_drake.systems.simulation import RunResult  # noqa: E402
 _AXES = ("x (north)", "y (east)", "z (down)")
 
 
-def _mark_events(ax, result: RunResult) -> None:
+def _mark_events(ax, result: RunResult, labelled: bool = True) -> None:
     for time, label, style in (
         (result.scope_entry_time_s, "scope entry", ":"),
         (result.capture_time_s, "capture", "--"),
     ):
         if math.isfinite(time):
             ax.axvline(
-                time, color="0.4", linestyle=style, linewidth=1.0, label=f"{label} {time:.2f} s"
+                time,
+                color="0.4",
+                linestyle=style,
+                linewidth=1.0,
+                label=f"{label} {time:.2f} s" if labelled else None,
             )
 
 
@@ -140,29 +144,37 @@ def figure6_disturbances(result: RunResult, limits: dict):
     return figure
 
 
+def _measurements(signals: dict, name: str):
+    """(sample times, values (k, 3)) of the distinct valid samples of a measurement."""
+    block = signals[name]
+    valid = block[:, 4] > 0.5
+    times, first = np.unique(block[valid, 3], return_index=True)
+    return times, block[valid][first, :3]
+
+
 def figure7_estimate(result: RunResult):
     """Fig. 7 (not in the paper): what the controllers saw against the truth.
 
-    For each axis of N, the estimated position with its +-2 sigma band and
-    the true position; below, the estimation error with the same band; the
-    vision hand-over (the first instant the quadrotor was within the camera's
-    range) marked.  With ``sensing: exact`` the estimate is the truth.
+    For each axis of N, the estimated position with its +-2 sigma band, the
+    true position and the measurements the filter received (satellite fixes
+    and camera samples, at their sample times); below, the estimation error
+    with the same band and the measurements' errors; the vision hand-over
+    (the first camera sample received) marked.  With ``sensing: exact`` the
+    estimate is the truth and there are no measurements.
     """
     scenario = result.scenario
     t = result.times
-    estimate = result.signals["estimate"]
+    signals = result.signals
+    estimate = signals["estimate"]
     truth = result.quadrotor_state[:, POSITION]
     figure, axes = plt.subplots(3, 2, sharex=True, figsize=(10, 8), constrained_layout=True)
     exact = not scenario.sensing.is_estimated()
-    handover = math.nan
-    if not exact:
-        mount = frames.ArmMount(scenario.arm_mount.GetDeterministicValue())
-        p_NS = mount.p_NQ(frames.p_AS(ARM_LINK_LENGTHS_M[0]))
-        inside = np.flatnonzero(
-            np.linalg.norm(truth - p_NS, axis=1) <= scenario.sensing.vision.range_m
-        )
-        if inside.size:
-            handover = t[inside[0]]
+    seen = signals["vision_measurement"][:, 4] > 0.5
+    handover = t[np.argmax(seen)] if seen.any() else math.nan
+    samples = {
+        "satellite": (_measurements(signals, "satellite_measurement"), "tab:orange", 4),
+        "camera": (_measurements(signals, "vision_measurement"), "tab:green", 2),
+    }
     for i, name in enumerate(_AXES):
         value, sigma = estimate[:, i], estimate[:, 9 + i]
         ax, error_ax = axes[i]
@@ -173,6 +185,11 @@ def figure7_estimate(result: RunResult):
         )
         error_ax.plot(t, value - truth[:, i], color="tab:blue", linewidth=1.0)
         error_ax.fill_between(t, -2 * sigma, 2 * sigma, color="tab:blue", alpha=0.2)
+        for label, ((times, values), color, marker_size) in samples.items():
+            if times.size:
+                ax.plot(times, values[:, i], ".", color=color, markersize=marker_size, label=label)
+                error = values[:, i] - np.interp(times, t, truth[:, i])
+                error_ax.plot(times, error, ".", color=color, markersize=marker_size)
         ax.set_ylabel(f"{name} [m]")
         error_ax.set_ylabel("error [m]")
         for a in (ax, error_ax):
@@ -186,9 +203,103 @@ def figure7_estimate(result: RunResult):
                 )
             _mark_events(a, result)
             a.grid(True, alpha=0.3)
+    if not exact:
+        # The prior's +-2 m at t = 0 would hide the errors of the rest of the run:
+        # the error panels show the middle 98 % of the satellite's errors, or
+        # 3 times the filter's typical band, whichever is wider.
+        (times, values), _, _ = samples["satellite"]
+        for i, error_ax in enumerate(axes[:, 1]):
+            band = 3.0 * 2.0 * np.median(estimate[:, 9 + i])
+            if times.size:
+                error = values[:, i] - np.interp(times, t, truth[:, i])
+                band = max(band, 1.2 * np.percentile(np.abs(error), 98))
+            error_ax.set_ylim(-band, band)
     axes[0][0].legend(loc="upper right", fontsize="x-small")
     for a in axes[-1]:
         a.set_xlabel("time [s]")
     title = "exact state (sensing: exact)" if exact else "Kalman filter on satellite and vision"
     figure.suptitle(f"Fig. 7: the position the controllers act on, {title}")
+    return figure
+
+
+def figure8_grasp(result: RunResult):
+    """Fig. 8 (not in the paper): the catch and the carry (model/grasp.py).
+
+    Five panels against time: the gripper's force on the quadrotor (its
+    size and components) against its limit; the tip-to-quadrotor distance
+    against the capture radius; the quadrotor's applied thrust against hover
+    and idle; the joint torques against the effort limit; the joint angles
+    and the stow pose.  Marked: the capture, the end of the confirmation
+    time (the thrust ramp and the stow begin), the end of the stow and, if
+    it broke, the loss.  Without a gripper the force is zero throughout.
+    """
+    scenario = result.scenario
+    grasp = scenario.grasp
+    signals = result.signals
+    t = result.times
+    figure, axes = plt.subplots(5, 1, sharex=True, figsize=(8, 12), constrained_layout=True)
+    force = signals["grasp_force"]
+    axes[0].plot(t, np.linalg.norm(force, axis=1), color="k", label="|f|")
+    for i, name in enumerate(_AXES):
+        axes[0].plot(t, force[:, i], linewidth=0.8, label=name)
+    axes[0].set_ylabel("gripper force on\nthe quadrotor [N]")
+    distance = np.linalg.norm(result.tip_position - result.quadrotor_state[:, POSITION], axis=1)
+    axes[1].plot(t, 100.0 * distance, color="k", label="|p_T - p_Q|")
+    axes[1].axhline(
+        100.0 * scenario.capture_radius_m, color="tab:red", linestyle="-.", label="capture radius"
+    )
+    axes[1].set_ylim(0.0, max(4.0 * 100.0 * scenario.capture_radius_m, 1.0))
+    axes[1].set_ylabel("tip to quadrotor [cm]")
+    weight = scenario.quadrotor.mass_kg * frames.GRAVITY_M_PER_S2
+    axes[2].plot(t, signals["applied_thrust_and_torques"][:, 0], color="k", label="applied F")
+    axes[2].axhline(weight, color="0.5", linestyle=":", label=f"hover m g {weight:.1f} N")
+    angles = result.arm_state[:, JOINT_ANGLES]
+    for i in range(ARM_JOINT_COUNT):
+        axes[3].plot(t, result.joint_torque[:, i], label=f"tau{i + 1}")
+        axes[4].plot(t, angles[:, i], label=f"q{i + 1}")
+    axes[3].set_ylabel("joint torque [N m]")
+    axes[4].set_ylabel("joint angle [rad]")
+    held_from = result.capture_time_s + grasp.confirmation_s
+    title = "Fig. 8: the catch and the carry"
+    if grasp.is_on():
+        axes[0].axhline(grasp.max_force_N, color="tab:red", linestyle="-.", label="force limit")
+        idle = grasp.idle_thrust_fraction * weight
+        axes[2].axhline(idle, color="tab:green", linestyle=":", label=f"idle {idle:.2f} N")
+        for i, angle in enumerate(grasp.stow_positions_rad):
+            axes[4].axhline(angle, color=f"C{i}", linestyle=":", linewidth=0.8)
+        axes[4].plot([], [], color="0.5", linestyle=":", label="stow pose")
+        title += f", {result.outcome}"
+    else:
+        title += " (no gripper: grasp.model none)"
+    axes[2].set_ylabel("quadrotor thrust [N]")
+    for k, ax in enumerate(axes):
+        # The events' lines are in every panel, their legend in the top one.
+        labelled = k == 0
+        _mark_events(ax, result, labelled)
+        if grasp.is_on() and math.isfinite(held_from):
+            ax.axvline(
+                held_from,
+                color="tab:green",
+                linestyle="--",
+                linewidth=1.0,
+                label=f"to idle and stow {held_from:.2f} s" if labelled else None,
+            )
+            ax.axvline(
+                held_from + grasp.stow_s,
+                color="tab:green",
+                linestyle=":",
+                linewidth=1.0,
+                label=f"stowed {held_from + grasp.stow_s:.2f} s" if labelled else None,
+            )
+        if math.isfinite(result.grasp_lost_time_s):
+            ax.axvline(
+                result.grasp_lost_time_s,
+                color="tab:red",
+                linewidth=1.5,
+                label=f"lost {result.grasp_lost_time_s:.2f} s" if labelled else None,
+            )
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper right", fontsize="x-small", ncol=2, framealpha=0.9)
+    axes[-1].set_xlabel("time [s]")
+    figure.suptitle(title)
     return figure

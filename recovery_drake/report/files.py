@@ -57,6 +57,7 @@ RUN_FILE_NAMES = (
     "fig5_angles.png",
     "fig6_disturbances.png",
     "fig7_estimate.png",
+    "fig8_grasp.png",
     "diagram.dot",
     "diagram.svg",
 )
@@ -291,6 +292,7 @@ def write_run(result: RunResult, output_dir: Path, *, animation: tuple | None = 
         figure5_angles,
         figure6_disturbances,
         figure7_estimate,
+        figure8_grasp,
     )
 
     summary = summarize(result)
@@ -305,6 +307,7 @@ def write_run(result: RunResult, output_dir: Path, *, animation: tuple | None = 
             ("fig5_angles.png", figure5_angles),
             ("fig6_disturbances.png", lambda run: figure6_disturbances(run, summary["limits"])),
             ("fig7_estimate.png", figure7_estimate),
+            ("fig8_grasp.png", figure8_grasp),
         ):
             figure = make(result)
             figure.savefig(staging / name, dpi=120)

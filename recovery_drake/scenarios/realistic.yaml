@@ -38,3 +38,16 @@ rotors:
   motor_time_constant_s: 0.03
 # The joint motors' torque-speed curve: 150 N m at rest, 10 rad/s no-load (URDF).
 arm_motor_model: torque_speed
+# The controllers act on measurements (systems/sensors.py, systems/estimator.py):
+# satellite positioning relative to the carrier at RTK grade (sigma 2 cm
+# horizontal, 3 cm vertical: a moving-baseline RTK receiver pair, as ship-deck
+# landing systems use; the standard grade's 0.3 m is too coarse for a 5 cm
+# catch), 10 Hz with 0.1 s latency; the shoulder camera within 1.5 m (5 mm,
+# 30 Hz); the inertial unit at 200 Hz with 5 ms latency.
+sensing:
+  model: estimated
+  satellite: {grade: rtk, rate_hz: 10.0, latency_s: 0.1}
+# The gripper (model/grasp.py): a soft catch below 0.5 m/s, a 500 N/m, 40 N s/m
+# spring-damper that breaks past 40 N; held 0.5 s, the quadrotor idles and the
+# arm stows it.
+grasp: {model: spring_damper}

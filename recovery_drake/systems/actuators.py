@@ -1,7 +1,7 @@
 """The actuator systems: the quadrotor's rotors and the arm's joint motor limits.
 
 The equations are model/actuators.py's.  ``Rotors`` is a small Diagram of Drake
-primitives (MatrixGain, Saturation, LinearSystem), C++ for both backends;
+primitives (Saturation, LinearSystem) and an allocation SymbolicVectorSystem, C++ for both backends;
 ``JointMotorLimits`` is a TemplateSystem, with its compiled twin in
 systems/compiled.py.
 """
@@ -9,16 +9,18 @@ systems/compiled.py.
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import BasicVector_, Diagram, DiagramBuilder, LeafSystem_
-from pydrake.systems.primitives import Demultiplexer, LinearSystem, MatrixGain, Saturation
+from pydrake.systems.primitives import Demultiplexer, LinearSystem, Saturation
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from recovery_drake.model.actuators import (
     mixing_matrix,
     motor_lag_matrices,
+    prioritized_rotor_commands,
     speed_limited_joint_torques,
 )
 from recovery_drake.model.state import ARM_STATE_SIZE, JOINT_RATES, QUADROTOR_INPUT_SIZE
 from recovery_drake.scenario import QuadrotorParameters, RotorParameters
+from recovery_drake.systems.compiled import _stateless_system, _tracing, _variables
 
 ROTOR_COUNT = 4
 
@@ -35,8 +37,10 @@ class Rotors(Diagram):
         - thrust_and_torques
         - rotor_thrusts
 
-    Subsystems: ``allocation`` (MatrixGain M^-1: each rotor's commanded
-    thrust), ``thrust_limits`` (Saturation to [0, f_max]) and ``motor_lag``
+    Subsystems: ``allocation`` (a SymbolicVectorSystem: each rotor's
+    commanded thrust, M^-1 u or, past the limits, roll and pitch first and yaw
+    last; model/actuators.prioritized_rotor_commands), ``thrust_limits``
+    (Saturation to [0, f_max]) and ``motor_lag``
     (LinearSystem: the four thrusts' first-order lag, state f; output M f, the
     applied [F, tau_x, tau_y, tau_z]).  ``rotor_thrusts`` is f.  The default
     state is the hover thrust m g / 4 on each rotor (set_hover_thrusts).
@@ -47,7 +51,15 @@ class Rotors(Diagram):
         M = mixing_matrix(quadrotor.arm_length_m, rotors.yaw_torque_per_thrust_m)
         A, B = motor_lag_matrices(rotors.motor_time_constant_s, ROTOR_COUNT)
         builder = DiagramBuilder()
-        allocation = builder.AddNamedSystem("allocation", MatrixGain(np.linalg.inv(M)))
+        with _tracing():
+            u, u_expressions = _variables("u", QUADROTOR_INPUT_SIZE)
+            commands = prioritized_rotor_commands(
+                u_expressions,
+                quadrotor.arm_length_m,
+                rotors.yaw_torque_per_thrust_m,
+                rotors.max_thrust_per_rotor_N,
+            )
+        allocation = builder.AddNamedSystem("allocation", _stateless_system(u, commands))
         limits = builder.AddNamedSystem(
             "thrust_limits",
             Saturation(np.zeros(ROTOR_COUNT), np.full(ROTOR_COUNT, rotors.max_thrust_per_rotor_N)),

@@ -146,6 +146,11 @@ EXPORTED_OUTPUTS = {
 # Exported only when the diagram holds the model behind them.
 OPTIONAL_OUTPUTS = {
     "air_velocity": "the air's velocity through N in m/s (with the air model: air with drag)",
+    "satellite_measurement": "[p (m, in N), sample time, valid] as the estimator receives it"
+    " (sensing: estimated)",
+    "vision_measurement": "[p (m, in N), sample time, valid] as the estimator receives it"
+    " (sensing: estimated)",
+    "grasp_force": "the gripper's force on the quadrotor in N, along N (with a grasp)",
 }
 
 
@@ -235,6 +240,8 @@ class _QuadrotorLoop:
     estimate: object = None
     # With a gripper: the ramp of the thrust to idle once held.
     thrust_handover: object = None
+    # With sensing: estimated, the sensors' output ports by name (AddSensors).
+    sensors: dict = None
 
 
 def _add_sensing(builder: DiagramBuilder, scenario: Scenario, quadrotor, applied_thrust):
@@ -244,7 +251,8 @@ def _add_sensing(builder: DiagramBuilder, scenario: Scenario, quadrotor, applied
     lag): a flight controller knows what its motors deliver.
 
     Returns:
-        (the estimated 12-state output, the estimate output).
+        (the estimated 12-state output, the estimate output, the sensors'
+        output ports by name).
     """
     X_NA = scenario.arm_mount.GetDeterministicValue()
     p_NS = frames.ArmMount(X_NA).p_NQ(frames.p_AS(ARM_LINK_LENGTHS_M[0]))
@@ -286,7 +294,7 @@ def _add_sensing(builder: DiagramBuilder, scenario: Scenario, quadrotor, applied
         select[POSITION.start + row, INERTIAL_SIZE + POSITION_ROWS.start + row] = 1.0
     state = builder.AddNamedSystem(SEEN_STATE, MatrixGain(select))
     builder.Connect(seen.get_output_port(), state.get_input_port())
-    return state.get_output_port(), estimator.get_estimate_output_port()
+    return state.get_output_port(), estimator.get_estimate_output_port(), sensors
 
 
 def _exact_estimate(builder: DiagramBuilder, quadrotor):
@@ -365,9 +373,9 @@ def _add_quadrotor_loop(
         builder.Connect(applied, rotors.get_thrust_and_torques_command_input_port())
         applied = rotors.get_thrust_and_torques_output_port()
     builder.Connect(applied, quadrotor.get_thrust_and_torques_input_port())
-    seen, estimate = quadrotor.get_state_output_port(), None
+    seen, estimate, sensors = quadrotor.get_state_output_port(), None, None
     if scenario.sensing.is_estimated() and not analysis_model:
-        seen, estimate = _add_sensing(builder, scenario, quadrotor, applied)
+        seen, estimate, sensors = _add_sensing(builder, scenario, quadrotor, applied)
     builder.Connect(seen, controller.get_quadrotor_state_input_port())
     external_force, total_force, air_velocity = _external_force_input(
         builder, scenario, quadrotor, analysis_model
@@ -400,6 +408,7 @@ def _add_quadrotor_loop(
         seen_state=seen,
         estimate=estimate if estimate is not None else _exact_estimate(builder, quadrotor),
         thrust_handover=thrust_handover,
+        sensors=sensors,
     )
 
 
@@ -806,6 +815,11 @@ def MakeRecoveryDiagram(
     }
     if loop.air_velocity is not None:
         exports["air_velocity"] = loop.air_velocity
+    if loop.sensors is not None:
+        exports["satellite_measurement"] = loop.sensors["satellite"]
+        exports["vision_measurement"] = loop.sensors["vision"]
+    if grasp is not None:
+        exports["grasp_force"] = grasp.get_force_on_quadrotor_output_port()
     if scene is not None:
         QuadrotorGeometry.AddToBuilder(
             builder, quadrotor.get_state_output_port(), scene, scenario.quadrotor.arm_length_m

@@ -24,7 +24,15 @@ from pydrake.systems.primitives import (
     ZeroOrderHold,
 )
 
-from recovery_drake.model.state import BODY_RATES, EULER_ANGLES, POSITION, QUADROTOR_STATE_SIZE
+from recovery_drake.model.state import (
+    BODY_RATES,
+    EULER_ANGLES,
+    POSITION,
+    QUADROTOR_STATE_SIZE,
+    SatelliteMeasurement,
+    VisionMeasurement,
+    size,
+)
 from recovery_drake.scenario import SATELLITE_GRADES, Scenario
 from recovery_drake.systems.names import (
     INERTIAL_SENSOR,
@@ -34,7 +42,8 @@ from recovery_drake.systems.names import (
 )
 
 # The measurement ports' layouts: value, sample time, valid.
-SATELLITE_SIZE = VISION_SIZE = 3 + 2
+SATELLITE_SIZE = size(SatelliteMeasurement)
+VISION_SIZE = size(VisionMeasurement)
 INERTIAL_SIZE = 6 + 2
 
 

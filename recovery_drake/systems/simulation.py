@@ -17,14 +17,18 @@ from recovery_drake.model.state import (
     AirVelocity,
     ArmState,
     Estimate,
+    EventState,
     ExternalForce,
+    GraspForce,
     JointTorque,
     JointTorqueCommand,
     OutcomeState,
     QuadrotorInput,
     QuadrotorState,
+    SatelliteMeasurement,
     ThrustCommand,
     TipPosition,
+    VisionMeasurement,
     size,
 )
 from recovery_drake.scenario import (
@@ -32,9 +36,13 @@ from recovery_drake.scenario import (
     ScenarioError,
     validate_scenario,
 )
-from recovery_drake.systems.diagrams import QUERY_OBJECT_OUTPUT, MakeRecoveryDiagram
+from recovery_drake.systems.diagrams import (
+    OPTIONAL_OUTPUTS,
+    QUERY_OBJECT_OUTPUT,
+    MakeRecoveryDiagram,
+)
 from recovery_drake.systems.divergence import DIVERGENCE_REASONS, SimulationDiverged
-from recovery_drake.systems.names import RECOVERY_DIAGRAM, SIMULATION_DIAGRAM
+from recovery_drake.systems.names import GRASP, RECOVERY_DIAGRAM, SIMULATION_DIAGRAM
 from recovery_drake.systems.outcome import DIVERGED, outcome_name
 from recovery_drake.systems.simulator import (
     MakeSimulator,
@@ -63,11 +71,15 @@ LOGGED_OUTPUTS = {
     "air_velocity": AirVelocity,
     "quadrotor_external_force": ExternalForce,
     "estimate": Estimate,
+    "satellite_measurement": SatelliteMeasurement,
+    "vision_measurement": VisionMeasurement,
+    "grasp_force": GraspForce,
 }
-# Logged outputs that a recovery diagram without an air model does not export:
-# its air is still (validation refuses a wind or a carrier speed without drag),
-# so they are logged as zeros.
-ZERO_WITHOUT_AIR = ("air_velocity",)
+# Logged outputs that a recovery diagram without their model does not export,
+# logged as zeros: without an air model the air is still (validation refuses a
+# wind or a carrier speed without drag); without sensors no measurement is
+# valid; without a gripper it pulls with no force.
+ZERO_WITHOUT_MODEL = tuple(OPTIONAL_OUTPUTS)
 TRAJECTORY_COLUMNS = ("t",) + tuple(
     name for view in LOGGED_OUTPUTS.values() for name in view.get_fields()
 )
@@ -96,6 +108,8 @@ class RunResult:
     divergence: str = None
     # The divergence's DIVERGENCE_REASONS entry, or None.
     divergence_reason: str = None
+    # With a gripper, the time its grasp broke (NaN if it held or never closed).
+    grasp_lost_time_s: float = math.nan
 
     def quadrotor(self) -> QuadrotorState:
         """The quadrotor's logged state as named time series (``.z``, ``.phi``)."""
@@ -144,7 +158,7 @@ def MakeSimulationDiagram(
         if recovery.HasOutputPort(name):
             port = recovery.GetOutputPort(name)
         else:
-            if name not in ZERO_WITHOUT_AIR:
+            if name not in ZERO_WITHOUT_MODEL:
                 raise ValueError(f"the recovery diagram has no output {name!r} to log")
             port = builder.AddNamedSystem(
                 f"no_{name}", ConstantVectorSource(np.zeros(size(view)))
@@ -269,6 +283,13 @@ def run_scenario(
             else "simulation_failed"
         )
         duration = context.get_time()
+    lost_time = math.nan
+    if recovery.HasSubsystemNamed(GRASP):
+        grasp = recovery.GetSubsystemByName(GRASP)
+        lost = EventState(
+            grasp.get_grasp_lost_output_port().Eval(grasp.GetMyContextFromRoot(context))
+        )
+        lost_time = float(lost.time) if lost.fired > 0.5 else math.nan
     name = outcome_name(outcome.code)
     if stopped is not None and name == "missed":
         name = "diverged"
@@ -287,4 +308,5 @@ def run_scenario(
         outcome=name,
         divergence=stopped,
         divergence_reason=reason,
+        grasp_lost_time_s=lost_time,
     )
