@@ -84,7 +84,8 @@ def _build_parser() -> argparse.ArgumentParser:
         help="simulate a scenario and write its trajectory, summary, figures and diagram",
         description=(
             "Simulate a scenario and write trajectory.csv (sampled every log_period_s), "
-            "summary.json, fig4_positions.png, fig5_angles.png, diagram.dot and, where "
+            "summary.json, fig4_positions.png, fig5_angles.png, fig6_disturbances.png, "
+            "fig7_estimate.png, fig8_grasp.png, diagram.dot and, where "
             "Graphviz is installed, diagram.svg into the output folder; --meshcat draws the "
             "run live in a browser, --animation writes it as a page that plays offline."
         ),
@@ -92,8 +93,9 @@ def _build_parser() -> argparse.ArgumentParser:
     simulate.add_argument(
         "--scenario",
         default="paper",
-        metavar="paper|PATH",
-        help="'paper' for the shipped section-4 scenario (default), or a scenario YAML file",
+        metavar="NAME|PATH",
+        help="a shipped scenario: 'paper' (section 4, the default) or 'realistic' (air, "
+        "limits, sensing and a gripper), or a scenario YAML file",
     )
     simulate.add_argument(
         "--output",
@@ -145,8 +147,9 @@ def _build_parser() -> argparse.ArgumentParser:
     analyze.add_argument(
         "--scenario",
         default="paper",
-        metavar="paper|PATH",
-        help="'paper' for the shipped section-4 scenario (default), or a scenario YAML file",
+        metavar="NAME|PATH",
+        help="a shipped scenario: 'paper' (section 4, the default) or 'realistic' (air, "
+        "limits, sensing and a gripper), or a scenario YAML file",
     )
     analyze.add_argument(
         "--output",

@@ -11,6 +11,7 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 from recovery_drake.model.actuators import (
     joint_torque_limits,
     mixing_matrix,
+    prioritized_rotor_commands,
     speed_limited_joint_torques,
 )
 from recovery_drake.model.frames import GRAVITY_M_PER_S2
@@ -80,14 +81,79 @@ def test_each_rotor_follows_its_command_with_the_first_order_lag():
     np.testing.assert_allclose(applied.data(), M @ thrusts.data(), atol=1e-12)
 
 
-def test_rotor_commands_beyond_the_limits_saturate():
+def test_rotor_commands_beyond_the_limits_keep_roll_and_pitch_first():
     scenario = LoadScenario(scenario_name="paper", data=LIMITED)
     f_max = scenario.rotors.max_thrust_per_rotor_N
     M = mixing_matrix(scenario.quadrotor.arm_length_m, scenario.rotors.yaw_torque_per_thrust_m)
-    thrusts, _ = _rotor_response(scenario, M @ [20.0, -3.0, 4.0, 9.0], 0.5)
-    final = thrusts.data()[:, -1]
-    np.testing.assert_allclose(final, [f_max, 0.0, 4.0, f_max], atol=1e-6)
+    command = M @ [20.0, -3.0, 4.0, 9.0]  # rotor 1 at 20 N, rotor 2 at -3 N
+    thrusts, applied = _rotor_response(scenario, command, 0.5)
     assert thrusts.data().min() >= -1e-12 and thrusts.data().max() <= f_max + 1e-12
+    final = applied.data()[:, -1]
+    # The roll-pitch demand alone spans 16 N across the rotors: scaled to the
+    # 8.04 N range, its direction kept; no room is left for the yaw.
+    np.testing.assert_allclose(final[1:3], command[1:3] * f_max / 16.0, rtol=1e-6)
+    assert final[3] == pytest.approx(0.0, abs=1e-6)
+
+
+L, K, F_MAX = 0.4, 0.016, 8.04
+
+
+def test_allocation_within_the_limits_is_the_inverse_of_the_mixing():
+    M = mixing_matrix(L, K)
+    rng = np.random.default_rng(0)
+    for _ in range(500):
+        f = rng.uniform(0.0, F_MAX, 4)
+        np.testing.assert_allclose(prioritized_rotor_commands(M @ f, L, K, F_MAX), f, atol=1e-12)
+
+
+def test_allocation_gives_up_yaw_before_thrust_and_thrust_before_roll_and_pitch():
+    M = mixing_matrix(L, K)
+    rng = np.random.default_rng(1)
+    for _ in range(500):
+        u = np.array([rng.uniform(0.0, 40.0), *rng.normal(0.0, 2.0, 2), rng.normal(0.0, 0.5)])
+        f = prioritized_rotor_commands(u, L, K, F_MAX)
+        assert f.min() >= -1e-12 and f.max() <= F_MAX + 1e-12
+        achieved = M @ f
+        roll_pitch = np.linalg.solve(M, [0.0, u[1], u[2], 0.0])
+        if np.ptp(roll_pitch) <= F_MAX:
+            # Roll and pitch fit: they are met exactly.
+            np.testing.assert_allclose(achieved[1:3], u[1:3], atol=1e-9)
+            lowest = 4 * max(0.0, -roll_pitch.min())
+            highest = 4 * (F_MAX - roll_pitch.max())
+            plain = np.linalg.solve(M, u)
+            if plain.min() < 0.0 or plain.max() > F_MAX:
+                # The thrust is the one asked for, or the nearest that fits.
+                assert achieved[0] == pytest.approx(np.clip(u[0], lowest, highest), abs=1e-9)
+            # The yaw, of the same sign, at most as asked.
+            assert achieved[3] * u[3] >= -1e-12 and abs(achieved[3]) <= abs(u[3]) + 1e-12
+    # A large yaw command on top of a roll command: the plain inverse clipped
+    # rotor by rotor would lose the roll; the allocation keeps it, yaw last.
+    u = np.array([16.0, 2.0, 0.0, 2.0])
+    clipped = M @ np.clip(np.linalg.solve(M, u), 0.0, F_MAX)
+    assert abs(clipped[1] - 2.0) > 0.5
+    achieved = M @ prioritized_rotor_commands(u, L, K, F_MAX)
+    np.testing.assert_allclose(achieved[:3], u[:3], atol=1e-9)
+    assert 0.0 < achieved[3] < u[3]
+
+
+def test_allocation_traces_to_expression_and_autodiff():
+    from pydrake.autodiffutils import InitializeAutoDiff
+    from pydrake.symbolic import Expression, MakeVectorVariable
+
+    u = [Expression(v) for v in MakeVectorVariable(4, "u")]
+    # numpy's stale invalid flag after symbolic arithmetic (systems/compiled._tracing).
+    with np.errstate(invalid="ignore"):
+        traced = prioritized_rotor_commands(u, L, K, F_MAX)
+    assert all(isinstance(f, Expression) for f in traced)
+    point = np.array([16.0, 0.5, -0.3, 0.05])
+    derivatives = np.array(
+        [
+            f.derivatives()
+            for f in prioritized_rotor_commands(InitializeAutoDiff(point).flatten(), L, K, F_MAX)
+        ]
+    )
+    # Within the limits the Jacobian is M^-1.
+    np.testing.assert_allclose(derivatives, np.linalg.inv(mixing_matrix(L, K)), atol=1e-12)
 
 
 def test_the_paper_start_saturates_the_rotors_and_the_summary_says_when():

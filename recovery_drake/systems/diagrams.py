@@ -127,7 +127,8 @@ BUILT_FROM_ATTRIBUTE = "recovery_drake_scenario"
 # Exported output ports of the recovery diagram, and what each carries.
 EXPORTED_OUTPUTS = {
     "quadrotor_state": "quadrotor 12-state in N",
-    "thrust_and_torques": "cascade controller output [F tau_x tau_y tau_z] (the command)",
+    "thrust_and_torques": "the command [F tau_x tau_y tau_z] to the rotors: the cascade"
+    " controller's (with a gripper, ramped to idle once held)",
     "applied_thrust_and_torques": "[F tau_x tau_y tau_z] on the quadrotor, after the rotors",
     "quadrotor_external_force": "total external force on the quadrotor's CoM in N (wind, drag)",
     "estimate": "[p, v, b, sigma(p, v, b)]: the estimator's (sensing: estimated) or the true p, v",
@@ -242,6 +243,9 @@ class _QuadrotorLoop:
     thrust_handover: object = None
     # With sensing: estimated, the sensors' output ports by name (AddSensors).
     sensors: dict = None
+    # The command [F, tau] to the rotors: the controller's, after the ramp to
+    # idle once held.
+    command: object = None
 
 
 def _add_sensing(builder: DiagramBuilder, scenario: Scenario, quadrotor, applied_thrust):
@@ -367,6 +371,7 @@ def _add_quadrotor_loop(
         )
         builder.Connect(applied, thrust_handover.get_u_input_port())
         applied = thrust_handover.get_y_output_port()
+    command = applied
     rotors = None
     if scenario.rotors.is_limited() and not analysis_model:
         rotors = builder.AddNamedSystem(ROTORS, Rotors(scenario.rotors, scenario.quadrotor))
@@ -409,6 +414,7 @@ def _add_quadrotor_loop(
         estimate=estimate if estimate is not None else _exact_estimate(builder, quadrotor),
         thrust_handover=thrust_handover,
         sensors=sensors,
+        command=command,
     )
 
 
@@ -736,7 +742,7 @@ def MakeRecoveryDiagram(
     # integrated the wrong entries as positions (tests/test_integrators.py).
     plant = _add_arm_plant(builder, scenario, scene_graph=scene)
     loop = _add_quadrotor_loop(builder, scenario, export_inputs)
-    quadrotor, controller = loop.quadrotor, loop.controller
+    quadrotor = loop.quadrotor
     planner, pd_gravity, grasp_arm_input, stow = _add_arm_control(
         builder, scenario, plant, with_grasp=True
     )
@@ -799,7 +805,7 @@ def MakeRecoveryDiagram(
 
     exports = {
         "quadrotor_state": quadrotor.get_state_output_port(),
-        "thrust_and_torques": controller.get_thrust_and_torques_output_port(),
+        "thrust_and_torques": loop.command,
         "applied_thrust_and_torques": loop.applied_thrust_and_torques,
         "quadrotor_external_force": loop.external_force,
         "estimate": loop.estimate,

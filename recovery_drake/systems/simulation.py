@@ -53,6 +53,7 @@ from recovery_drake.systems.simulator import (
 )
 from recovery_drake.visualization.meshcat import (
     VISUALIZER_NAME,
+    AddGraspMarkers,
     AddRecoveryVisualizer,
     AddWindArrow,
     PrepareMeshcatScene,
@@ -190,6 +191,19 @@ def _is_real(value) -> bool:
     return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
 
 
+def _grasp_lost_time(recovery: Diagram, recovery_context) -> float:
+    """When the recovery diagram's grasp broke (NaN: no gripper, or it held)."""
+    if not recovery.HasSubsystemNamed(GRASP):
+        return math.nan
+    grasp = recovery.GetSubsystemByName(GRASP)
+    lost = EventState(
+        grasp.get_grasp_lost_output_port().Eval(
+            recovery.GetSubsystemContext(grasp, recovery_context)
+        )
+    )
+    return float(lost.time) if lost.fired > 0.5 else math.nan
+
+
 def run_scenario(
     scenario: Scenario,
     duration_s: float = None,
@@ -268,6 +282,21 @@ def run_scenario(
                     blocks["air_velocity"],
                     visualizer_publish_period(scenario.log_period_s),
                 )
+            if recovery.HasSubsystemNamed(GRASP):
+                log = logger.FindLog(context)
+                blocks = _logged_blocks(log)
+                recovery_context = recovery.GetMyContextFromRoot(context)
+                AddGraspMarkers(
+                    meshcat,
+                    visualizer.get_mutable_recording(),
+                    log.sample_times(),
+                    blocks["tip_position"],
+                    blocks["quadrotor_state"][:, POSITION],
+                    scenario.capture_radius_m,
+                    event_times(recovery, recovery_context)[1],
+                    _grasp_lost_time(recovery, recovery_context),
+                    visualizer_publish_period(scenario.log_period_s),
+                )
             visualizer.PublishRecording()
     log = logger.FindLog(context)
     logged = _logged_blocks(log)
@@ -283,13 +312,7 @@ def run_scenario(
             else "simulation_failed"
         )
         duration = context.get_time()
-    lost_time = math.nan
-    if recovery.HasSubsystemNamed(GRASP):
-        grasp = recovery.GetSubsystemByName(GRASP)
-        lost = EventState(
-            grasp.get_grasp_lost_output_port().Eval(grasp.GetMyContextFromRoot(context))
-        )
-        lost_time = float(lost.time) if lost.fired > 0.5 else math.nan
+    lost_time = _grasp_lost_time(recovery, recovery_context)
     name = outcome_name(outcome.code)
     if stopped is not None and name == "missed":
         name = "diverged"

@@ -308,3 +308,74 @@ def AddWindArrow(meshcat: Meshcat, recording, times, p_NQ, v_air_N, frame_period
         )
         recording.SetProperty(frame, f"{WIND_ARROW_PATH}/pose/length", "scale", [1.0, 1.0, length])
         recording.SetTransform(frame, head, RigidTransform([0.0, 0.0, length]))
+
+
+# The gripper at the arm's tip: a sphere of the capture radius, open (grey)
+# until the capture, closed (green) while it holds, red once the grasp broke;
+# while closed, an orange line stands for the spring from the tip to the
+# quadrotor's centre of mass.
+GRASP_PATH = "/gripper"
+GRASP_STATES = {
+    "open": Rgba(0.6, 0.6, 0.6, 0.35),
+    "closed": Rgba(0.1, 0.75, 0.2, 0.6),
+    "lost": Rgba(0.9, 0.1, 0.1, 0.6),
+}
+GRASP_SPRING_RGBA = Rgba(1.0, 0.55, 0.0, 0.9)
+_GRASP_SPRING_RADIUS_M = 0.006
+
+
+def grasp_state(time: float, capture_time_s: float, lost_time_s: float) -> str:
+    """The gripper's GRASP_STATES entry at a time (NaN event times: never)."""
+    if time >= lost_time_s:
+        return "lost"
+    if time >= capture_time_s:
+        return "closed"
+    return "open"
+
+
+def AddGraspMarkers(
+    meshcat: Meshcat,
+    recording,
+    times,
+    p_NT,
+    p_NQ,
+    capture_radius_m: float,
+    capture_time_s: float,
+    lost_time_s: float,
+    frame_period_s: float,
+):
+    """Draws the gripper at the tip and, while it holds, its spring, frame by frame.
+
+    Args:
+        meshcat: the Meshcat the run was drawn in.
+        recording: the visualiser's recording, before it is published.
+        times, p_NT, p_NQ: the logged times, tip positions and quadrotor
+            positions in N (rows).
+        capture_radius_m: the sphere's radius.
+        capture_time_s, lost_time_s: when the gripper closed and broke (NaN: never).
+        frame_period_s: the recording's frame period (visualizer_publish_period).
+    """
+    for state, rgba in GRASP_STATES.items():
+        meshcat.SetObject(f"{GRASP_PATH}/{state}", Sphere(capture_radius_m), rgba)
+    spring = f"{GRASP_PATH}/spring"
+    meshcat.SetObject(
+        f"{spring}/length/line", Cylinder(_GRASP_SPRING_RADIUS_M, 1.0), GRASP_SPRING_RGBA
+    )
+    meshcat.SetTransform(f"{spring}/length/line", RigidTransform([0.0, 0.0, 0.5]))
+    times = np.asarray(times, dtype=float)
+    step = max(1, round(frame_period_s / (times[1] - times[0]))) if times.size > 1 else 1
+    for k in range(0, times.size, step):
+        frame = recording.frame(float(times[k]))
+        state = grasp_state(float(times[k]), capture_time_s, lost_time_s)
+        p_WT = frames.p_WQ_from_p_NQ(p_NT[k])
+        for name in GRASP_STATES:
+            recording.SetProperty(frame, f"{GRASP_PATH}/{name}", "visible", name == state)
+            recording.SetTransform(frame, f"{GRASP_PATH}/{name}", RigidTransform(p_WT))
+        p_TQ_W = frames.p_WQ_from_p_NQ(p_NQ[k]) - p_WT
+        length = float(np.linalg.norm(p_TQ_W))
+        visible = state == "closed" and length > 1e-6
+        recording.SetProperty(frame, spring, "visible", visible)
+        if visible:
+            R_WS = RotationMatrix.MakeFromOneVector(p_TQ_W, 2)
+            recording.SetTransform(frame, spring, RigidTransform(R_WS, p_WT))
+            recording.SetProperty(frame, f"{spring}/length", "scale", [1.0, 1.0, length])
