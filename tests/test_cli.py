@@ -26,7 +26,9 @@ EXPECTED_COLUMNS = (
     "F_cmd tau_x_cmd tau_y_cmd tau_z_cmd F tau_x tau_y tau_z tau1_cmd tau2_cmd tau3_cmd "
     "v_air_x v_air_y v_air_z f_ext_x f_ext_y f_ext_z "
     "x_est y_est z_est vx_est vy_est vz_est bx_est by_est bz_est "
-    "sigma_x sigma_y sigma_z sigma_vx sigma_vy sigma_vz sigma_bx sigma_by sigma_bz"
+    "sigma_x sigma_y sigma_z sigma_vx sigma_vy sigma_vz sigma_bx sigma_by sigma_bz "
+    "sat_x sat_y sat_z sat_time sat_valid vis_x vis_y vis_z vis_time vis_valid "
+    "f_grasp_x f_grasp_y f_grasp_z"
 ).split()
 SUMMARY_KEYS = {
     "scope_entry_time_s",
@@ -54,7 +56,7 @@ def test_simulate_writes_every_output(simulated):
     out, stdout, stderr = simulated
     names = {p.name for p in out.iterdir()}
     figures = {"fig4_positions.png", "fig5_angles.png", "fig6_disturbances.png"}
-    figures |= {"fig7_estimate.png"}
+    figures |= {"fig7_estimate.png", "fig8_grasp.png"}
     assert {"trajectory.csv", "summary.json"} | figures <= names
     assert "diagram.dot" in names
     if shutil.which("dot"):
@@ -607,7 +609,9 @@ def test_the_realistic_scenario_runs_from_the_command_line(tmp_path):
     code, stdout, stderr = run("simulate", "--scenario", "realistic", "--output", str(out))
     assert code == 0, stderr
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["outcome"] == "captured" and "outcome            captured" in stdout
+    # On estimates, with the gripper: caught softly and held.
+    assert summary["outcome"] == "held" and "outcome            held" in stdout
+    assert 0.0 < summary["relative_speed_at_capture_m_per_s"] < 0.5
     # The paper's tilted start saturates the rotors; no joint limit is reached.
     assert summary["limits"]["rotor_thrust"]["first_s"] == 0.0
     assert summary["limits"]["rotor_thrust"]["active_s"] > 0.1
@@ -617,3 +621,12 @@ def test_the_realistic_scenario_runs_from_the_command_line(tmp_path):
     # The air streams south through N (a 5 m/s carrier against a 2 m/s tailwind),
     # the turbulence moving it about that.
     assert -6.0 < air[:, 0].mean() < -2.0 and air[:, 0].std() > 0.05
+    # The controllers act on the filter's estimate, within a few cm of the truth
+    # once the camera sees the quadrotor.
+    estimate = table[:, EXPECTED_COLUMNS.index("x_est") : EXPECTED_COLUMNS.index("z_est") + 1]
+    truth = table[:, EXPECTED_COLUMNS.index("x") : EXPECTED_COLUMNS.index("z") + 1]
+    seen = table[:, EXPECTED_COLUMNS.index("vis_valid")] > 0.5
+    t = table[:, 0]
+    after = t > t[np.argmax(seen)] + 0.3
+    assert seen.any() and np.abs(estimate - truth)[after].max() < 0.03
+    assert (out / "fig8_grasp.png").stat().st_size > 10_000

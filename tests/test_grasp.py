@@ -143,9 +143,11 @@ def test_held_at_idle_thrust_the_arm_carries_the_quadrotor_to_the_stow_pose():
     applied = result.signals["applied_thrust_and_torques"]
     np.testing.assert_allclose(applied[after, 0], idle, rtol=1e-9)
     np.testing.assert_allclose(applied[after, 1:], 0.0, atol=1e-9)
-    # Before the confirmation, the controller's own command.
+    # Before the confirmation, the controller's own command; after the ramp
+    # the command to the rotors (thrust_and_torques) is idle too.
     before = result.times < result.capture_time_s + grasp.confirmation_s
     np.testing.assert_array_equal(applied[before], result.signals["thrust_and_torques"][before])
+    np.testing.assert_allclose(result.signals["thrust_and_torques"][after, 0], idle, rtol=1e-9)
     stowed = result.arm_state[after, :3] - np.array(grasp.stow_positions_rad)
     assert np.abs(stowed).max() < 0.01
     assert np.abs(result.joint_torque).max() < 150.0
@@ -155,3 +157,34 @@ def test_held_at_idle_thrust_the_arm_carries_the_quadrotor_to_the_stow_pose():
     assert gap[after].mean() == pytest.approx(sag, rel=0.05)
     # The held weight pulls joint 2 harder than the arm alone (its 33.2 N m at rest).
     assert np.abs(result.joint_torque[after, 1]).max() > 34.0
+
+
+def test_fig8_draws_the_grasp_force_the_thrust_ramp_and_the_stow(tmp_path):
+    import matplotlib.pyplot as plt
+
+    from recovery_drake.report.figures import figure8_grasp
+
+    scenario = LoadScenario(scenario_name="paper", data=GRASPING)
+    result = run_scenario(scenario, 9.0)
+    force = result.signals["grasp_force"]
+    # The logged force is zero until the capture, then the spring's pull.
+    assert np.all(force[result.times < result.capture_time_s] == 0.0)
+    assert np.linalg.norm(force[-1]) > 5.0
+    figure = figure8_grasp(result)
+    axes = figure.axes
+    assert len(axes) == 5 and "held" in figure.texts[0].get_text()
+    labels = [text.get_text() for text in axes[0].get_legend().get_texts()]
+    held_from = result.capture_time_s + scenario.grasp.confirmation_s
+    assert "force limit" in labels and f"to idle and stow {held_from:.2f} s" in labels
+    limit = [line for line in axes[0].lines if line.get_label() == "force limit"][0]
+    assert limit.get_ydata()[0] == scenario.grasp.max_force_N
+    # The |f| line is the logged force's size.
+    np.testing.assert_allclose(axes[0].lines[0].get_ydata(), np.linalg.norm(force, axis=1))
+    figure.savefig(tmp_path / "fig8.png")
+    plt.close(figure)
+    # Without a gripper the figure says so, and the force is zero.
+    paper = run_scenario(LoadScenario(scenario_name="paper"), 1.0)
+    np.testing.assert_array_equal(paper.signals["grasp_force"], 0.0)
+    figure = figure8_grasp(paper)
+    assert "no gripper" in figure.texts[0].get_text()
+    plt.close(figure)

@@ -229,6 +229,41 @@ def test_the_paper_run_on_estimates_is_caught_and_hands_over_to_vision():
     assert jump < 3 * np.sqrt(3) * before
 
 
+def test_the_logged_measurements_are_the_sensors_samples(paper_scenario):
+    scenario = LoadScenario(scenario_name="paper", data=ESTIMATED)
+    result = run_scenario(scenario, 4.0)
+    t, truth = result.times, result.quadrotor_state[:, 6:9]
+    sensing = scenario.sensing
+    for name, sensor, sigmas in (
+        ("satellite_measurement", sensing.satellite, np.array([0.3, 0.3, 0.5])),
+        ("vision_measurement", sensing.vision, np.full(3, sensing.vision.sigma_m)),
+    ):
+        block = result.signals[name]
+        valid = block[:, 4] > 0.5
+        times, first = np.unique(block[valid, 3], return_index=True)
+        # One sample per period, each received a latency after it was taken.
+        np.testing.assert_allclose(np.diff(times), 1.0 / sensor.rate_hz, atol=1e-9)
+        received = t[valid][first]
+        assert np.all(received >= times + sensor.latency_s - 1e-9)
+        assert np.all(received <= times + sensor.latency_s + 1.0 / sensor.rate_hz + 1e-9)
+        # Its error against the truth at the sample time has the stated sigma.
+        error = block[valid][first, :3] - np.column_stack(
+            [np.interp(times, t, truth[:, i]) for i in range(3)]
+        )
+        ratio = error.std(axis=0) / sigmas
+        assert np.all((ratio > 0.6) & (ratio < 1.5)), (name, ratio)
+    # The camera sees the quadrotor only within its range of the shoulder.
+    vision = result.signals["vision_measurement"]
+    seen = vision[:, 4] > 0.5
+    at_sample = np.column_stack([np.interp(vision[seen, 3], t, truth[:, i]) for i in range(3)])
+    distance = np.linalg.norm(at_sample - SHOULDER, axis=1)
+    assert seen.any() and distance.max() <= sensing.vision.range_m + 1e-6
+    # Exact sensing logs no measurement: zeros, never valid.
+    exact = run_scenario(paper_scenario, 0.5)
+    for name in ("satellite_measurement", "vision_measurement"):
+        np.testing.assert_array_equal(exact.signals[name], 0.0)
+
+
 def test_exact_sensing_holds_no_sensor_and_estimated_holds_them(paper_scenario):
     assert not MakeRecoveryDiagram(paper_scenario).HasSubsystemNamed(ESTIMATOR)
     diagram = MakeRecoveryDiagram(LoadScenario(scenario_name="paper", data=ESTIMATED))
@@ -318,9 +353,27 @@ def test_fig7_draws_the_estimate_its_band_and_the_handover(tmp_path):
     assert len(axes) == 6
     labels = [text.get_text() for text in axes[0].get_legend().get_texts()]
     assert "estimate" in labels and "truth" in labels
+    assert "satellite" in labels and "camera" in labels
     assert any(label.startswith("vision from ") for label in labels)
     # The band is the estimate +- 2 sigma: its widest at the start (2 x 1 m prior).
     band = axes[1].collections[0].get_paths()[0].vertices
     assert band[:, 1].max() == pytest.approx(2.0, rel=0.05)
     figure.savefig(tmp_path / "fig7.png")
     plt.close(figure)
+
+
+def test_held_the_filter_knows_the_grippers_pull():
+    """The wrist's force sensor gives the filter the gripper's force: the ramp
+    of the thrust to idle does not read as a fall (it did: 85 mm of error)."""
+    scenario = LoadScenario(
+        scenario_name="paper", data=ESTIMATED + "grasp: {model: spring_damper}\n"
+    )
+    result = run_scenario(scenario, 9.0)
+    assert result.outcome == "held"
+    error = np.linalg.norm(
+        result.signals["estimate"][:, 0:3] - result.quadrotor_state[:, 6:9], axis=1
+    )
+    held = result.times > result.capture_time_s
+    assert error[held].max() < 0.02
+    # The bias (the forces the filter does not know) stays near zero through the ramp.
+    assert np.abs(result.signals["estimate"][held, 6:9]).max() < 1.0

@@ -365,3 +365,55 @@ def test_the_animation_draws_the_wind_as_an_arrow_on_the_quadrotor(drawn_run):
         np.testing.assert_allclose(
             X.translation(), p_WQ_from_p_NQ(result.quadrotor_state[k, POSITION]), atol=1e-12
         )
+
+
+def test_the_animation_draws_the_gripper_open_closed_and_lost_with_its_spring():
+    from recovery_drake.model.frames import p_WQ_from_p_NQ
+    from recovery_drake.visualization.meshcat import GRASP_PATH, AddGraspMarkers
+
+    times = np.arange(0.0, 1.0, 0.01)
+    p_NT = np.column_stack([times, np.zeros_like(times), np.full_like(times, 0.5)])
+    p_NQ = p_NT + [0.0, 0.03, 0.04]  # 5 cm from the tip
+    recorded = {}
+
+    class Recording:
+        def frame(self, time):
+            return time
+
+        def SetProperty(self, frame, path, name, value):
+            recorded[(frame, path, name)] = value
+
+        def SetTransform(self, frame, path, X):
+            recorded[(frame, path, "X")] = X
+
+    AddGraspMarkers(MakeMeshcat(), Recording(), times, p_NT, p_NQ, 0.05, 0.3, 0.7, 0.02)
+    frames_drawn = sorted({key[0] for key in recorded})
+    np.testing.assert_allclose(frames_drawn, times[::2])
+    for k in range(0, times.size, 2):
+        t = times[k]
+        expected = "open" if t < 0.3 else "closed" if t < 0.7 else "lost"
+        for state in ("open", "closed", "lost"):
+            assert recorded[(t, f"{GRASP_PATH}/{state}", "visible")] == (state == expected)
+            np.testing.assert_allclose(
+                recorded[(t, f"{GRASP_PATH}/{state}", "X")].translation(),
+                p_WQ_from_p_NQ(p_NT[k]),
+                atol=1e-12,
+            )
+        spring = recorded[(t, f"{GRASP_PATH}/spring", "visible")]
+        assert spring == (expected == "closed")
+        if spring:
+            assert recorded[(t, f"{GRASP_PATH}/spring/length", "scale")][2] == pytest.approx(0.05)
+            X = recorded[(t, f"{GRASP_PATH}/spring", "X")]
+            direction = p_WQ_from_p_NQ(p_NQ[k]) - p_WQ_from_p_NQ(p_NT[k])
+            np.testing.assert_allclose(X.rotation().col(2), direction / 0.05, atol=1e-12)
+
+
+def test_a_run_with_a_gripper_records_it_into_the_animation():
+    meshcat = MakeMeshcat()
+    run_scenario(
+        LoadScenario(scenario_name="paper", data="grasp: {model: spring_damper}\n"),
+        5.5,
+        meshcat=meshcat,
+    )
+    (animation,) = [c for c in _commands(meshcat.StaticHtml()) if b"set_animation" in c]
+    assert b"/gripper/closed" in animation and b"/gripper/spring" in animation

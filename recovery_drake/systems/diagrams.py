@@ -241,8 +241,10 @@ class _QuadrotorLoop:
     estimate: object = None
     # With a gripper: the ramp of the thrust to idle once held.
     thrust_handover: object = None
-    # With sensing: estimated, the sensors' output ports by name (AddSensors).
+    # With sensing: estimated, the sensors' output ports by name (AddSensors),
+    # and the estimator.
     sensors: dict = None
+    estimator: object = None
     # The command [F, tau] to the rotors: the controller's, after the ramp to
     # idle once held.
     command: object = None
@@ -255,8 +257,8 @@ def _add_sensing(builder: DiagramBuilder, scenario: Scenario, quadrotor, applied
     lag): a flight controller knows what its motors deliver.
 
     Returns:
-        (the estimated 12-state output, the estimate output, the sensors'
-        output ports by name).
+        (the estimated 12-state output, the estimator, the sensors' output
+        ports by name).
     """
     X_NA = scenario.arm_mount.GetDeterministicValue()
     p_NS = frames.ArmMount(X_NA).p_NQ(frames.p_AS(ARM_LINK_LENGTHS_M[0]))
@@ -298,7 +300,7 @@ def _add_sensing(builder: DiagramBuilder, scenario: Scenario, quadrotor, applied
         select[POSITION.start + row, INERTIAL_SIZE + POSITION_ROWS.start + row] = 1.0
     state = builder.AddNamedSystem(SEEN_STATE, MatrixGain(select))
     builder.Connect(seen.get_output_port(), state.get_input_port())
-    return state.get_output_port(), estimator.get_estimate_output_port(), sensors
+    return state.get_output_port(), estimator, sensors
 
 
 def _exact_estimate(builder: DiagramBuilder, quadrotor):
@@ -378,9 +380,10 @@ def _add_quadrotor_loop(
         builder.Connect(applied, rotors.get_thrust_and_torques_command_input_port())
         applied = rotors.get_thrust_and_torques_output_port()
     builder.Connect(applied, quadrotor.get_thrust_and_torques_input_port())
-    seen, estimate, sensors = quadrotor.get_state_output_port(), None, None
+    seen, estimate, sensors, estimator = quadrotor.get_state_output_port(), None, None, None
     if scenario.sensing.is_estimated() and not analysis_model:
-        seen, estimate, sensors = _add_sensing(builder, scenario, quadrotor, applied)
+        seen, estimator, sensors = _add_sensing(builder, scenario, quadrotor, applied)
+        estimate = estimator.get_estimate_output_port()
     builder.Connect(seen, controller.get_quadrotor_state_input_port())
     external_force, total_force, air_velocity = _external_force_input(
         builder, scenario, quadrotor, analysis_model
@@ -414,6 +417,7 @@ def _add_quadrotor_loop(
         estimate=estimate if estimate is not None else _exact_estimate(builder, quadrotor),
         thrust_handover=thrust_handover,
         sensors=sensors,
+        estimator=estimator,
         command=command,
     )
 
@@ -799,6 +803,13 @@ def MakeRecoveryDiagram(
     )
     if grasp is not None:
         builder.Connect(grasp.get_grasp_lost_output_port(), outcome.get_grasp_lost_input_port())
+        if loop.estimator is not None:
+            # The wrist's force sensor measures the gripper's pull: the filter
+            # knows it (without it, the thrust's ramp to idle reads as a fall).
+            builder.Connect(
+                grasp.get_force_on_quadrotor_output_port(),
+                loop.estimator.get_known_external_force_input_port(),
+            )
     builder.Connect(quadrotor.get_state_output_port(), outcome.get_quadrotor_state_input_port())
     builder.Connect(plant.get_state_output_port(), outcome.get_arm_state_input_port())
     builder.Connect(monitor.get_capture_output_port(), outcome.get_capture_input_port())

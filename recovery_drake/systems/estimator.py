@@ -77,13 +77,17 @@ class TranslationalEstimator(LeafSystem):
         - vision
         - inertial
         - thrust_and_torques
+        - known_external_force
         output_ports:
         - estimated_quadrotor_state
         - estimate
 
     ``satellite`` and ``vision`` are ``[p_NQ (3), sample time, valid]`` with
     their covariances given here; ``inertial`` is ``[attitude (3), rates (3),
-    sample time, valid]``.  ``estimated_quadrotor_state`` is the 12-state the
+    sample time, valid]``.  ``known_external_force`` (N, along N; optional:
+    zero while unconnected) is a force on the quadrotor the vehicle measures,
+    the gripper's pull at the wrist's force sensor once caught; it adds to
+    a_u.  ``estimated_quadrotor_state`` is the 12-state the
     controllers use; ``estimate`` is ``[p, v, b, sigma(p, v, b)]``.
 
     Args:
@@ -130,6 +134,7 @@ class TranslationalEstimator(LeafSystem):
             for name, size in (("satellite", 5), ("vision", 5), ("inertial", 8))
         }
         self._thrust_port = self.DeclareVectorInputPort("thrust_and_torques", 4)
+        self._force_port = self.DeclareVectorInputPort("known_external_force", 3)
         x0 = np.zeros(ESTIMATE_SIZE)
         x0[POSITION_ROWS] = self._initial_state[POSITION]
         x0[VELOCITY_ROWS] = self._initial_state[VELOCITY]
@@ -147,6 +152,9 @@ class TranslationalEstimator(LeafSystem):
 
     def get_thrust_and_torques_input_port(self):
         return self._thrust_port
+
+    def get_known_external_force_input_port(self):
+        return self._force_port
 
     def get_estimated_quadrotor_state_output_port(self):
         return self.get_output_port(0)
@@ -170,15 +178,15 @@ class TranslationalEstimator(LeafSystem):
             int(self._estimate_index), np.concatenate([x0, np.sqrt(np.diag(self._P0))])
         )
 
-    def _thrust_acceleration(self, attitude_rates, thrust_and_torques, x):
-        """a_u: Appendix 1's rows 10-12 at the measured attitude, no external force."""
+    def _thrust_acceleration(self, attitude_rates, thrust_and_torques, force, x):
+        """a_u: Appendix 1's rows 10-12 at the measured attitude, with the known force."""
         state = np.zeros(QUADROTOR_STATE_SIZE)
         state[EULER_ANGLES] = attitude_rates[0:3]
         state[BODY_RATES] = attitude_rates[3:6]
         state[POSITION] = x[POSITION_ROWS]
         state[VELOCITY] = x[VELOCITY_ROWS]
         derivative = quadrotor_state_derivative_of(
-            state, thrust_and_torques, np.zeros(3), self._constants, self._sign
+            state, thrust_and_torques, force, self._constants, self._sign
         )
         return np.asarray(derivative, dtype=float)[VELOCITY]
 
@@ -233,7 +241,10 @@ class TranslationalEstimator(LeafSystem):
                 history["P"][last],
             )
         )
-        a_u = self._thrust_acceleration(output[0:6], self._thrust_port.Eval(context), x)
+        force = (
+            self._force_port.Eval(context) if self._force_port.HasValue(context) else np.zeros(3)
+        )
+        a_u = self._thrust_acceleration(output[0:6], self._thrust_port.Eval(context), force, x)
         if now > history["t"][last]:
             history["t"] = np.append(history["t"], now)
             history["x"] = np.vstack([history["x"], [x]])
