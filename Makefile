@@ -63,8 +63,10 @@ figures: demo browser
 		--animation results/realistic/animation.html
 	cp results/realistic/fig4_positions.png docs/realistic_fig4_positions.png
 	cp results/realistic/fig6_disturbances.png docs/realistic_fig6_disturbances.png
+	cp results/realistic/fig7_estimate.png docs/realistic_fig7_estimate.png
+	cp results/realistic/fig8_grasp.png docs/realistic_fig8_grasp.png
 	$(PY) -m tools.screenshot results/realistic/animation.html docs/realistic_animation.png \
-		--time 0 --time 3 --time 4.4 --time 8
+		--time 0 --time 3 --time 4.7 --time 9
 
 ## diagrams: re-make every diagrams/*.svg (each script builds, simulates, draws)
 diagrams: $(BASE_STAMP) graphviz

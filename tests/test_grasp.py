@@ -142,7 +142,14 @@ def test_held_at_idle_thrust_the_arm_carries_the_quadrotor_to_the_stow_pose():
     idle = grasp.idle_thrust_fraction * scenario.quadrotor.mass_kg * frames.GRAVITY_M_PER_S2
     applied = result.signals["applied_thrust_and_torques"]
     np.testing.assert_allclose(applied[after, 0], idle, rtol=1e-9)
-    np.testing.assert_allclose(applied[after, 1:], 0.0, atol=1e-9)
+    # Its attitude loop still acts (the gripper holds the centre of mass, not
+    # the attitude): it holds the attitude its position loop asks for, 7 deg
+    # from level here (the stow pose is 0.5 m from its rally point), where
+    # with no torques it would tumble.
+    angles = result.quadrotor_state[after, 0:2]
+    assert np.abs(angles).max() < 0.2
+    assert np.abs(result.quadrotor_state[after, 3:6]).max() < 0.01
+    assert np.abs(applied[after, 1:]).max() < 0.5
     # Before the confirmation, the controller's own command; after the ramp
     # the command to the rotors (thrust_and_torques) is idle too.
     before = result.times < result.capture_time_s + grasp.confirmation_s

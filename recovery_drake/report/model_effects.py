@@ -4,9 +4,10 @@ Run ``.venv/bin/python -m recovery_drake.report.model_effects``: it simulates th
 scenario, then the paper scenario with one part of
 ``recovery_drake/scenarios/realistic.yaml`` at a time, then the realistic
 scenario itself, and prints a Markdown table of the outcome, the scope entry
-and capture times, the closest approach of tip and quadrotor, the largest tip
-error after the capture (how well the tip stays on the quadrotor, which
-nothing holds yet), the final tip error and the time each limit was active.
+and capture times, the relative speed at the capture, the closest approach of
+tip and quadrotor, the largest tip error after the capture (how well the tip
+stays on the quadrotor; only the gripper holds it there), the final tip error
+and the time each limit was active.
 The README's table is its output.
 """
 
@@ -45,11 +46,20 @@ def variants():
     yield "carrier climb", dataclasses.replace(paper, carrier_manoeuvres=real.carrier_manoeuvres)
     yield "rotor limits and lag", dataclasses.replace(paper, rotors=real.rotors)
     yield "joint torque-speed", dataclasses.replace(paper, arm_motor_model=real.arm_motor_model)
+    yield (
+        "sensing (RTK, camera, inertial; estimated)",
+        dataclasses.replace(paper, sensing=real.sensing, random_seed=real.random_seed),
+    )
+    yield "gripper", dataclasses.replace(paper, grasp=real.grasp)
     yield "realistic (all, rally point upwind)", real
 
 
 def _millimetres(value):
     return "-" if value is None else f"{value * 1000:.1f}"
+
+
+def _speed(value):
+    return "-" if value is None else f"{value:.3f}"
 
 
 def _seconds(value):
@@ -58,10 +68,11 @@ def _seconds(value):
 
 def main() -> None:
     print(
-        "| run | outcome | scope entry (s) | capture (s) | closest approach (mm) "
+        "| run | outcome | scope entry (s) | capture (s) | relative speed at capture (m/s) "
+        "| closest approach (mm) "
         "| largest tip error after capture (mm) | final tip error (mm) | limits active (s) |"
     )
-    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for name, scenario in variants():
         start = time.perf_counter()
         summary = summarize(run_scenario(scenario))
@@ -74,6 +85,7 @@ def main() -> None:
         print(
             f"| {name} | {summary['outcome']} | {_seconds(summary['scope_entry_time_s'])} "
             f"| {_seconds(summary['capture_time_s'])} "
+            f"| {_speed(summary['relative_speed_at_capture_m_per_s'])} "
             f"| {summary['closest_approach_m'] * 1000:.1f} "
             f"| {_millimetres(summary['max_tip_error_after_capture_m'])} "
             f"| {summary['final_tip_error_m'] * 1000:.1f} | {limits or 'none'} |"

@@ -64,7 +64,13 @@ from recovery_drake.systems.compiled import (
 )
 from recovery_drake.systems.divergence import flew_away_distance
 from recovery_drake.systems.estimator import ESTIMATE_OUTPUT_SIZE, TranslationalEstimator
-from recovery_drake.systems.grasp import Grasp, GraspHandover, idle_thrust, stow_state
+from recovery_drake.systems.grasp import (
+    IDLE_BLENDED,
+    Grasp,
+    GraspHandover,
+    idle_thrust,
+    stow_state,
+)
 from recovery_drake.systems.ik_planner import IkPlanner
 from recovery_drake.systems.names import (
     AERODYNAMIC_DRAG,
@@ -369,6 +375,7 @@ def _add_quadrotor_loop(
                 scenario.grasp,
                 idle_thrust(scenario.grasp, scenario.quadrotor),
                 scenario.grasp.thrust_ramp_s,
+                blended=IDLE_BLENDED,
             ),
         )
         builder.Connect(applied, thrust_handover.get_u_input_port())

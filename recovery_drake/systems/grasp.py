@@ -128,16 +128,20 @@ class Grasp(Diagram):
         return self.get_output_port(self._lost_index)
 
 
-def _handover_system(grasp: GraspParameters, size_n: int, target, delay_s, duration_s):
-    """``(1 - s) u + s target`` with s = handover_fraction: a SymbolicVectorSystem
-    with input [u (n), capture (2), lost (2)] and time."""
+def _handover_system(grasp: GraspParameters, size_n: int, target, delay_s, duration_s, blended):
+    """``(1 - s) u + s target`` in the ``blended`` entries (the others pass u)
+    with s = handover_fraction: a SymbolicVectorSystem with input [u (n),
+    capture (2), lost (2)] and time."""
     t = Variable("t")
     with _tracing():
         u, u_e = _variables("u", size_n)
         capture, capture_e = _variables("capture", EventState)
         lost, lost_e = _variables("lost", EventState)
         s = handover_fraction(Expression(t), capture_e, lost_e, delay_s, duration_s)
-        out = [(1.0 - s) * u_e[i] + s * float(target[i]) for i in range(size_n)]
+        out = [
+            (1.0 - s) * u_e[i] + s * float(target[i]) if i in blended else u_e[i]
+            for i in range(size_n)
+        ]
     return SymbolicVectorSystem(
         time=t,
         input=np.concatenate([u, capture, lost]),
@@ -159,12 +163,15 @@ class GraspHandover(Diagram):
         output_ports:
         - y
 
-    Used twice: the quadrotor's thrust and torques ramp to idle, and the
-    arm's desired state moves to the stow pose, each ``confirmation_s``
-    after the capture, over its own duration.
+    Used twice: the quadrotor's thrust ramps to idle (``blended=(0,)``: its
+    attitude loop's torques pass, and keep it level in the gripper, which
+    holds its centre of mass and not its attitude), and the arm's desired
+    state moves to the stow pose, each ``confirmation_s`` after the capture,
+    over its own duration.  ``blended``: the entries that move to the target
+    (default all).
     """
 
-    def __init__(self, grasp: GraspParameters, target, duration_s):
+    def __init__(self, grasp: GraspParameters, target, duration_s, blended=None):
         Diagram.__init__(self)
         n = len(target)
         builder = DiagramBuilder()
@@ -172,7 +179,15 @@ class GraspHandover(Diagram):
             "inputs", Multiplexer([n, EVENT_STATE_SIZE, EVENT_STATE_SIZE])
         )
         blend = builder.AddNamedSystem(
-            "blend", _handover_system(grasp, n, target, grasp.confirmation_s, duration_s)
+            "blend",
+            _handover_system(
+                grasp,
+                n,
+                target,
+                grasp.confirmation_s,
+                duration_s,
+                tuple(range(n)) if blended is None else tuple(blended),
+            ),
         )
         builder.Connect(inputs.get_output_port(), blend.get_input_port())
         self._u = builder.ExportInput(inputs.get_input_port(0), "u")
@@ -194,8 +209,13 @@ class GraspHandover(Diagram):
         return self.get_output_port(self._y)
 
 
+# The entries of [F, tau_x, tau_y, tau_z] that ramp to idle once held: the thrust.
+IDLE_BLENDED = (0,)
+
+
 def idle_thrust(grasp: GraspParameters, quadrotor) -> np.ndarray:
-    """[F_idle, 0, 0, 0]: the idle fraction of the hover thrust m g, no torques."""
+    """[F_idle, 0, 0, 0]: the idle fraction of the hover thrust m g (the
+    torques are not blended to it: IDLE_BLENDED)."""
     return np.array([grasp.idle_thrust_fraction * quadrotor.mass_kg * GRAVITY_M_PER_S2, 0, 0, 0])
 
 
