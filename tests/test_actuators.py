@@ -106,28 +106,69 @@ def test_allocation_within_the_limits_is_the_inverse_of_the_mixing():
         np.testing.assert_allclose(prioritized_rotor_commands(M @ f, L, K, F_MAX), f, atol=1e-12)
 
 
+def _by_brute_force(u):
+    """The priorities on a grid of yaw scales s: (the thrust nearest the one
+    asked for that some s allows, the largest s that thrust allows)."""
+    M_inverse = np.linalg.inv(mixing_matrix(L, K))
+    roll_pitch = M_inverse[:, 1] * u[1] + M_inverse[:, 2] * u[2]
+    yaw = M_inverse[:, 3] * u[3]
+    scales = np.linspace(0.0, 1.0, 20001)
+    rotors = roll_pitch[None, :] + scales[:, None] * yaw[None, :]  # (s, rotor) without c
+    lower, upper = (-rotors).max(axis=1), (F_MAX - rotors).min(axis=1)
+    feasible = lower <= upper
+    c = np.clip(u[0] / 4, lower[feasible].min(), upper[feasible].max())
+    fits = feasible & (lower <= c + 1e-9) & (c <= upper + 1e-9)
+    return 4 * c, scales[fits].max()
+
+
 def test_allocation_gives_up_yaw_before_thrust_and_thrust_before_roll_and_pitch():
     M = mixing_matrix(L, K)
     rng = np.random.default_rng(1)
-    for _ in range(500):
+    for _ in range(300):
         u = np.array([rng.uniform(0.0, 40.0), *rng.normal(0.0, 2.0, 2), rng.normal(0.0, 0.5)])
         f = prioritized_rotor_commands(u, L, K, F_MAX)
         assert f.min() >= -1e-12 and f.max() <= F_MAX + 1e-12
         achieved = M @ f
         roll_pitch = np.linalg.solve(M, [0.0, u[1], u[2], 0.0])
         if np.ptp(roll_pitch) <= F_MAX:
-            # Roll and pitch fit: they are met exactly.
+            # Roll and pitch fit: they are met exactly; then the thrust is the
+            # nearest to the one asked for that some share of the yaw allows,
+            # and the yaw the largest share that this thrust allows.
             np.testing.assert_allclose(achieved[1:3], u[1:3], atol=1e-9)
-            lowest = 4 * max(0.0, -roll_pitch.min())
-            highest = 4 * (F_MAX - roll_pitch.max())
-            plain = np.linalg.solve(M, u)
-            if plain.min() < 0.0 or plain.max() > F_MAX:
-                # The thrust is the one asked for, or the nearest that fits.
-                assert achieved[0] == pytest.approx(np.clip(u[0], lowest, highest), abs=1e-9)
-            # The yaw, of the same sign, at most as asked.
-            assert achieved[3] * u[3] >= -1e-12 and abs(achieved[3]) <= abs(u[3]) + 1e-12
+            thrust, scale = _by_brute_force(u)
+            # The grid's resolution: 1/20000 of the yaw's share per rotor.
+            resolution = abs(u[3]) / (4 * K) / 20000
+            assert achieved[0] == pytest.approx(thrust, abs=8 * resolution + 1e-9)
+            assert achieved[3] == pytest.approx(scale * u[3], abs=2e-4 * abs(u[3]) + 1e-9)
+        else:
+            # Scaled to fit, their direction kept.
+            direction = achieved[1:3] / np.linalg.norm(achieved[1:3])
+            np.testing.assert_allclose(direction, u[1:3] / np.linalg.norm(u[1:3]), atol=1e-9)
+
+
+def test_allocation_is_continuous_across_the_edge_of_the_limits():
+    """Just inside and just outside the feasible commands give nearly the same
+    thrusts (a clip of the thrust by roll and pitch alone jumped there by 0.37 N
+    a rotor, found in review)."""
+    M = mixing_matrix(0.23, K)
+    edge = M @ np.array([7.58, 6.04, 7.96, F_MAX])  # rotor 4 at its limit, yaw lowering it
+    inside = prioritized_rotor_commands(edge * (1 - 1e-6), 0.23, K, F_MAX)
+    outside = prioritized_rotor_commands(edge * (1 + 1e-6), 0.23, K, F_MAX)
+    assert np.abs(outside - inside).max() < 1e-3
+    rng = np.random.default_rng(2)
+    for _ in range(2000):
+        u = np.array([rng.uniform(0.0, 40.0), *rng.normal(0.0, 3.0, 2), rng.normal(0.0, 0.5)])
+        step = rng.normal(0.0, 1e-7, 4)
+        change = prioritized_rotor_commands(u + step, L, K, F_MAX) - prioritized_rotor_commands(
+            u, L, K, F_MAX
+        )
+        # Bounded by the mixing's inverse (its largest row sum is 1/(4k) + 1/l + 1/4,
+        # with the roll-pitch scale's own slope): no jump.
+        assert np.abs(change).max() < 100.0 * np.abs(step).max()
+
     # A large yaw command on top of a roll command: the plain inverse clipped
     # rotor by rotor would lose the roll; the allocation keeps it, yaw last.
+    M = mixing_matrix(L, K)
     u = np.array([16.0, 2.0, 0.0, 2.0])
     clipped = M @ np.clip(np.linalg.solve(M, u), 0.0, F_MAX)
     assert abs(clipped[1] - 2.0) > 0.5

@@ -31,14 +31,13 @@ quadrotor flight", IEEE RA-L 2(2), 2017, section IV: roll and pitch first,
 then the collective thrust, yaw last.  With ``f = M^-1 u`` split into its
 collective part c = F/4, its roll-pitch part d and its yaw part y::
 
-    d <- d f_max / max(f_max, max(d) - min(d))        (roll-pitch fits [0, f_max])
-    c <- clip(c, -min(d), f_max - max(d))              (thrust within what is left)
+    d <- d f_max / max(f_max, max(d) - min(d))       (roll-pitch fits [0, f_max])
+    c <- the nearest c with c + d + y s in [0, f_max] for some s in [0, 1]
     y <- y s, the largest s in [0, 1] with c + d + y s in [0, f_max]
 
-so ``f_cmd = c + d + y``; a command ``M^-1 u`` already within [0, f_max] is
-used as it is (the steps above could move it: its yaw may be what keeps c + d
-inside).  A
-plain ``M^-1 u`` clipped rotor by rotor instead lets a large yaw command take
+so ``f_cmd = c + d + y`` (prioritized_rotor_commands has the closed form).  A
+command ``M^-1 u`` within [0, f_max] is kept as it is, and the commands are
+continuous in u.  A plain ``M^-1 u`` clipped rotor by rotor instead lets a large yaw command take
 the whole range of the rotors and the roll and pitch loops lose their torque
 (a realistic run with sensing, seed 8, flipped that way).
 
@@ -93,40 +92,55 @@ def prioritized_rotor_commands(u, arm_length_m, yaw_torque_per_thrust_m, max_thr
     """The four rotors' thrust commands for u = [F, tau_x, tau_y, tau_z], any scalar type.
 
     Roll and pitch first, then the collective thrust, yaw last (the module's
-    docstring, Faessler et al. 2017); each command lies in [0, max_thrust_N]
-    up to rounding, and is ``M^-1 u`` whenever that is.
+    docstring, Faessler et al. 2017).  Each command lies in [0, max_thrust_N]
+    up to rounding; the commands are ``M^-1 u`` whenever that is within the
+    limits, and continuous in u (min and max only).
+
+    With the roll-pitch part d (scaled to fit) and a yaw amount w >= 0 that
+    raises the rotors R and lowers the others L, rotor i's thrust is
+    ``c + d_i + w`` (R) or ``c + d_i - w`` (L).  All four lie in [0, f_max]
+    for w in [0, w_max] and c in [max(A - w, B + w), min(C - w, D + w)], with
+    A = -min_R d, B = -min_L d, C = f_max - max_R d, D = f_max - max_L d and
+    w_max = min(W, (C - B) / 2) (W the yaw asked for).  The collective is the
+    one asked for clipped to the widest range any such w allows (the lower
+    bound is least at w = (A - B) / 2, the upper greatest at (C - D) / 2, each
+    clipped to [0, w_max]); then w is the largest that this collective allows,
+    ``min(w_max, c - B, C - c)``.
     """
     M_inverse = np.linalg.inv(mixing_matrix(arm_length_m, yaw_torque_per_thrust_m))
     f_max = float(max_thrust_N)
-    collective = M_inverse[:, 0] * u[0]
+    collective = M_inverse[0, 0] * u[0]  # the same for each rotor, F / 4
     roll_pitch = M_inverse[:, 1] * u[1] + M_inverse[:, 2] * u[2]
     # Scale roll and pitch down only if their spread exceeds the rotors' range.
     spread = _maximum(list(roll_pitch)) - _minimum(list(roll_pitch))
-    roll_pitch = roll_pitch * (f_max / drake_math.max(f_max, spread))
-    low, high = _minimum(list(roll_pitch)), _maximum(list(roll_pitch))
-    base = (
-        np.array([drake_math.min(drake_math.max(c, -low), f_max - high) for c in collective])
-        + roll_pitch
-    )
-    # Yaw: each rotor's yaw part is +-|tau_z| / (4 k); a positive tau_z raises
-    # the rotors whose column entry is positive.  The headroom of a rotor the
-    # yaw raises is f_max - base, of one it lowers base.
+    d = roll_pitch * (f_max / drake_math.max(f_max, spread))
+    # Yaw: each rotor's part is +-|tau_z| / (4 k); a positive tau_z raises the
+    # rotors whose column entry is positive.
     yaw_column = M_inverse[:, 3]
-    per_rotor = abs(yaw_column[0])
-    raised_if_positive = yaw_column > 0
-    headroom_positive = [
-        f_max - b if up else b for b, up in zip(base, raised_if_positive, strict=True)
-    ]
-    headroom_negative = [
-        b if up else f_max - b for b, up in zip(base, raised_if_positive, strict=True)
-    ]
-    yaw_up = drake_math.min(drake_math.max(u[3], 0.0) * per_rotor, _minimum(headroom_positive))
-    yaw_down = drake_math.min(drake_math.max(-u[3], 0.0) * per_rotor, _minimum(headroom_negative))
-    signs = np.where(raised_if_positive, 1.0, -1.0)
-    prioritized = base + signs * (yaw_up - yaw_down)
-    plain = M_inverse @ np.asarray(u)
-    within = _minimum([drake_math.min(f, f_max - f) for f in plain]) >= 0.0
-    return np.array([select(within, f, g) for f, g in zip(plain, prioritized, strict=True)])
+    up = yaw_column > 0
+    positive = u[3] >= 0.0
+    asked = drake_math.max(u[3], -u[3]) * abs(yaw_column[0])
+    d_up = [value for value, is_up in zip(d, up, strict=True) if is_up]
+    d_down = [value for value, is_up in zip(d, up, strict=True) if not is_up]
+
+    def raised_or_lowered(for_positive, for_negative):
+        return select(positive, for_positive, for_negative)
+
+    A = -raised_or_lowered(_minimum(d_up), _minimum(d_down))
+    B = -raised_or_lowered(_minimum(d_down), _minimum(d_up))
+    C = f_max - raised_or_lowered(_maximum(d_up), _maximum(d_down))
+    D = f_max - raised_or_lowered(_maximum(d_down), _maximum(d_up))
+    w_max = drake_math.max(0.0, drake_math.min(asked, (C - B) / 2.0))
+    w_low = drake_math.min(drake_math.max((A - B) / 2.0, 0.0), w_max)
+    w_high = drake_math.min(drake_math.max((C - D) / 2.0, 0.0), w_max)
+    lowest = drake_math.max(A - w_low, B + w_low)
+    highest = drake_math.min(C - w_high, D + w_high)
+    c = drake_math.min(drake_math.max(collective, lowest), highest)
+    w = drake_math.max(0.0, drake_math.min(w_max, drake_math.min(c - B, C - c)))
+    sign = raised_or_lowered(1.0, -1.0)
+    return np.array(
+        [c + d_i + (sign if is_up else -sign) * w for d_i, is_up in zip(d, up, strict=True)]
+    )
 
 
 def motor_lag_matrices(time_constant_s: float, rotors: int = 4):

@@ -209,11 +209,13 @@ def figure7_estimate(result: RunResult):
         # 3 times the filter's typical band, whichever is wider.
         (times, values), _, _ = samples["satellite"]
         for i, error_ax in enumerate(axes[:, 1]):
-            band = 3.0 * 2.0 * np.median(estimate[:, 9 + i])
+            sigma = estimate[:, 9 + i]
+            band = 3.0 * 2.0 * np.nanmedian(sigma) if np.isfinite(sigma).any() else 0.0
             if times.size:
                 error = values[:, i] - np.interp(times, t, truth[:, i])
-                band = max(band, 1.2 * np.percentile(np.abs(error), 98))
-            error_ax.set_ylim(-band, band)
+                band = max(band, 1.2 * np.nanpercentile(np.abs(error), 98))
+            if math.isfinite(band) and band > 0.0:
+                error_ax.set_ylim(-band, band)
     axes[0][0].legend(loc="upper right", fontsize="x-small")
     for a in axes[-1]:
         a.set_xlabel("time [s]")
