@@ -97,3 +97,19 @@ def test_closed_loop_hover_is_stable(model):
     # The wrong pairing of model and sign is unstable: that is what the sign is for.
     other = "rigid_body" if model == "as_printed" else "as_printed"
     assert np.max(_closed_loop_eigenvalues(model, other).real) > 0.1
+
+
+def test_the_pitch_command_is_continuous_when_the_desired_roll_saturates():
+    """Eq (15b) divides by cos(phi_d), zero once eq (15a) saturates at 90 deg:
+    its floor at min_cos_tilt keeps theta_d, and the pitch torque, continuous
+    as the x command changes sign (it jumped by 2 x 90 deg: a 30 m/s gust on a
+    released quadrotor chattered at +-20 N m)."""
+    x = _hover_state()
+    x[10] = 30.0  # a y velocity far beyond what a 90 deg roll can answer
+    torques = []
+    for vx in np.linspace(-1e-3, 1e-3, 21):
+        x[9] = vx
+        torques.append(cascade_control_law(x, RALLY, PARAMETERS, 1.0)[2])
+    # Through zero, the pitch torque moves by a little, not by K_pitch_p x pi.
+    assert np.abs(np.diff(torques)).max() < 0.1
+    assert abs(torques[-1] - torques[0]) < 1.0

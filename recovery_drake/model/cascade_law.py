@@ -13,6 +13,13 @@ Guards (the paper has none):
       a rotor cannot pull.
     - the asin arguments of eqs (15a) and (15b) are clipped to [-1, 1], so a
       large horizontal command saturates the desired tilt at 90 deg.
+    - eq (15b) divides by ``cos(phi_d)``, which is 0 once (15a) saturates at
+      90 deg: theta_d then jumps between -90 and +90 deg as its numerator
+      changes sign, and the pitch torque chattered at +-20 N m (a 30 m/s gust
+      on a released quadrotor took the integrator to 2e-6 s steps).  The
+      divisor is floored at ``min_cos_tilt`` too, so theta_d is continuous; a
+      run whose desired roll stays within acos(min_cos_tilt) (84 deg; the paper
+      run's stays within 0.5 rad) is unchanged.
 """
 
 from collections.abc import Sequence
@@ -98,7 +105,11 @@ def cascade_control_law(
     s_psi, c_psi = drake_math.sin(s.psi), drake_math.cos(s.psi)
     phi_d = drake_math.asin(clip(s_psi * u_xd - c_psi * u_yd, -1.0, 1.0))
     theta_d = drake_math.asin(
-        clip((c_psi * u_xd + s_psi * u_yd) / drake_math.cos(phi_d), -1.0, 1.0)
+        clip(
+            (c_psi * u_xd + s_psi * u_yd) / drake_math.max(drake_math.cos(phi_d), k.min_cos_tilt),
+            -1.0,
+            1.0,
+        )
     )
     psi_d = 0.0
     # eq (15c): PD on each Euler angle with the body rates as its derivative
