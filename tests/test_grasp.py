@@ -100,6 +100,20 @@ def test_the_paper_diagram_holds_no_gripper(paper_scenario):
             r"natural frequency of 780\.9 rad/s",
         ),
         ("{model: spring_damper, max_force_N: 20.0}", r"the grasp would break as it closes"),
+        ("{model: spring_damper, confirmation_s: -1.0}", r"grasp\.confirmation_s must be"),
+        ("{model: spring_damper, thrust_ramp_s: 0.0}", r"grasp\.thrust_ramp_s must be at least"),
+        ("{model: spring_damper, stow_s: -3.0}", r"grasp\.stow_s must be at least"),
+        ("{model: spring_damper, idle_thrust_fraction: -0.5}", r"idle_thrust_fraction must"),
+        ("{model: spring_damper, idle_thrust_fraction: 1.0}", r"idle_thrust_fraction must"),
+        ("{model: spring_damper, stow_positions_rad: [0, 0]}", r"grasp\.stow_positions_rad"),
+        (
+            "{model: spring_damper, stow_positions_rad: [100, -50, 30]}",
+            r"grasp\.stow_positions_rad\[0\] must be within the joint limits",
+        ),
+        (
+            "{model: spring_damper, stiffness_N_per_m: 1.0e-6, max_force_N: 40.0}",
+            r"grasp\.stiffness_N_per_m = 1e-06 N/m is too soft",
+        ),
     ],
 )
 def test_bad_grasps_are_refused_naming_the_field(grasp, message):

@@ -57,6 +57,15 @@ MAX_SENSOR_RATE_HZ = 10000.0
 MAX_SENSOR_LATENCY_S = 1.0
 # The held quadrotor's natural frequency on the gripper's spring (rad/s).
 MAX_GRASP_FREQUENCY_RAD_PER_S = 200.0
+# The shortest thrust ramp and stow the gripper takes (s): a blend over less is
+# a step, which the integrator cannot take through (0 divides by zero).
+MIN_GRASP_BLEND_S = 0.01
+# The arm's joint position limits (rad), as in models/recovery_arm.urdf.
+ARM_JOINT_LIMIT_RAD = math.pi
+# At idle thrust the spring carries the rest of the weight; a gripper that sags
+# more than this many capture radii under it does not hold the quadrotor in its
+# jaws (a 1e-6 N/m spring was "held" 1.1 m from the tip).
+MAX_GRASP_SAG_CAPTURE_RADII = 2.0
 # A rotor's yaw reaction torque per newton of thrust (m): propellers have
 # c_Q / c_T of 0.01 to 0.03 m; ten times the largest is no propeller.
 MAX_YAW_TORQUE_PER_THRUST_M = 0.3
@@ -91,6 +100,7 @@ _VECTOR3_FIELDS = (
     "air.mean_wind_m_per_s",
     "air.carrier_velocity_m_per_s",
     "air.rotor_drag_per_s",
+    "grasp.stow_positions_rad",
 )
 _VECTOR2_FIELDS = (
     "cascade_gains.K_z",
@@ -634,6 +644,38 @@ def _check_grasp(scenario, where: str) -> None:
             f"{where}: grasp.max_force_N = {grasp.max_force_N:g} N is no more than the pull "
             f"of closing at the capture radius, stiffness_N_per_m x capture_radius_m = "
             f"{closing:g} N: the grasp would break as it closes"
+        )
+    if not (math.isfinite(grasp.confirmation_s) and grasp.confirmation_s >= 0):
+        raise ScenarioError(
+            f"{where}: grasp.confirmation_s must be a non-negative time, got "
+            f"{grasp.confirmation_s:g}"
+        )
+    for name in ("thrust_ramp_s", "stow_s"):
+        value = getattr(grasp, name)
+        if not (math.isfinite(value) and value >= MIN_GRASP_BLEND_S):
+            raise ScenarioError(
+                f"{where}: grasp.{name} must be at least {MIN_GRASP_BLEND_S:g} s (a blend "
+                f"over less is a step), got {value:g}"
+            )
+    if not 0.0 <= grasp.idle_thrust_fraction < 1.0:
+        raise ScenarioError(
+            f"{where}: grasp.idle_thrust_fraction must be in [0, 1) (of the hover thrust), "
+            f"got {grasp.idle_thrust_fraction:g}"
+        )
+    for i, angle in enumerate(grasp.stow_positions_rad):
+        if not abs(angle) <= ARM_JOINT_LIMIT_RAD:
+            raise ScenarioError(
+                f"{where}: grasp.stow_positions_rad[{i}] must be within the joint limits "
+                f"[-pi, pi] rad (models/recovery_arm.urdf), got {angle:g}"
+            )
+    # The spring's sag under the weight the idle thrust leaves: m g (1 - f) / k.
+    load = scenario.quadrotor.mass_kg * GRAVITY_M_PER_S2 * (1.0 - grasp.idle_thrust_fraction)
+    sag = load / grasp.stiffness_N_per_m
+    if grasp.is_on() and sag > MAX_GRASP_SAG_CAPTURE_RADII * scenario.capture_radius_m:
+        raise ScenarioError(
+            f"{where}: grasp.stiffness_N_per_m = {grasp.stiffness_N_per_m:g} N/m is too soft: "
+            f"at idle thrust it would sag {sag:.3g} m under the {load:.3g} N it carries, more "
+            f"than {MAX_GRASP_SAG_CAPTURE_RADII:g} x capture_radius_m"
         )
     # The grasp's natural frequency sqrt(k / m): past the attitude loops'
     # fastest pole it would make the run stiff (and no gripper is that stiff).
