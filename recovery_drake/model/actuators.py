@@ -88,38 +88,39 @@ def _maximum(values):
     return result
 
 
-def prioritized_rotor_commands(u, arm_length_m, yaw_torque_per_thrust_m, max_thrust_N):
-    """The four rotors' thrust commands for u = [F, tau_x, tau_y, tau_z], any scalar type.
+# The allocation's three steps (prioritized_rotor_commands): each a function of
+# the one before, so that a SymbolicVectorSystem per step stays small (one
+# expression for all three repeats its shared parts at every use).
+ALLOCATION_TERMS = 7  # d (4), the yaw's sign, the yaw asked for per rotor, F / 4
 
-    Roll and pitch first, then the collective thrust, yaw last (the module's
-    docstring, Faessler et al. 2017).  Each command lies in [0, max_thrust_N]
-    up to rounding; the commands are ``M^-1 u`` whenever that is within the
-    limits, and continuous in u (min and max only).
 
-    With the roll-pitch part d (scaled to fit) and a yaw amount w >= 0 that
-    raises the rotors R and lowers the others L, rotor i's thrust is
-    ``c + d_i + w`` (R) or ``c + d_i - w`` (L).  All four lie in [0, f_max]
-    for w in [0, w_max] and c in [max(A - w, B + w), min(C - w, D + w)], with
-    A = -min_R d, B = -min_L d, C = f_max - max_R d, D = f_max - max_L d and
-    w_max = min(W, (C - B) / 2) (W the yaw asked for).  The collective is the
-    one asked for clipped to the widest range any such w allows (the lower
-    bound is least at w = (A - B) / 2, the upper greatest at (C - D) / 2, each
-    clipped to [0, w_max]); then w is the largest that this collective allows,
-    ``min(w_max, c - B, C - c)``.
+def allocation_terms(u, arm_length_m, yaw_torque_per_thrust_m, max_thrust_N):
+    """Step 1: [d (4), sign(tau_z), |tau_z| / (4 k), F / 4] for u = [F, tau_x, tau_y, tau_z].
+
+    d is the roll-pitch part of M^-1 u, scaled down only if its spread
+    exceeds the rotors' range [0, f_max]; any scalar type.
     """
     M_inverse = np.linalg.inv(mixing_matrix(arm_length_m, yaw_torque_per_thrust_m))
     f_max = float(max_thrust_N)
-    collective = M_inverse[0, 0] * u[0]  # the same for each rotor, F / 4
     roll_pitch = M_inverse[:, 1] * u[1] + M_inverse[:, 2] * u[2]
-    # Scale roll and pitch down only if their spread exceeds the rotors' range.
     spread = _maximum(list(roll_pitch)) - _minimum(list(roll_pitch))
     d = roll_pitch * (f_max / drake_math.max(f_max, spread))
-    # Yaw: each rotor's part is +-|tau_z| / (4 k); a positive tau_z raises the
-    # rotors whose column entry is positive.
-    yaw_column = M_inverse[:, 3]
-    up = yaw_column > 0
-    positive = u[3] >= 0.0
-    asked = drake_math.max(u[3], -u[3]) * abs(yaw_column[0])
+    sign = select(u[3] >= 0.0, 1.0, -1.0)
+    asked = drake_math.max(u[3], -u[3]) * abs(M_inverse[0, 3])
+    return np.array([*d, sign, asked, M_inverse[0, 0] * u[0]])
+
+
+def _raised(arm_length_m, yaw_torque_per_thrust_m) -> np.ndarray:
+    """Which rotors a positive tau_z raises (its column of M^-1 is positive)."""
+    return np.linalg.inv(mixing_matrix(arm_length_m, yaw_torque_per_thrust_m))[:, 3] > 0
+
+
+def allocation_collective_and_yaw(terms, arm_length_m, yaw_torque_per_thrust_m, max_thrust_N):
+    """Step 2: [c, w], the collective per rotor and the yaw amount, from allocation_terms."""
+    f_max = float(max_thrust_N)
+    d, sign, asked, collective = terms[0:4], terms[4], terms[5], terms[6]
+    up = _raised(arm_length_m, yaw_torque_per_thrust_m)
+    positive = sign > 0.0
     d_up = [value for value, is_up in zip(d, up, strict=True) if is_up]
     d_down = [value for value, is_up in zip(d, up, strict=True) if not is_up]
 
@@ -137,10 +138,44 @@ def prioritized_rotor_commands(u, arm_length_m, yaw_torque_per_thrust_m, max_thr
     highest = drake_math.min(C - w_high, D + w_high)
     c = drake_math.min(drake_math.max(collective, lowest), highest)
     w = drake_math.max(0.0, drake_math.min(w_max, drake_math.min(c - B, C - c)))
-    sign = raised_or_lowered(1.0, -1.0)
+    return np.array([c, w])
+
+
+def allocation_thrusts(terms, collective_and_yaw, arm_length_m, yaw_torque_per_thrust_m):
+    """Step 3: each rotor's thrust c + d_i +- w (+ for the rotors the yaw raises)."""
+    d, sign = terms[0:4], terms[4]
+    c, w = collective_and_yaw[0], collective_and_yaw[1]
+    up = _raised(arm_length_m, yaw_torque_per_thrust_m)
     return np.array(
         [c + d_i + (sign if is_up else -sign) * w for d_i, is_up in zip(d, up, strict=True)]
     )
+
+
+def prioritized_rotor_commands(u, arm_length_m, yaw_torque_per_thrust_m, max_thrust_N):
+    """The four rotors' thrust commands for u = [F, tau_x, tau_y, tau_z], any scalar type.
+
+    Roll and pitch first, then the collective thrust, yaw last (the module's
+    docstring, Faessler et al. 2017).  Each command lies in [0, max_thrust_N]
+    up to rounding; the commands are ``M^-1 u`` whenever that is within the
+    limits, and continuous in u (min and max only).
+
+    With the roll-pitch part d (scaled to fit) and a yaw amount w >= 0 that
+    raises the rotors R and lowers the others L, rotor i's thrust is
+    ``c + d_i + w`` (R) or ``c + d_i - w`` (L).  All four lie in [0, f_max]
+    for w in [0, w_max] and c in [max(A - w, B + w), min(C - w, D + w)], with
+    A = -min_R d, B = -min_L d, C = f_max - max_R d, D = f_max - max_L d and
+    w_max = min(W, (C - B) / 2) (W the yaw asked for).  The collective is the
+    one asked for clipped to the widest range any such w allows (the lower
+    bound is least at w = (A - B) / 2, the upper greatest at (C - D) / 2, each
+    clipped to [0, w_max]); then w is the largest that this collective allows,
+    ``min(w_max, c - B, C - c)``.  In three steps: allocation_terms,
+    allocation_collective_and_yaw, allocation_thrusts.
+    """
+    terms = allocation_terms(u, arm_length_m, yaw_torque_per_thrust_m, max_thrust_N)
+    collective_and_yaw = allocation_collective_and_yaw(
+        terms, arm_length_m, yaw_torque_per_thrust_m, max_thrust_N
+    )
+    return allocation_thrusts(terms, collective_and_yaw, arm_length_m, yaw_torque_per_thrust_m)
 
 
 def motor_lag_matrices(time_constant_s: float, rotors: int = 4):

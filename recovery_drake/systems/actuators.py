@@ -9,13 +9,16 @@ systems/compiled.py.
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import BasicVector_, Diagram, DiagramBuilder, LeafSystem_
-from pydrake.systems.primitives import Demultiplexer, LinearSystem, Saturation
+from pydrake.systems.primitives import Demultiplexer, LinearSystem, Multiplexer, Saturation
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from recovery_drake.model.actuators import (
+    ALLOCATION_TERMS,
+    allocation_collective_and_yaw,
+    allocation_terms,
+    allocation_thrusts,
     mixing_matrix,
     motor_lag_matrices,
-    prioritized_rotor_commands,
     speed_limited_joint_torques,
 )
 from recovery_drake.model.state import ARM_STATE_SIZE, JOINT_RATES, QUADROTOR_INPUT_SIZE
@@ -37,9 +40,11 @@ class Rotors(Diagram):
         - thrust_and_torques
         - rotor_thrusts
 
-    Subsystems: ``allocation`` (a SymbolicVectorSystem: each rotor's
-    commanded thrust, M^-1 u or, past the limits, roll and pitch first and yaw
-    last; model/actuators.prioritized_rotor_commands), ``thrust_limits``
+    Subsystems: ``allocation``, ``allocation_collective``,
+    ``allocation_inputs`` and ``allocation_thrusts`` (SymbolicVectorSystems:
+    each rotor's commanded thrust, M^-1 u or, past the limits, roll and pitch
+    first and yaw last; model/actuators.prioritized_rotor_commands's three
+    steps), ``thrust_limits``
     (Saturation to [0, f_max]) and ``motor_lag``
     (LinearSystem: the four thrusts' first-order lag, state f; output M f, the
     applied [F, tau_x, tau_y, tau_z]).  ``rotor_thrusts`` is f.  The default
@@ -51,15 +56,27 @@ class Rotors(Diagram):
         M = mixing_matrix(quadrotor.arm_length_m, rotors.yaw_torque_per_thrust_m)
         A, B = motor_lag_matrices(rotors.motor_time_constant_s, ROTOR_COUNT)
         builder = DiagramBuilder()
+        l, k = quadrotor.arm_length_m, rotors.yaw_torque_per_thrust_m
+        f_max = rotors.max_thrust_per_rotor_N
+        # The allocation's three steps, a SymbolicVectorSystem each (one
+        # expression for all would repeat its shared parts at every use).
         with _tracing():
-            u, u_expressions = _variables("u", QUADROTOR_INPUT_SIZE)
-            commands = prioritized_rotor_commands(
-                u_expressions,
-                quadrotor.arm_length_m,
-                rotors.yaw_torque_per_thrust_m,
-                rotors.max_thrust_per_rotor_N,
-            )
-        allocation = builder.AddNamedSystem("allocation", _stateless_system(u, commands))
+            u, u_e = _variables("u", QUADROTOR_INPUT_SIZE)
+            terms = allocation_terms(u_e, l, k, f_max)
+            t, t_e = _variables("terms", ALLOCATION_TERMS)
+            c_w = allocation_collective_and_yaw(t_e, l, k, f_max)
+            both, both_e = _variables("terms_c_w", ALLOCATION_TERMS + 2)
+            thrusts = allocation_thrusts(both_e[:ALLOCATION_TERMS], both_e[ALLOCATION_TERMS:], l, k)
+        allocation = builder.AddNamedSystem("allocation", _stateless_system(u, terms))
+        collective = builder.AddNamedSystem("allocation_collective", _stateless_system(t, c_w))
+        joined = builder.AddNamedSystem("allocation_inputs", Multiplexer([ALLOCATION_TERMS, 2]))
+        rotor_commands = builder.AddNamedSystem(
+            "allocation_thrusts", _stateless_system(both, thrusts)
+        )
+        builder.Connect(allocation.get_output_port(), collective.get_input_port())
+        builder.Connect(allocation.get_output_port(), joined.get_input_port(0))
+        builder.Connect(collective.get_output_port(), joined.get_input_port(1))
+        builder.Connect(joined.get_output_port(), rotor_commands.get_input_port())
         limits = builder.AddNamedSystem(
             "thrust_limits",
             Saturation(np.zeros(ROTOR_COUNT), np.full(ROTOR_COUNT, rotors.max_thrust_per_rotor_N)),
@@ -69,7 +86,7 @@ class Rotors(Diagram):
         lag = builder.AddNamedSystem(
             "motor_lag", LinearSystem(A, B, C, np.zeros((C.shape[0], ROTOR_COUNT)))
         )
-        builder.Connect(allocation.get_output_port(), limits.get_input_port())
+        builder.Connect(rotor_commands.get_output_port(), limits.get_input_port())
         builder.Connect(limits.get_output_port(), lag.get_input_port())
         split = builder.AddNamedSystem(
             "outputs", Demultiplexer([QUADROTOR_INPUT_SIZE, ROTOR_COUNT])
