@@ -158,7 +158,99 @@ def _build_parser() -> argparse.ArgumentParser:
         metavar="DIR",
         help="folder to write the results into (created if missing; default results/analysis)",
     )
+    sweep = commands.add_parser(
+        "sweep",
+        help="run a Monte Carlo sweep of a scenario on Dask workers",
+        description=(
+            "Run every sample of a sweep spec (a base scenario and the fields to vary) on a "
+            "Dask LocalCluster of worker processes, or on an existing cluster with "
+            "--scheduler; rows land in DIR/rows/*.parquet as they finish, and DIR/summary.json "
+            "holds the success rate with its Wilson 95% interval. --show INDEX prints one "
+            "sample's scenario as YAML instead."
+        ),
+    )
+    sweep.add_argument("--spec", required=True, metavar="SPEC.yaml", help="the sweep spec")
+    sweep.add_argument(
+        "--output",
+        type=_folder,
+        metavar="DIR",
+        help="folder for the rows and the summary (required unless --show)",
+    )
+    sweep.add_argument(
+        "--workers",
+        type=_positive_int,
+        metavar="N",
+        help="worker processes of the local cluster (default: one per core)",
+    )
+    sweep.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on this Dask scheduler (tcp://host:port) instead of a local cluster",
+    )
+    sweep.add_argument(
+        "--resume", action="store_true", help="run only the samples DIR has no row of yet"
+    )
+    sweep.add_argument(
+        "--show",
+        type=_non_negative_int,
+        metavar="INDEX",
+        help="print sample INDEX's scenario as YAML (simulate --scenario reads it) and stop",
+    )
     return parser
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
+def _non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be at least 0, got {value}")
+    return value
+
+
+def _sweep(args) -> int:
+    from recovery_drake.scenario.schema import ScenarioError, scenario_to_yaml
+    from recovery_drake.scenario.sweep_spec import LoadSweepSpec, sample_scenario
+    from recovery_drake.sweep.engine import connect, run_sweep, write_summary
+
+    spec = LoadSweepSpec(filename=args.spec)
+    if args.show is not None:
+        print(scenario_to_yaml(sample_scenario(spec, args.show)), end="")
+        return 0
+    if args.output is None:
+        raise ScenarioError("--output DIR is required to run a sweep")
+    client = connect(args.scheduler) if args.scheduler else None
+    try:
+        table = run_sweep(
+            spec,
+            client,
+            output_dir=args.output,
+            workers=args.workers,
+            resume=args.resume,
+            progress="bar",
+        )
+    finally:
+        if client is not None:
+            client.close()
+    summary = write_summary(table, args.output)
+    rate = summary["success_rate"]
+    low, high = summary["success_rate_wilson_95"]
+    print(f"samples            {summary['samples']}")
+    print(f"success rate       {rate:.3f} (Wilson 95%: {low:.3f} to {high:.3f})")
+    print("outcomes           " + ", ".join(f"{k} {v}" for k, v in summary["outcomes"].items()))
+    print(f"results written to {args.output}/")
+    return 0
 
 
 def _print_summary(summary: dict, output: Path) -> None:
@@ -441,6 +533,8 @@ def _main(argv) -> int:
     try:
         if args.command == "simulate":
             return _simulate(args)
+        if args.command == "sweep":
+            return _sweep(args)
         return _analyze(args)
     except (
         ScenarioError,

@@ -15,7 +15,7 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parent.parent / "recovery_drake"
 # Lowest first: a module may import its own layer and those before it.
-LAYERS = ("model", "scenario", "visualization", "systems", "analysis", "report", "cli")
+LAYERS = ("model", "scenario", "visualization", "systems", "analysis", "report", "sweep", "cli")
 # Modules directly in the package and the layer each belongs to.
 TOP_LEVEL_MODULES = {"_version": "model", "cli": "cli", "__main__": "cli"}
 OUTSIDE_THE_PACKAGE = ("tests", "tools", "benchmarks", "diagrams", "_script")

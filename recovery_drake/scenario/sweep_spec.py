@@ -1,0 +1,267 @@
+"""Sweep specifications: which scenario fields vary, and how (issue: Monte Carlo sweeps).
+
+A spec names a base scenario and the fields to vary by their path in the
+Scenario (``quadrotor_initial_state.position_m[0]``, ``air.turbulence.intensity``),
+each with a distribution (uniform, normal, log_uniform, choice) sampled
+``samples`` times, or a grid.  Sample ``index`` is drawn from
+``SeedSequence([seed, index])`` alone, so any sample's scenario is regenerated
+from (seed, index) whatever ran before it, and on any worker.
+"""
+
+import dataclasses
+import math
+import re
+import typing
+
+import numpy as np
+from pydrake.common.yaml import yaml_load_typed
+
+from recovery_drake.scenario.loading import scenario_from_argument
+from recovery_drake.scenario.schema import Scenario, ScenarioError
+from recovery_drake.scenario.validation import validate_scenario
+
+DISTRIBUTIONS = ("uniform", "normal", "log_uniform", "choice", "grid")
+# The largest sweep one spec describes (samples times the grid's points).
+MAX_SAMPLES = 10_000_000
+
+
+@dataclasses.dataclass
+class SweepParameter:
+    """One varied field: its path in the Scenario and its distribution."""
+
+    path: str = ""
+    distribution: str = "uniform"
+    low: float = math.nan
+    high: float = math.nan
+    mean: float = math.nan
+    std: float = math.nan
+    # choice and grid: the values, as YAML scalars of the field's type.
+    values: typing.List[str] = dataclasses.field(default_factory=list)
+
+
+@dataclasses.dataclass
+class SweepSpec:
+    """A sweep: the base scenario, the varied fields, the number of samples, the seed."""
+
+    base: str = "paper"
+    samples: int = 1
+    seed: int = 0
+    parameters: typing.List[SweepParameter] = dataclasses.field(default_factory=list)
+
+
+_STEP = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)")
+
+
+def _parse_path(path: str) -> list:
+    """``a.b[0].c`` as [("a", []), ("b", [0]), ("c", [])]; ScenarioError if malformed."""
+    steps = []
+    for part in path.split("."):
+        match = _STEP.fullmatch(part)
+        if match is None:
+            raise ScenarioError(f"sweep spec: parameter path {path!r} is not a field path")
+        steps.append((match.group(1), [int(i) for i in re.findall(r"\d+", match.group(2))]))
+    return steps
+
+
+def _get(scenario: Scenario, path: str):
+    value = scenario
+    for name, indices in _parse_path(path):
+        if not dataclasses.is_dataclass(value) or name not in {
+            f.name for f in dataclasses.fields(value)
+        }:
+            raise ScenarioError(f"sweep spec: the scenario has no field {path!r}")
+        value = getattr(value, name)
+        for index in indices:
+            if not isinstance(value, (list, tuple)) or not 0 <= index < len(value):
+                raise ScenarioError(f"sweep spec: {path!r} has no element [{index}]")
+            value = value[index]
+    return value
+
+
+def _with(value, steps: list, new):
+    """A copy of ``value`` with the field at ``steps`` set to ``new``."""
+    if not steps:
+        return new
+    (name, indices), rest = steps[0], steps[1:]
+    return dataclasses.replace(
+        value, **{name: _with_items(getattr(value, name), indices, rest, new)}
+    )
+
+
+def _with_items(value, indices: list, rest: list, new):
+    """``value`` (a list, for each index) with element ``indices`` replaced."""
+    if not indices:
+        return _with(value, rest, new)
+    items = list(value)
+    items[indices[0]] = _with_items(items[indices[0]], indices[1:], rest, new)
+    return items
+
+
+def with_field(scenario: Scenario, path: str, new) -> Scenario:
+    """The scenario with the field at ``path`` set to ``new`` (not validated)."""
+    _get(scenario, path)  # names a missing field
+    return _with(scenario, _parse_path(path), new)
+
+
+def _typed(text: str, like, where: str):
+    """A choice or grid value (YAML scalar text) as the type of the field it sets."""
+    if isinstance(like, bool):
+        raise ScenarioError(f"{where}: a yes/no field cannot be swept")
+    try:
+        if isinstance(like, int):
+            number = float(text)
+            if number != int(number):
+                raise ValueError
+            return int(number)
+        if isinstance(like, float):
+            value = float(text)
+            if not math.isfinite(value):
+                raise ValueError
+            return value
+    except ValueError:
+        raise ScenarioError(f"{where}: {text!r} is not a number") from None
+    if isinstance(like, str):
+        return text
+    raise ScenarioError(f"{where}: only a number or a named choice can be swept")
+
+
+def _check_parameter(parameter: SweepParameter, base: Scenario, where: str) -> None:
+    like = _get(base, parameter.path)
+    if parameter.distribution not in DISTRIBUTIONS:
+        raise ScenarioError(
+            f"{where}.distribution must be one of {list(DISTRIBUTIONS)}, "
+            f"got {parameter.distribution!r}"
+        )
+    if parameter.distribution in ("choice", "grid"):
+        if not parameter.values:
+            raise ScenarioError(f"{where}.values must list at least one value")
+        for value in parameter.values:
+            _typed(value, like, f"{where}.values")
+        return
+    if isinstance(like, str) or not isinstance(like, (int, float)) or isinstance(like, bool):
+        raise ScenarioError(
+            f"{where}: {parameter.path} is not a number; sweep it with choice or grid"
+        )
+    if parameter.distribution == "normal":
+        if not (math.isfinite(parameter.mean) and math.isfinite(parameter.std)):
+            raise ScenarioError(f"{where}: a normal distribution needs a finite mean and std")
+        if parameter.std < 0:
+            raise ScenarioError(f"{where}.std must be non-negative, got {parameter.std:g}")
+        return
+    low, high = parameter.low, parameter.high
+    if not (math.isfinite(low) and math.isfinite(high)):
+        raise ScenarioError(f"{where}: a {parameter.distribution} distribution needs low and high")
+    if low > high:
+        raise ScenarioError(f"{where}: low = {low:g} is above high = {high:g}")
+    if parameter.distribution == "log_uniform" and low <= 0:
+        raise ScenarioError(f"{where}: a log_uniform distribution needs low > 0, got {low:g}")
+
+
+def grid_points(spec: SweepSpec) -> int:
+    """The number of points of the spec's grid (1 without grid parameters)."""
+    return math.prod(len(p.values) for p in spec.parameters if p.distribution == "grid")
+
+
+def sample_count(spec: SweepSpec) -> int:
+    """How many samples the sweep has: ``samples`` at each point of its grid."""
+    return spec.samples * grid_points(spec)
+
+
+def LoadSweepSpec(*, filename=None, data: str = None) -> SweepSpec:
+    """Loads and checks a sweep spec from a YAML file or text.
+
+    Raises:
+        ScenarioError: a malformed spec, an unknown field path, a distribution
+            with low > high, samples < 1, a base scenario that does not load.
+    """
+    if (filename is None) == (data is None):
+        raise ScenarioError("sweep spec: give a file or YAML text, not both or neither")
+    where = "sweep spec" if filename is None else str(filename)
+    try:
+        if filename is not None:
+            with open(filename, encoding="utf-8") as file:
+                data = file.read()
+        spec = yaml_load_typed(schema=SweepSpec, data=data)
+    except OSError as error:
+        raise ScenarioError(f"{where}: cannot be read: {error.strerror or error}") from None
+    except RuntimeError as error:  # Drake's YAML reader: one line of what is wrong
+        raise ScenarioError(f"{where}: {str(error).splitlines()[0]}") from None
+    check_sweep_spec(spec, where)
+    return spec
+
+
+def check_sweep_spec(spec: SweepSpec, where: str = "sweep spec") -> None:
+    """Raises ScenarioError, naming the field, for a spec that cannot run."""
+    if not isinstance(spec.samples, int) or spec.samples < 1:
+        raise ScenarioError(f"{where}: samples must be at least 1, got {spec.samples}")
+    if not 0 <= spec.seed <= 2**63 - 1:
+        raise ScenarioError(f"{where}: seed must be in [0, 2^63 - 1], got {spec.seed}")
+    base = base_scenario(spec)
+    paths = set()
+    for i, parameter in enumerate(spec.parameters):
+        name = f"{where}: parameters[{i}]"
+        if parameter.path in paths:
+            raise ScenarioError(f"{name}.path {parameter.path!r} is varied twice")
+        paths.add(parameter.path)
+        _check_parameter(parameter, base, name)
+    if sample_count(spec) > MAX_SAMPLES:
+        raise ScenarioError(
+            f"{where}: {sample_count(spec)} samples (samples x grid points) is more than "
+            f"{MAX_SAMPLES}"
+        )
+
+
+def base_scenario(spec: SweepSpec) -> Scenario:
+    """The spec's base scenario (a shipped name or a scenario file), validated."""
+    return scenario_from_argument(spec.base)
+
+
+def _draw(parameter: SweepParameter, rng: np.random.Generator, grid_value, like):
+    kind = parameter.distribution
+    if kind == "grid":
+        return _typed(grid_value, like, parameter.path)
+    if kind == "choice":
+        return _typed(parameter.values[rng.integers(len(parameter.values))], like, parameter.path)
+    if kind == "uniform":
+        value = rng.uniform(parameter.low, parameter.high)
+    elif kind == "log_uniform":
+        value = math.exp(rng.uniform(math.log(parameter.low), math.log(parameter.high)))
+    else:
+        value = rng.normal(parameter.mean, parameter.std)
+    return int(round(value)) if isinstance(like, int) else float(value)
+
+
+def sample_values(spec: SweepSpec, index: int, base: Scenario = None) -> dict:
+    """The varied fields' values of sample ``index``, by path, from (seed, index) alone.
+
+    The grid's point is ``index // samples``; the draws come from
+    ``SeedSequence([seed, index])``, the parameters' in their order.  The
+    sample's own ``random_seed`` (turbulence, sensor noise) comes from the
+    same sequence, unless a parameter sets it.
+    """
+    if not 0 <= index < sample_count(spec):
+        raise ScenarioError(f"sweep: sample index {index} is not in [0, {sample_count(spec)})")
+    base = base_scenario(spec) if base is None else base
+    sequence = np.random.SeedSequence([spec.seed, index])
+    rng = np.random.default_rng(sequence)
+    point = index // spec.samples
+    values = {}
+    for parameter in spec.parameters:
+        grid_value = None
+        if parameter.distribution == "grid":
+            point, position = divmod(point, len(parameter.values))
+            grid_value = parameter.values[position]
+        values[parameter.path] = _draw(parameter, rng, grid_value, _get(base, parameter.path))
+    if "random_seed" not in values:
+        values["random_seed"] = int(sequence.generate_state(1, np.uint64)[0] >> np.uint64(1))
+    return values
+
+
+def sample_scenario(spec: SweepSpec, index: int, base: Scenario = None) -> Scenario:
+    """Sample ``index``'s scenario, validated (ScenarioError names the field)."""
+    base = base_scenario(spec) if base is None else base
+    scenario = base
+    for path, value in sample_values(spec, index, base).items():
+        scenario = with_field(scenario, path, value)
+    validate_scenario(scenario, where=f"sweep sample {index}")
+    return scenario

@@ -1,0 +1,297 @@
+"""Run a sweep's samples on Dask workers and land their rows as Parquet files.
+
+Each sample is a task ``run_sample(spec_yaml, index)``: a worker regenerates
+the sample's scenario from the spec's text and the index alone (Drake objects
+do not pickle; the YAML text does), runs it and returns one row.  The client
+writes the rows as they finish into ``DIR/rows/part-*.parquet``, each written
+to a temporary name and renamed once complete, so a sweep killed at any moment
+leaves whole files of whole rows only.  A worker that dies loses nothing: the
+scheduler runs its tasks again elsewhere, and each index is written once (one
+future per index).  ``--resume`` reads the rows already there and runs the rest.
+"""
+
+import math
+import os
+import time
+from pathlib import Path
+
+from recovery_drake.scenario.schema import ScenarioError
+from recovery_drake.scenario.sweep_spec import (
+    SweepSpec,
+    check_sweep_spec,
+    sample_count,
+    sample_scenario,
+    sample_values,
+)
+
+ROWS_FOLDER = "rows"
+# The columns every row has, before the varied parameters' (named by path).
+RESULT_COLUMNS = (
+    "index",
+    "outcome",
+    "reason",
+    "scope_entry_time_s",
+    "capture_time_s",
+    "relative_speed_at_capture_m_per_s",
+    "closest_approach_m",
+    "max_abs_joint_torque_1_Nm",
+    "max_abs_joint_torque_2_Nm",
+    "max_abs_joint_torque_3_Nm",
+    "wall_time_s",
+)
+# The outcome of a sample whose scenario the validation refused.
+INVALID = "invalid"
+
+
+def _number(value) -> float:
+    return math.nan if value is None else float(value)
+
+
+def run_sample(spec_yaml: str, index: int) -> dict:
+    """One sample's row: its parameters, its outcome and the run's figures."""
+    from recovery_drake.report.summary import summarize
+    from recovery_drake.scenario.sweep_spec import LoadSweepSpec
+    from recovery_drake.systems.simulation import run_scenario
+
+    start = time.perf_counter()
+    spec = LoadSweepSpec(data=spec_yaml)
+    row = {"index": int(index)}
+    row.update({f"param:{k}": v for k, v in sample_values(spec, index).items()})
+    try:
+        scenario = sample_scenario(spec, index)
+    except ScenarioError as error:
+        row.update(outcome=INVALID, reason=str(error))
+        row.update({name: math.nan for name in RESULT_COLUMNS[3:]})
+        row["wall_time_s"] = time.perf_counter() - start
+        return row
+    result = run_scenario(scenario)
+    summary = summarize(result)
+    torques = summary["max_abs_joint_torque_Nm"]
+    row.update(
+        outcome=result.outcome,
+        reason=result.divergence_reason or "",
+        scope_entry_time_s=_number(summary["scope_entry_time_s"]),
+        capture_time_s=_number(summary["capture_time_s"]),
+        relative_speed_at_capture_m_per_s=_number(summary["relative_speed_at_capture_m_per_s"]),
+        closest_approach_m=_number(summary["closest_approach_m"]),
+        max_abs_joint_torque_1_Nm=float(torques[0]),
+        max_abs_joint_torque_2_Nm=float(torques[1]),
+        max_abs_joint_torque_3_Nm=float(torques[2]),
+        wall_time_s=time.perf_counter() - start,
+    )
+    return row
+
+
+def _write_part(rows: list, folder: Path) -> Path:
+    """Writes rows to a new part file, whole or not at all (write, then rename)."""
+    import pandas
+
+    first = min(row["index"] for row in rows)
+    path = folder / f"part-{first:09d}-{len(rows)}.parquet"
+    temporary = folder / f".{path.name}.{os.getpid()}.tmp"
+    pandas.DataFrame(rows).to_parquet(temporary, engine="pyarrow", index=False)
+    with open(temporary, "rb") as file:
+        os.fsync(file.fileno())
+    os.replace(temporary, path)
+    return path
+
+
+def load_rows(output_dir) -> "pandas.DataFrame":  # noqa: F821
+    """Every row written so far under output_dir, by index (empty if none)."""
+    import pandas
+
+    folder = Path(output_dir) / ROWS_FOLDER
+    parts = sorted(folder.glob("part-*.parquet")) if folder.is_dir() else []
+    if not parts:
+        return pandas.DataFrame(columns=list(RESULT_COLUMNS))
+    table = pandas.concat([pandas.read_parquet(p) for p in parts], ignore_index=True)
+    return table.sort_values("index", kind="stable").reset_index(drop=True)
+
+
+def spec_yaml_text(spec: SweepSpec) -> str:
+    from pydrake.common.yaml import yaml_dump_typed
+
+    return yaml_dump_typed(spec)
+
+
+def run_sweep(
+    spec: SweepSpec,
+    client=None,
+    *,
+    output_dir=None,
+    workers: int = None,
+    resume: bool = False,
+    progress=None,
+    batch_rows: int = 16,
+    batch_s: float = 2.0,
+):
+    """Runs every sample of the spec and returns their rows, by index.
+
+    Args:
+        spec: a SweepSpec (LoadSweepSpec).
+        client: a dask.distributed Client; None starts a LocalCluster of
+            ``workers`` processes (one per core by default) for this sweep.
+        output_dir: where the rows land (``rows/part-*.parquet``); None keeps
+            them in memory only.
+        resume: run only the samples whose rows are not in output_dir yet.
+        progress: a callable(done, total, successes) called as rows land, or
+            "bar" for a tqdm bar on stderr (quiet unless stderr is a terminal).
+
+    Returns:
+        A pandas DataFrame, one row per sample, sorted by index.
+    """
+    import pandas
+    from distributed import Client, LocalCluster, as_completed
+
+    check_sweep_spec(spec)
+    total = sample_count(spec)
+    folder = None
+    done = set()
+    rows = []
+    if output_dir is not None:
+        folder = Path(output_dir) / ROWS_FOLDER
+        folder.mkdir(parents=True, exist_ok=True)
+        for stale in folder.glob(".part-*.tmp"):
+            stale.unlink()
+        existing = load_rows(output_dir)
+        if len(existing) and not resume:
+            raise ScenarioError(
+                f"{output_dir}: holds rows of a sweep already; --resume to complete it"
+            )
+        done = set(int(i) for i in existing["index"])
+        rows = existing.to_dict("records")
+    todo = [i for i in range(total) if i not in done]
+    bar = None
+    if progress == "bar":
+        import sys
+
+        from tqdm import tqdm
+
+        bar = tqdm(
+            total=total,
+            initial=len(done),
+            unit="run",
+            file=sys.stderr,
+            disable=not sys.stderr.isatty(),
+            dynamic_ncols=True,
+        )
+
+        def progress(count, _total, successes, bar=bar):
+            bar.n = count
+            bar.set_postfix_str(f"{successes} caught", refresh=False)
+            bar.refresh()
+
+    text = spec_yaml_text(spec)
+    own_cluster = None
+    if client is None and todo:
+        own_cluster = LocalCluster(
+            n_workers=workers or os.cpu_count() or 1,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+        )
+        client = Client(own_cluster)
+    try:
+        pending = []
+        last_write = time.monotonic()
+        successes = sum(1 for r in rows if r["outcome"] in ("captured", "held"))
+        if progress is not None:
+            progress(len(rows), total, successes)
+        futures = [
+            client.submit(run_sample, text, i, key=f"recovery-sample-{spec.seed}-{i}", pure=False)
+            for i in todo
+        ]
+        for future in as_completed(futures) if futures else ():
+            row = future.result()
+            pending.append(row)
+            successes += row["outcome"] in ("captured", "held")
+            if folder is not None and (
+                len(pending) >= batch_rows or time.monotonic() - last_write > batch_s
+            ):
+                _write_part(pending, folder)
+                rows.extend(pending)
+                pending, last_write = [], time.monotonic()
+            if progress is not None:
+                progress(len(rows) + len(pending), total, successes)
+        if pending:
+            if folder is not None:
+                _write_part(pending, folder)
+            rows.extend(pending)
+    finally:
+        if bar is not None:
+            bar.close()
+        if own_cluster is not None:
+            client.close()
+            own_cluster.close()
+    table = pandas.DataFrame(rows)
+    return table.sort_values("index", kind="stable").reset_index(drop=True)
+
+
+def wilson_interval(successes: int, trials: int, z: float = 1.959963984540054):
+    """The Wilson score interval of a binomial proportion (Wilson 1927), 95 % by default."""
+    if trials == 0:
+        return (math.nan, math.nan)
+    p = successes / trials
+    denominator = 1.0 + z * z / trials
+    centre = (p + z * z / (2 * trials)) / denominator
+    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denominator
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+# How long the command waits for a scheduler that does not answer (s).
+CONNECT_TIMEOUT_S = 5.0
+SUCCESSES = ("captured", "held")
+
+
+def connect(address: str):
+    """A Client of the Dask scheduler at ``address``; ScenarioError within
+    CONNECT_TIMEOUT_S if none answers there."""
+    from distributed import Client
+
+    try:
+        return Client(address, timeout=CONNECT_TIMEOUT_S)
+    except (OSError, TimeoutError, ValueError) as error:
+        first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        raise ScenarioError(
+            f"--scheduler {address}: no Dask scheduler answered within "
+            f"{CONNECT_TIMEOUT_S:g} s ({first})"
+        ) from None
+
+
+def sweep_summary(table) -> dict:
+    """summary.json: the success rate and its Wilson 95 % interval, the counts by
+    outcome, the worst cases by index (the misses closest to a catch last)."""
+    samples = len(table)
+    successes = int(table["outcome"].isin(SUCCESSES).sum())
+    low, high = wilson_interval(successes, samples)
+    failures = table[~table["outcome"].isin(SUCCESSES)]
+    worst = failures.sort_values("closest_approach_m", ascending=False, na_position="first")
+    return {
+        "samples": samples,
+        "successes": successes,
+        "success_rate": successes / samples if samples else math.nan,
+        "success_rate_wilson_95": [low, high],
+        "outcomes": {k: int(v) for k, v in table["outcome"].value_counts().sort_index().items()},
+        "worst_cases": [
+            {
+                "index": int(row["index"]),
+                "outcome": row["outcome"],
+                "closest_approach_m": None
+                if math.isnan(row["closest_approach_m"])
+                else float(row["closest_approach_m"]),
+            }
+            for _, row in worst.head(10).iterrows()
+        ],
+    }
+
+
+def write_summary(table, output_dir) -> dict:
+    """Writes DIR/summary.json (write, then rename) and returns it."""
+    import json
+
+    summary = sweep_summary(table)
+    path = Path(output_dir) / "summary.json"
+    temporary = path.with_name(f".summary.json.{os.getpid()}.tmp")
+    temporary.write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    os.replace(temporary, path)
+    return summary
