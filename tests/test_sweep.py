@@ -162,3 +162,119 @@ def test_the_readmes_example_spec_loads_and_its_samples_validate():
     assert sample_count(spec) == spec.samples * 2
     for index in (0, sample_count(spec) - 1):
         sample_scenario(spec, index)  # validates
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def test_a_sweep_runs_on_a_scheduler_and_a_worker_started_as_processes(tmp_path):
+    """`dask scheduler` and `dask worker` as their own processes on localhost, the
+    sweep sent to them with --scheduler, as on a cluster."""
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    dask = Path(sys.executable).with_name("dask")
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+    scheduler = subprocess.Popen(
+        [
+            str(dask),
+            "scheduler",
+            "--host",
+            "127.0.0.1",
+            "--port",
+            str(port),
+            "--dashboard-address",
+            ":0",
+            "--no-show",
+        ],
+        **quiet,
+    )
+    worker = None
+    try:
+        worker = subprocess.Popen(
+            [str(dask), "worker", address, "--nworkers", "1", "--nthreads", "1", "--no-dashboard"],
+            **quiet,
+        )
+        spec = tmp_path / "spec.yaml"
+        spec.write_text(START_BOX.replace("samples: 6", "samples: 2"))
+        start = time.monotonic()
+        done = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "recovery_drake",
+                "sweep",
+                "--spec",
+                str(spec),
+                "--output",
+                str(tmp_path / "out"),
+                "--scheduler",
+                address,
+            ],
+            capture_output=True,
+            text=True,
+            timeout=240,
+        )
+        assert done.returncode == 0, done.stderr
+        rows = load_rows(tmp_path / "out")
+        assert sorted(rows["index"]) == [0, 1, 2, 3]
+        local = run_sweep(LoadSweepSpec(data=spec.read_text()), workers=1)
+        pandas.testing.assert_frame_equal(_comparable(rows), _comparable(local))
+        assert time.monotonic() - start < 240
+    finally:
+        for process in (worker, scheduler):
+            if process is not None:
+                process.terminate()
+                try:
+                    process.wait(timeout=20)
+                except subprocess.TimeoutExpired:
+                    process.kill()
+                    process.wait()
+
+
+def test_a_killed_command_leaves_whole_files_and_resume_completes_it(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(START_BOX.replace("samples: 6", "samples: 5"))
+    out = tmp_path / "out"
+    command = [
+        sys.executable,
+        "-m",
+        "recovery_drake",
+        "sweep",
+        "--spec",
+        str(spec),
+        "--output",
+        str(out),
+        "--workers",
+        "2",
+    ]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    rows = out / "rows"
+    deadline = time.monotonic() + 180
+    while not list(rows.glob("part-*.parquet")) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    # Whatever landed is whole: every part file reads, no index twice.
+    partial = load_rows(out)
+    assert 0 < len(partial) < 10 and partial["index"].is_unique
+    done = subprocess.run([*command, "--resume"], capture_output=True, text=True, timeout=240)
+    assert done.returncode == 0, done.stderr
+    resumed = load_rows(out)
+    assert sorted(resumed["index"]) == list(range(10))
+    once = run_sweep(LoadSweepSpec(data=spec.read_text()), workers=2)
+    pandas.testing.assert_frame_equal(_comparable(resumed), _comparable(once))
