@@ -567,10 +567,20 @@ def run_command() -> int:
             if status is None:
                 status = main()
             _ignore_stop_signals()
-            return status
+            break
         except KeyboardInterrupt:
             if status is None:
                 status = _interrupted()
+    if status == EXIT_INTERRUPTED:
+        # Interrupted inside pydrake's initialisation, the process was at times
+        # killed by SIGINT after the message (about 1 in 10 at 0.3 s after the
+        # start): the interpreter's finalisation is skipped, every stream
+        # flushed first (the results are all or nothing already).
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(Exception):
+                stream.flush()
+        os._exit(status)
+    return status
 
 
 if __name__ == "__main__":
