@@ -178,7 +178,7 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     sweep.add_argument(
         "--workers",
-        type=_positive_int,
+        type=_whole_number_at_least(1),
         metavar="N",
         help="worker processes of the local cluster (default: one per core)",
     )
@@ -192,31 +192,26 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     sweep.add_argument(
         "--show",
-        type=_non_negative_int,
+        type=_whole_number_at_least(0),
         metavar="INDEX",
         help="print sample INDEX's scenario as YAML (simulate --scenario reads it) and stop",
     )
     return parser
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
-    return value
+def _whole_number_at_least(minimum: int):
+    """An argparse type: a whole number no less than ``minimum``."""
 
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be at least {minimum}, got {value}")
+        return value
 
-def _non_negative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be at least 0, got {value}")
-    return value
+    return parse
 
 
 def _sweep(args) -> int:
