@@ -164,12 +164,20 @@ def _build_parser() -> argparse.ArgumentParser:
         description=(
             "Run every sample of a sweep spec (a base scenario and the fields to vary) on a "
             "Dask LocalCluster of worker processes, or on an existing cluster with "
-            "--scheduler; rows land in DIR/rows/*.parquet as they finish, and DIR/summary.json "
-            "holds the success rate with its Wilson 95% interval. --show INDEX prints one "
-            "sample's scenario as YAML instead."
+            "--scheduler; rows land in DIR/rows/*.parquet as they finish, and DIR/report/ "
+            "holds summary.json (the success rate with its Wilson 95% interval, the counts "
+            "by outcome, the worst cases) and success_rate.png, capture_map.png and "
+            "distributions.png. Shipped specs: paper_start_box, realistic_disturbances. "
+            "--show INDEX prints one sample's "
+            "scenario as YAML instead."
         ),
     )
-    sweep.add_argument("--spec", required=True, metavar="SPEC.yaml", help="the sweep spec")
+    sweep.add_argument(
+        "--spec",
+        required=True,
+        metavar="SPEC",
+        help="the sweep spec: a YAML file, or a shipped spec's name",
+    )
     sweep.add_argument(
         "--output",
         type=_folder,
@@ -186,6 +194,11 @@ def _build_parser() -> argparse.ArgumentParser:
         "--scheduler",
         metavar="ADDRESS",
         help="run on this Dask scheduler (tcp://host:port) instead of a local cluster",
+    )
+    sweep.add_argument(
+        "--serial",
+        action="store_true",
+        help="run the samples one after the other in this process, without Dask",
     )
     sweep.add_argument(
         "--resume", action="store_true", help="run only the samples DIR has no row of yet"
@@ -216,8 +229,8 @@ def _whole_number_at_least(minimum: int):
 
 def _sweep(args) -> int:
     from recovery_drake.scenario.schema import ScenarioError, scenario_to_yaml
-    from recovery_drake.scenario.sweep_spec import LoadSweepSpec, sample_scenario
-    from recovery_drake.sweep.engine import connect, run_sweep, write_summary
+    from recovery_drake.scenario.sweep_spec import LoadSweepSpec, base_scenario, sample_scenario
+    from recovery_drake.sweep.engine import connect, run_sweep, write_report
 
     spec = LoadSweepSpec(filename=args.spec)
     if args.show is not None:
@@ -225,6 +238,17 @@ def _sweep(args) -> int:
         return 0
     if args.output is None:
         raise ScenarioError("--output DIR is required to run a sweep")
+    chosen = [
+        name
+        for name, given in (
+            ("--serial", args.serial),
+            ("--scheduler", args.scheduler),
+            ("--workers", args.workers is not None),
+        )
+        if given
+    ]
+    if len(chosen) > 1:
+        raise ScenarioError(f"{' and '.join(chosen)}: choose one way to run the samples")
     client = connect(args.scheduler) if args.scheduler else None
     try:
         table = run_sweep(
@@ -232,19 +256,21 @@ def _sweep(args) -> int:
             client,
             output_dir=args.output,
             workers=args.workers,
+            serial=args.serial,
             resume=args.resume,
             progress="bar",
         )
     finally:
         if client is not None:
             client.close()
-    summary = write_summary(table, args.output)
+    summary = write_report(table, args.output, base_scenario(spec))
     rate = summary["success_rate"]
     low, high = summary["success_rate_wilson_95"]
     print(f"samples            {summary['samples']}")
     print(f"success rate       {rate:.3f} (Wilson 95%: {low:.3f} to {high:.3f})")
     print("outcomes           " + ", ".join(f"{k} {v}" for k, v in summary["outcomes"].items()))
-    print(f"results written to {args.output}/")
+    print(f"rows written to    {args.output}/rows/")
+    print(f"report written to  {args.output}/report/")
     return 0
 
 

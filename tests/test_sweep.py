@@ -13,7 +13,7 @@ from recovery_drake.scenario.sweep_spec import (
     sample_scenario,
     sample_values,
 )
-from recovery_drake.sweep.engine import load_rows, run_sweep, wilson_interval
+from recovery_drake.sweep.engine import load_sweep, run_sweep, wilson_interval
 
 START_BOX = """
 base: paper
@@ -75,14 +75,14 @@ def _comparable(table: pandas.DataFrame) -> pandas.DataFrame:
     return table.drop(columns=["wall_time_s"]).sort_values("index").reset_index(drop=True)
 
 
-def test_a_sweep_on_two_worker_processes_equals_the_same_sweep_on_one(tmp_path):
+def test_a_sweep_on_two_worker_processes_equals_the_same_sweep_run_serially(tmp_path):
     spec = LoadSweepSpec(data=START_BOX.replace("samples: 6", "samples: 3"))
     two = run_sweep(spec, workers=2, output_dir=tmp_path / "two")
-    one = run_sweep(spec, workers=1, output_dir=tmp_path / "one")
+    serial = run_sweep(spec, serial=True, output_dir=tmp_path / "serial")
     assert len(two) == sample_count(spec) == 6
-    pandas.testing.assert_frame_equal(_comparable(two), _comparable(one))
+    pandas.testing.assert_frame_equal(_comparable(two), _comparable(serial))
     # What landed on disk is what was returned.
-    pandas.testing.assert_frame_equal(_comparable(load_rows(tmp_path / "two")), _comparable(two))
+    pandas.testing.assert_frame_equal(_comparable(load_sweep(tmp_path / "two")), _comparable(two))
     assert set(two["outcome"]) <= {"captured", "missed", "diverged", "invalid"}
     assert np.isfinite(two["wall_time_s"]).all()
 
@@ -124,7 +124,7 @@ def test_a_worker_killed_mid_sweep_loses_no_sample_and_repeats_none(tmp_path):
         thread.join(timeout=300)
     table = result["table"]
     assert sorted(table["index"]) == list(range(sample_count(spec)))
-    on_disk = load_rows(tmp_path)
+    on_disk = load_sweep(tmp_path)
     assert sorted(on_disk["index"]) == list(range(sample_count(spec)))
     assert not list((tmp_path / "rows").glob(".*tmp"))
 
@@ -225,9 +225,9 @@ def test_a_sweep_runs_on_a_scheduler_and_a_worker_started_as_processes(tmp_path)
             timeout=240,
         )
         assert done.returncode == 0, done.stderr
-        rows = load_rows(tmp_path / "out")
+        rows = load_sweep(tmp_path / "out")
         assert sorted(rows["index"]) == [0, 1, 2, 3]
-        local = run_sweep(LoadSweepSpec(data=spec.read_text()), workers=1)
+        local = run_sweep(LoadSweepSpec(data=spec.read_text()), serial=True)
         pandas.testing.assert_frame_equal(_comparable(rows), _comparable(local))
         assert time.monotonic() - start < 240
     finally:
@@ -248,7 +248,7 @@ def test_a_killed_command_leaves_whole_files_and_resume_completes_it(tmp_path):
     import time
 
     spec = tmp_path / "spec.yaml"
-    spec.write_text(START_BOX.replace("samples: 6", "samples: 5"))
+    spec.write_text(START_BOX.replace("samples: 6", "samples: 20"))
     out = tmp_path / "out"
     command = [
         sys.executable,
@@ -270,11 +270,137 @@ def test_a_killed_command_leaves_whole_files_and_resume_completes_it(tmp_path):
     process.send_signal(signal.SIGKILL)
     process.wait()
     # Whatever landed is whole: every part file reads, no index twice.
-    partial = load_rows(out)
-    assert 0 < len(partial) < 10 and partial["index"].is_unique
+    partial = load_sweep(out)
+    assert 0 < len(partial) < 40 and partial["index"].is_unique
     done = subprocess.run([*command, "--resume"], capture_output=True, text=True, timeout=240)
     assert done.returncode == 0, done.stderr
-    resumed = load_rows(out)
-    assert sorted(resumed["index"]) == list(range(10))
-    once = run_sweep(LoadSweepSpec(data=spec.read_text()), workers=2)
+    resumed = load_sweep(out)
+    assert sorted(resumed["index"]) == list(range(40))
+    once = run_sweep(LoadSweepSpec(data=spec.read_text()), serial=True)
     pandas.testing.assert_frame_equal(_comparable(resumed), _comparable(once))
+
+
+def test_a_row_stopped_at_the_capture_has_the_whole_runs_event_figures():
+    """stop_at_capture ends a run without a gripper at its capture: its entry and
+    capture times and relative speed are those of simulate's whole run."""
+    from recovery_drake.report.summary import summarize
+    from recovery_drake.sweep.engine import base_yaml_text, run_sample, spec_yaml_text
+    from recovery_drake.systems.simulation import run_scenario
+
+    spec = LoadSweepSpec(data=START_BOX)
+    row = run_sample(spec_yaml_text(spec), base_yaml_text(spec), 4)
+    whole = summarize(run_scenario(sample_scenario(spec, 4)))
+    assert row["outcome"] == whole["outcome"] == "captured"
+    for name in ("scope_entry_time_s", "capture_time_s", "relative_speed_at_capture_m_per_s"):
+        assert row[name] == whole[name]
+    assert row["capture_time_s"] <= row["simulated_s"] < row["capture_time_s"] + 0.05
+    assert (
+        row["closest_approach_m"] <= 0.05
+        and row["closest_approach_m"] >= whole["closest_approach_m"]
+    )
+    spec.stop_at_capture = False
+    full = run_sample(spec_yaml_text(spec), base_yaml_text(spec), 4)
+    assert full["simulated_s"] == 15.0 and full["closest_approach_m"] == whole["closest_approach_m"]
+    assert full["max_abs_joint_torque_2_Nm"] == whole["max_abs_joint_torque_Nm"][1]
+
+
+def test_resume_refuses_a_folder_of_another_sweep_and_a_held_folder(tmp_path):
+    from recovery_drake.report.output_set import OutputError, output_lock
+
+    spec = LoadSweepSpec(data=START_BOX.replace("samples: 6", "samples: 1"))
+    run_sweep(spec, serial=True, output_dir=tmp_path)
+    other = LoadSweepSpec(
+        data=START_BOX.replace("samples: 6", "samples: 1").replace("seed: 3", "seed: 5")
+    )
+    with pytest.raises(ScenarioError, match="rows come from another spec"):
+        run_sweep(other, serial=True, output_dir=tmp_path, resume=True)
+    with pytest.raises(ScenarioError, match="holds rows of a sweep already"):
+        run_sweep(spec, serial=True, output_dir=tmp_path)
+    with output_lock(tmp_path), pytest.raises(OutputError, match="another run is writing"):
+        run_sweep(spec, serial=True, output_dir=tmp_path, resume=True)
+    # The same spec resumes: nothing left to run, the rows unchanged.
+    again = run_sweep(spec, serial=True, output_dir=tmp_path, resume=True)
+    assert sorted(again["index"]) == [0, 1]
+
+
+def test_success_by_parameter_counts_every_sample_once_with_its_outcome():
+    from recovery_drake.report.sweep_figures import success_by_parameter
+
+    rng = np.random.default_rng(0)
+    x = rng.uniform(0.0, 1.0, 400)
+    table = pandas.DataFrame(
+        {
+            "index": np.arange(400),
+            "param:a": x,
+            "param:kind": np.where(x < 0.25, "light", "moderate"),
+            "outcome": np.where(x < 0.5, "captured", "missed"),
+        }
+    )
+    bins = success_by_parameter(table, "a")
+    assert len(bins) == 8 and sum(b[3] for b in bins) == 400
+    # Every sample below 0.5 was caught, none above (the bins split at 0.5 here
+    # only approximately: the edges span the drawn minimum to maximum).
+    assert [b[2] == b[3] for b in bins[:3]] == [True] * 3
+    assert [b[2] for b in bins[-3:]] == [0, 0, 0]
+    kinds = {b[0]: (b[2], b[3]) for b in success_by_parameter(table, "kind")}
+    assert kinds["light"] == ((x < 0.25).sum(),) * 2
+    assert kinds["moderate"] == (((x >= 0.25) & (x < 0.5)).sum(), (x >= 0.25).sum())
+
+
+def test_the_command_writes_the_report_and_refuses_two_ways_to_run(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    from PIL import Image
+
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(START_BOX.replace("samples: 6", "samples: 2"))
+    run = [sys.executable, "-m", "recovery_drake", "sweep", "--spec", str(spec)]
+    done = subprocess.run(
+        [*run, "--output", str(tmp_path / "o"), "--serial", "--workers", "2"],
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 2 and done.stderr.count("\n") == 1
+    assert "--serial and --workers: choose one way" in done.stderr
+    done = subprocess.run(
+        [*run, "--output", str(tmp_path / "o"), "--serial"], capture_output=True, text=True
+    )
+    assert done.returncode == 0, done.stderr
+    report = tmp_path / "o" / "report"
+    summary = json.loads((report / "summary.json").read_text())
+    rows = load_sweep(tmp_path / "o")
+    assert summary["samples"] == len(rows) == 4
+    assert summary["successes"] == int(rows["outcome"].isin(["captured", "held"]).sum())
+    for name in ("success_rate.png", "capture_map.png", "distributions.png"):
+        with Image.open(report / name) as image:
+            assert image.size[0] >= 500 and image.size[1] >= 350
+
+
+def test_the_shipped_specs_load_their_samples_validate_and_help_names_them(tmp_path):
+    import subprocess
+    import sys
+
+    from recovery_drake.scenario import LoadScenario
+    from recovery_drake.scenario.sweep_spec import base_scenario, shipped_sweep_names
+    from recovery_drake.sweep.engine import base_yaml_text
+
+    assert {"paper_start_box", "realistic_disturbances"} <= set(shipped_sweep_names())
+    for name in shipped_sweep_names():
+        spec = LoadSweepSpec(filename=name)
+        for index in (0, 1, sample_count(spec) - 1):
+            sample_scenario(spec, index)
+        # What the workers receive loads back to the base scenario (an identity
+        # arm_mount rotation once came out as "{}", which LoadScenario refused).
+        assert LoadScenario(data=base_yaml_text(spec)) == base_scenario(spec)
+    text = subprocess.run(
+        [sys.executable, "-m", "recovery_drake", "sweep", "--help"], capture_output=True, text=True
+    ).stdout
+    assert all(name in " ".join(text.split()) for name in shipped_sweep_names())
+    # A base scenario file is found beside the spec that names it.
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "mine.yaml").write_text("capture_radius_m: 0.07\n")
+    (tmp_path / "sub" / "spec.yaml").write_text("base: mine.yaml\nsamples: 1\n")
+    spec = LoadSweepSpec(filename=tmp_path / "sub" / "spec.yaml")
+    assert sample_scenario(spec, 0).capture_radius_m == 0.07

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from typing import List
 
 import numpy as np
-from pydrake.common.schema import Transform
+from pydrake.common.schema import Rotation, Transform
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.systems.analysis import SimulatorConfig
 
@@ -398,6 +398,21 @@ def _scenario_from_yaml(text: str) -> Scenario:
     return yaml_load_typed(schema=Scenario, data=text)
 
 
+def _with_explicit_mount_rotation(scenario: Scenario) -> Scenario:
+    """The scenario with an identity arm_mount rotation written as !Rpy zeros:
+    Drake's dumper writes Rotation.Identity as ``{}``, which LoadScenario refuses."""
+    mount = scenario.arm_mount
+    if not isinstance(getattr(mount, "rotation", None), Rotation) or not isinstance(
+        mount.rotation.value, Rotation.Identity
+    ):
+        return scenario
+    rotation = Rotation()
+    rotation.value = Rotation.Rpy(deg=[0.0, 0.0, 0.0])
+    explicit = Transform(base_frame=mount.base_frame, translation=mount.translation)
+    explicit.rotation = rotation
+    return dataclasses.replace(scenario, arm_mount=explicit)
+
+
 def scenario_to_yaml(scenario: Scenario) -> str:
     """The scenario as YAML text that LoadScenario(data=...) reads back.
 
@@ -405,7 +420,7 @@ def scenario_to_yaml(scenario: Scenario) -> str:
         ScenarioError: a field holds a value of the wrong type (validate first).
     """
     try:
-        return yaml_dump_typed(scenario)
+        return yaml_dump_typed(_with_explicit_mount_rotation(scenario))
     except Exception as error:  # Drake's dumper: TypeError, ValueError, AttributeError.
         from recovery_drake.scenario.validation import validate_scenario
 

@@ -12,11 +12,16 @@ import dataclasses
 import math
 import re
 import typing
+from pathlib import Path
 
 import numpy as np
 from pydrake.common.yaml import yaml_load_typed
 
-from recovery_drake.scenario.loading import scenario_from_argument
+from recovery_drake.scenario.loading import (
+    scenario_from_argument,
+    scenarios_directory,
+    shipped_scenario_names,
+)
 from recovery_drake.scenario.schema import Scenario, ScenarioError
 from recovery_drake.scenario.validation import validate_scenario
 
@@ -47,6 +52,10 @@ class SweepSpec:
     samples: int = 1
     seed: int = 0
     parameters: typing.List[SweepParameter] = dataclasses.field(default_factory=list)
+    # Without a gripper, end each sample's run at its capture, where its
+    # outcome is known (its closest approach and joint torques are then those
+    # until the capture); false runs every sample for the scenario's duration.
+    stop_at_capture: bool = True
 
 
 _STEP = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)")
@@ -167,8 +176,21 @@ def sample_count(spec: SweepSpec) -> int:
     return spec.samples * grid_points(spec)
 
 
+def sweeps_directory() -> Path:
+    """Where the shipped sweep specs live."""
+    return scenarios_directory() / "sweeps"
+
+
+def shipped_sweep_names() -> tuple:
+    """The shipped sweep specs' names (``--spec paper_start_box``)."""
+    return tuple(sorted(path.stem for path in sweeps_directory().glob("*.yaml")))
+
+
 def LoadSweepSpec(*, filename=None, data: str = None) -> SweepSpec:
     """Loads and checks a sweep spec from a YAML file or text.
+
+    ``filename`` may name a shipped spec (shipped_sweep_names()).  A base
+    scenario file named by a relative path is found beside the spec's file.
 
     Raises:
         ScenarioError: a malformed spec, an unknown field path, a distribution
@@ -176,6 +198,8 @@ def LoadSweepSpec(*, filename=None, data: str = None) -> SweepSpec:
     """
     if (filename is None) == (data is None):
         raise ScenarioError("sweep spec: give a file or YAML text, not both or neither")
+    if filename is not None and str(filename) in shipped_sweep_names():
+        filename = sweeps_directory() / f"{filename}.yaml"
     where = "sweep spec" if filename is None else str(filename)
     try:
         if filename is not None:
@@ -186,6 +210,13 @@ def LoadSweepSpec(*, filename=None, data: str = None) -> SweepSpec:
         raise ScenarioError(f"{where}: cannot be read: {error.strerror or error}") from None
     except RuntimeError as error:  # Drake's YAML reader: one line of what is wrong
         raise ScenarioError(f"{where}: {str(error).splitlines()[0]}") from None
+    if (
+        filename is not None
+        and spec.base not in shipped_scenario_names()
+        and spec.base
+        and not Path(spec.base).is_absolute()
+    ):
+        spec.base = str(Path(filename).resolve().parent / spec.base)
     check_sweep_spec(spec, where)
     return spec
 

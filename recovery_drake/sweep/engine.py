@@ -10,14 +10,24 @@ scheduler runs its tasks again elsewhere, and each index is written once (one
 future per index).  ``--resume`` reads the rows already there and runs the rest.
 """
 
+import functools
+import hashlib
+import logging
 import math
 import os
 import time
 from pathlib import Path
 
+from recovery_drake.report.sweep_figures import (
+    SUCCESSES,
+    SWEEP_FIGURES,
+    sweep_figures,
+    wilson_interval,
+)
 from recovery_drake.scenario.schema import ScenarioError
 from recovery_drake.scenario.sweep_spec import (
     SweepSpec,
+    base_scenario,
     check_sweep_spec,
     sample_count,
     sample_scenario,
@@ -37,6 +47,7 @@ RESULT_COLUMNS = (
     "max_abs_joint_torque_1_Nm",
     "max_abs_joint_torque_2_Nm",
     "max_abs_joint_torque_3_Nm",
+    "simulated_s",
     "wall_time_s",
 )
 # The outcome of a sample whose scenario the validation refused.
@@ -47,24 +58,41 @@ def _number(value) -> float:
     return math.nan if value is None else float(value)
 
 
-def run_sample(spec_yaml: str, index: int) -> dict:
-    """One sample's row: its parameters, its outcome and the run's figures."""
+@functools.lru_cache(maxsize=4)
+def _prepared(spec_yaml: str, base_yaml: str) -> tuple:
+    """The spec and its base scenario, read once per worker process and sweep."""
+    from pydrake.common.yaml import yaml_load_typed
+
+    from recovery_drake.scenario.loading import LoadScenario
+
+    spec = yaml_load_typed(schema=SweepSpec, data=spec_yaml)
+    return spec, LoadScenario(data=base_yaml)
+
+
+def run_sample(spec_yaml: str, base_yaml: str, index: int) -> dict:
+    """One sample's row: its parameters, its outcome and the run's figures.
+
+    Args:
+        spec_yaml: the sweep spec as YAML text (spec_yaml_text).
+        base_yaml: its base scenario as YAML text (base_yaml_text), so that a
+            worker on another machine needs no file of ours.
+        index: the sample's index.
+    """
     from recovery_drake.report.summary import summarize
-    from recovery_drake.scenario.sweep_spec import LoadSweepSpec
     from recovery_drake.systems.simulation import run_scenario
 
     start = time.perf_counter()
-    spec = LoadSweepSpec(data=spec_yaml)
+    spec, base = _prepared(spec_yaml, base_yaml)
     row = {"index": int(index)}
-    row.update({f"param:{k}": v for k, v in sample_values(spec, index).items()})
+    row.update({f"param:{k}": v for k, v in sample_values(spec, index, base).items()})
     try:
-        scenario = sample_scenario(spec, index)
+        scenario = sample_scenario(spec, index, base)
     except ScenarioError as error:
         row.update(outcome=INVALID, reason=str(error))
         row.update({name: math.nan for name in RESULT_COLUMNS[3:]})
         row["wall_time_s"] = time.perf_counter() - start
         return row
-    result = run_scenario(scenario)
+    result = run_scenario(scenario, stop_at_capture=spec.stop_at_capture)
     summary = summarize(result)
     torques = summary["max_abs_joint_torque_Nm"]
     row.update(
@@ -77,6 +105,7 @@ def run_sample(spec_yaml: str, index: int) -> dict:
         max_abs_joint_torque_1_Nm=float(torques[0]),
         max_abs_joint_torque_2_Nm=float(torques[1]),
         max_abs_joint_torque_3_Nm=float(torques[2]),
+        simulated_s=float(result.duration_s),
         wall_time_s=time.perf_counter() - start,
     )
     return row
@@ -96,7 +125,37 @@ def _write_part(rows: list, folder: Path) -> Path:
     return path
 
 
-def load_rows(output_dir) -> "pandas.DataFrame":  # noqa: F821
+# The spec and base scenario a folder's rows belong to (DIR/SPEC_FILE, DIR/BASE_FILE).
+SPEC_FILE = "spec.yaml"
+BASE_FILE = "base_scenario.yaml"
+
+
+def _write_text(path: Path, text: str) -> None:
+    """Writes a text file whole or not at all (write, then rename)."""
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    temporary.write_text(text, encoding="utf-8")
+    os.replace(temporary, path)
+
+
+def _record_spec(folder: Path, spec_text: str, base_text: str, check: bool) -> None:
+    """Writes the sweep's spec and base scenario beside its rows; with ``check``
+    (rows are there already) refuses a folder whose rows came from another sweep."""
+    if check:
+        recorded = [folder / SPEC_FILE, folder / BASE_FILE]
+        same = all(p.is_file() for p in recorded) and [
+            p.read_text(encoding="utf-8") for p in recorded
+        ] == [spec_text, base_text]
+        if not same:
+            raise ScenarioError(
+                f"--output {folder}: its rows come from another spec or base scenario; "
+                "resume with the same spec, or choose another folder"
+            )
+        return
+    _write_text(folder / SPEC_FILE, spec_text)
+    _write_text(folder / BASE_FILE, base_text)
+
+
+def load_sweep(output_dir) -> "pandas.DataFrame":  # noqa: F821
     """Every row written so far under output_dir, by index (empty if none)."""
     import pandas
 
@@ -114,12 +173,20 @@ def spec_yaml_text(spec: SweepSpec) -> str:
     return yaml_dump_typed(spec)
 
 
+def base_yaml_text(spec: SweepSpec) -> str:
+    """The spec's base scenario, whole, as YAML text (what workers receive)."""
+    from recovery_drake.scenario.schema import scenario_to_yaml
+
+    return scenario_to_yaml(base_scenario(spec))
+
+
 def run_sweep(
     spec: SweepSpec,
     client=None,
     *,
     output_dir=None,
     workers: int = None,
+    serial: bool = False,
     resume: bool = False,
     progress=None,
     batch_rows: int = 16,
@@ -131,6 +198,8 @@ def run_sweep(
         spec: a SweepSpec (LoadSweepSpec).
         client: a dask.distributed Client; None starts a LocalCluster of
             ``workers`` processes (one per core by default) for this sweep.
+        serial: run every sample here, one after the other, without Dask
+            (for a debugger, and as the reference a cluster's rows equal).
         output_dir: where the rows land (``rows/part-*.parquet``); None keeps
             them in memory only.
         resume: run only the samples whose rows are not in output_dir yet.
@@ -140,24 +209,45 @@ def run_sweep(
     Returns:
         A pandas DataFrame, one row per sample, sorted by index.
     """
+    import contextlib
+
+    from recovery_drake.report.output_set import output_lock
+
+    check_sweep_spec(spec)
+    # One sweep at a time into a folder: a second is refused at once.
+    with output_lock(output_dir) if output_dir is not None else contextlib.nullcontext():
+        return _run_sweep(
+            spec, client, output_dir, workers, serial, resume, progress, batch_rows, batch_s
+        )
+
+
+def _run_sweep(spec, client, output_dir, workers, serial, resume, progress, batch_rows, batch_s):
     import pandas
     from distributed import Client, LocalCluster, as_completed
 
-    check_sweep_spec(spec)
     total = sample_count(spec)
     folder = None
     done = set()
     rows = []
+    text, base_text = spec_yaml_text(spec), base_yaml_text(spec)
     if output_dir is not None:
         folder = Path(output_dir) / ROWS_FOLDER
-        folder.mkdir(parents=True, exist_ok=True)
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            raise ScenarioError(
+                f"--output {output_dir}: cannot be made a folder: {error.strerror or error}"
+            ) from None
+        for stale in Path(output_dir).glob(".*.tmp"):
+            stale.unlink()
         for stale in folder.glob(".part-*.tmp"):
             stale.unlink()
-        existing = load_rows(output_dir)
+        existing = load_sweep(output_dir)
         if len(existing) and not resume:
             raise ScenarioError(
-                f"{output_dir}: holds rows of a sweep already; --resume to complete it"
+                f"--output {output_dir}: holds rows of a sweep already; --resume to complete it"
             )
+        _record_spec(Path(output_dir), text, base_text, check=len(existing) > 0)
         done = set(int(i) for i in existing["index"])
         rows = existing.to_dict("records")
     todo = [i for i in range(total) if i not in done]
@@ -181,30 +271,40 @@ def run_sweep(
             bar.set_postfix_str(f"{successes} caught", refresh=False)
             bar.refresh()
 
-    text = spec_yaml_text(spec)
+    # Keys unique to this spec and base, so that two sweeps on one cluster
+    # never share a task.
+    digest = hashlib.sha256((text + base_text).encode()).hexdigest()[:16]
     own_cluster = None
-    if client is None and todo:
+    if client is None and todo and not serial:
         own_cluster = LocalCluster(
             n_workers=workers or os.cpu_count() or 1,
             threads_per_worker=1,
             processes=True,
             dashboard_address=None,
+            # The workers' warnings (a task cancelled as a failed sweep stops)
+            # are Dask's bookkeeping, not the user's: errors only.
+            silence_logs=logging.ERROR,
         )
         client = Client(own_cluster)
     try:
         pending = []
         last_write = time.monotonic()
-        successes = sum(1 for r in rows if r["outcome"] in ("captured", "held"))
+        successes = sum(1 for r in rows if r["outcome"] in SUCCESSES)
         if progress is not None:
             progress(len(rows), total, successes)
-        futures = [
-            client.submit(run_sample, text, i, key=f"recovery-sample-{spec.seed}-{i}", pure=False)
-            for i in todo
-        ]
-        for future in as_completed(futures) if futures else ():
-            row = future.result()
+        if serial:
+            finished = (run_sample(text, base_text, i) for i in todo)
+        else:
+            futures = [
+                client.submit(
+                    run_sample, text, base_text, i, key=f"recovery-sample-{digest}-{i}", pure=False
+                )
+                for i in todo
+            ]
+            finished = (future.result() for future in as_completed(futures))
+        for row in finished:
             pending.append(row)
-            successes += row["outcome"] in ("captured", "held")
+            successes += row["outcome"] in SUCCESSES
             if folder is not None and (
                 len(pending) >= batch_rows or time.monotonic() - last_write > batch_s
             ):
@@ -227,20 +327,8 @@ def run_sweep(
     return table.sort_values("index", kind="stable").reset_index(drop=True)
 
 
-def wilson_interval(successes: int, trials: int, z: float = 1.959963984540054):
-    """The Wilson score interval of a binomial proportion (Wilson 1927), 95 % by default."""
-    if trials == 0:
-        return (math.nan, math.nan)
-    p = successes / trials
-    denominator = 1.0 + z * z / trials
-    centre = (p + z * z / (2 * trials)) / denominator
-    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denominator
-    return (max(0.0, centre - half), min(1.0, centre + half))
-
-
 # How long the command waits for a scheduler that does not answer (s).
 CONNECT_TIMEOUT_S = 5.0
-SUCCESSES = ("captured", "held")
 
 
 def connect(address: str):
@@ -285,13 +373,32 @@ def sweep_summary(table) -> dict:
     }
 
 
-def write_summary(table, output_dir) -> dict:
-    """Writes DIR/summary.json (write, then rename) and returns it."""
+# What DIR/report holds: replaced as one set (report/output_set.py) each time
+# a sweep ends, so that its summary and figures always describe the same rows.
+REPORT_FOLDER = "report"
+REPORT_FILES = ("summary.json",) + SWEEP_FIGURES
+
+
+def write_report(table, output_dir, base=None) -> dict:
+    """Writes DIR/report/: summary.json and the sweep's figures; returns the summary.
+
+    Args:
+        table: the sweep's rows (run_sweep, load_sweep).
+        output_dir: the sweep's folder.
+        base: its base Scenario (the rally point and capture radius on the figures).
+    """
     import json
 
+    import matplotlib.pyplot as plt
+
+    from recovery_drake.report.output_set import output_set
+
     summary = sweep_summary(table)
-    path = Path(output_dir) / "summary.json"
-    temporary = path.with_name(f".summary.json.{os.getpid()}.tmp")
-    temporary.write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n", encoding="utf-8")
-    os.replace(temporary, path)
+    with output_set(Path(output_dir) / REPORT_FOLDER, REPORT_FILES) as staging:
+        (staging / "summary.json").write_text(
+            json.dumps(summary, indent=2, allow_nan=False) + "\n", encoding="utf-8"
+        )
+        for name, figure in sweep_figures(table, base).items():
+            figure.savefig(staging / name, dpi=110)
+            plt.close(figure)
     return summary

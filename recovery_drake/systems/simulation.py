@@ -212,6 +212,7 @@ def run_scenario(
     realtime_rate: float = None,
     max_wall_time_s: float = None,
     progress: bool = False,
+    stop_at_capture: bool = False,
 ) -> RunResult:
     """Simulates a scenario with its SimulatorConfig and logs it.
 
@@ -228,6 +229,8 @@ def run_scenario(
             this long in wall-clock time (None: no limit).
         progress: a progress bar on stderr once the run has taken 2 s, when
             stderr is a terminal.
+        stop_at_capture: end the run once captured, when the scenario has no
+            gripper (MakeSimulator); its log up to there is the whole run's.
 
     Raises:
         ScenarioError: the scenario is invalid, or the duration is shorter than
@@ -252,7 +255,9 @@ def run_scenario(
             )
     diagram, logger = MakeSimulationDiagram(scenario, meshcat=meshcat)
     recovery = diagram.GetSubsystemByName(RECOVERY_DIAGRAM)
-    simulator = MakeSimulator(diagram, scenario, recovery_diagram=recovery)
+    simulator = MakeSimulator(
+        diagram, scenario, recovery_diagram=recovery, stop_at_capture=stop_at_capture
+    )
     if realtime_rate is not None:
         simulator.set_target_realtime_rate(realtime_rate)
     context = simulator.get_mutable_context()
@@ -312,6 +317,9 @@ def run_scenario(
             else "simulation_failed"
         )
         duration = context.get_time()
+    if stopped is None:
+        # Earlier than asked when stopped at the capture.
+        duration = min(duration, context.get_time())
     lost_time = _grasp_lost_time(recovery, recovery_context)
     name = outcome_name(outcome.code)
     if stopped is not None and name == "missed":

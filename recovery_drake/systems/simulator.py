@@ -30,7 +30,7 @@ from recovery_drake.scenario import (
 )
 from recovery_drake.systems.diagrams import BUILT_FROM_ATTRIBUTE, SetInitialConditions
 from recovery_drake.systems.divergence import DivergenceMonitor, SimulationDiverged
-from recovery_drake.systems.names import ARM_PLANT, QUADROTOR
+from recovery_drake.systems.names import ARM_PLANT, GRASP, QUADROTOR
 
 
 def MakeSimulator(
@@ -39,6 +39,7 @@ def MakeSimulator(
     *,
     recovery_diagram: Diagram = None,
     context: Context = None,
+    stop_at_capture: bool = False,
 ) -> Simulator:
     """A Simulator for a recovery diagram, configured from the scenario.
 
@@ -58,6 +59,12 @@ def MakeSimulator(
         recovery_diagram: the recovery diagram inside ``diagram`` (found when
             None).
         context: a context of ``diagram`` to simulate (default: a new one).
+        stop_at_capture: end the run (AdvanceTo returns) at the step after the
+            capture, when the scenario has no gripper (``grasp.model: none``):
+            its outcome is known there.  The steps up to the capture are those
+            of the whole run, so the entry and capture times and what was
+            logged until then are unchanged.  With a gripper the run goes on,
+            since its grasp may still break.
 
     Returns:
         The Simulator, not yet initialized.
@@ -90,9 +97,32 @@ def MakeSimulator(
         recovery_diagram, recovery_diagram.GetMyMutableContextFromRoot(root_context), scenario
     )
     monitor = DivergenceMonitor(diagram, recovery_diagram, scenario)
-    simulator.set_monitor(monitor)
     _DIVERGENCE_MONITORS[simulator] = monitor
+    if stop_at_capture and not recovery_diagram.HasSubsystemNamed(GRASP):
+        simulator.set_monitor(_StopAtCapture(monitor, diagram, recovery_diagram))
+    else:
+        simulator.set_monitor(monitor)
     return simulator
+
+
+class _StopAtCapture:
+    """A Simulator monitor: the divergence monitor's checks, then the run's
+    termination once the recovery diagram's capture latch has fired."""
+
+    def __init__(self, divergence: DivergenceMonitor, diagram: Diagram, recovery: Diagram):
+        self._divergence = divergence
+        self._diagram = diagram
+        self._recovery = recovery
+        self._capture = recovery.GetOutputPort("capture")
+
+    def __call__(self, root_context):
+        status = self._divergence(root_context)
+        if status.severity() != EventStatus.Severity.kSucceeded:
+            return status
+        latch = self._capture.Eval(self._recovery.GetMyContextFromRoot(root_context))
+        if EventState(latch).fired > 0.5:
+            return EventStatus.ReachedTermination(self._diagram, "captured")
+        return status
 
 
 # Each MakeSimulator Simulator's DivergenceMonitor (Simulator.get_monitor()
