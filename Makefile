@@ -6,7 +6,7 @@ BASE_STAMP := $(VENV)/.installed-base
 TEST_STAMP := $(VENV)/.installed-test
 DEPS := pyproject.toml constraints.txt
 
-.PHONY: demo test lint bench figures diagrams browser graphviz clean notebook-pages
+.PHONY: demo test lint bench bench-sweep figures diagrams browser graphviz clean notebook-pages
 
 $(VENV)/bin/python:
 	$(PYTHON) -m venv $(VENV)
@@ -53,6 +53,10 @@ lint: $(TEST_STAMP)
 bench: $(TEST_STAMP)
 	$(PY) -m benchmarks.bench_paper
 	$(PY) -m benchmarks.speed_alternatives
+
+## bench-sweep: 1000 samples of the paper start box, serial against a local Dask cluster
+bench-sweep: $(TEST_STAMP)
+	$(PY) -m benchmarks.bench_sweep
 
 ## figures: re-make the README's pictures (docs/) from a paper run and a realistic run
 figures: demo browser

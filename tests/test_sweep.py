@@ -98,7 +98,7 @@ def test_a_worker_killed_mid_sweep_loses_no_sample_and_repeats_none(tmp_path):
     spec = LoadSweepSpec(data=START_BOX.replace("samples: 6", "samples: 8"))
     with (
         LocalCluster(
-            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
         ) as cluster,
         Client(cluster) as client,
     ):

@@ -280,7 +280,9 @@ def _run_sweep(spec, client, output_dir, workers, serial, resume, progress, batc
             n_workers=workers or os.cpu_count() or 1,
             threads_per_worker=1,
             processes=True,
-            dashboard_address=None,
+            # A free port: with None the scheduler's HTTP server still tries
+            # 8787, and warns when another cluster (another sweep) holds it.
+            dashboard_address=":0",
             # The workers' warnings (a task cancelled as a failed sweep stops)
             # are Dask's bookkeeping, not the user's: errors only.
             silence_logs=logging.ERROR,
