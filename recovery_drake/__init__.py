@@ -10,7 +10,7 @@ The public API, in the order a script uses it::
     simulator.AdvanceTo(scenario.duration_s)
 
 The layers (docs/ARCHITECTURE.md): ``model`` (pure equations) < ``scenario`` <
-``visualization`` < ``systems`` < ``analysis`` < ``report`` < ``cli``.
+``visualization`` < ``systems`` < ``analysis`` < ``report`` < ``sweep`` < ``cli``.
 """
 
 from importlib import import_module
@@ -37,6 +37,10 @@ _EXPORTS = {
     "MakeSimulator": "recovery_drake.systems.simulator",
     "advance": "recovery_drake.systems.simulator",
     "WallTimeExceeded": "recovery_drake.systems.simulator",
+    "LoadSweepSpec": "recovery_drake.scenario.sweep_spec",
+    "SweepSpec": "recovery_drake.scenario.sweep_spec",
+    "load_sweep": "recovery_drake.sweep.engine",
+    "run_sweep": "recovery_drake.sweep.engine",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]

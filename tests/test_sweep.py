@@ -404,3 +404,40 @@ def test_the_shipped_specs_load_their_samples_validate_and_help_names_them(tmp_p
     (tmp_path / "sub" / "spec.yaml").write_text("base: mine.yaml\nsamples: 1\n")
     spec = LoadSweepSpec(filename=tmp_path / "sub" / "spec.yaml")
     assert sample_scenario(spec, 0).capture_radius_m == 0.07
+
+
+def test_the_progress_bar_shows_runs_per_second_time_left_and_successes(tmp_path):
+    """On a terminal (a pseudo-terminal here) stderr shows the bar; it is quiet otherwise."""
+    import fcntl
+    import os
+    import struct
+    import subprocess
+    import sys
+    import termios
+
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(START_BOX.replace("samples: 6", "samples: 2"))
+    command = [sys.executable, "-m", "recovery_drake", "sweep", "--spec", str(spec), "--serial"]
+    leader, follower = os.openpty()
+    fcntl.ioctl(follower, termios.TIOCSWINSZ, struct.pack("HHHH", 40, 120, 0, 0))
+    process = subprocess.Popen(
+        [*command, "--output", str(tmp_path / "tty")], stderr=follower, stdout=subprocess.DEVNULL
+    )
+    os.close(follower)
+    shown = b""
+    while True:
+        try:
+            chunk = os.read(leader, 4096)
+        except OSError:  # the follower closed: the process is done
+            break
+        if not chunk:
+            break
+        shown += chunk
+    os.close(leader)
+    assert process.wait(timeout=120) == 0
+    last = shown.decode().replace("\r", "\n").strip().splitlines()[-1]
+    assert "4/4" in last and "run/s" in last and "4 recovered" in last and "<00:00" in last
+    quiet = subprocess.run(
+        [*command, "--output", str(tmp_path / "pipe")], capture_output=True, text=True
+    )
+    assert quiet.returncode == 0 and quiet.stderr == ""

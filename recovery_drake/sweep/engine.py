@@ -261,15 +261,17 @@ def _run_sweep(spec, client, output_dir, workers, serial, resume, progress, batc
             total=total,
             initial=len(done),
             unit="run",
+            desc="sweep",
+            smoothing=0.1,
             file=sys.stderr,
             disable=not sys.stderr.isatty(),
             dynamic_ncols=True,
         )
 
         def progress(count, _total, successes, bar=bar):
-            bar.n = count
-            bar.set_postfix_str(f"{successes} caught", refresh=False)
-            bar.refresh()
+            # update(), not n =: tqdm's runs per second and time left follow it.
+            bar.set_postfix_str(f"{successes} recovered", refresh=False)
+            bar.update(count - bar.n)
 
     # Keys unique to this spec and base, so that two sweeps on one cluster
     # never share a task.
