@@ -95,6 +95,23 @@ def test_a_scenario_pickles_exactly():
     )
 
 
+def test_a_deep_copy_is_equal_and_shares_nothing():
+    import copy as copying
+
+    scenario = LoadScenario(scenario_name="realistic")
+    scenario.arm_mount.translation = [0.1, 0.2, 0.3]
+    copy = copying.deepcopy(scenario)
+    assert scenario_to_yaml(copy) == scenario_to_yaml(scenario)
+    copy.quadrotor_initial_state.position_m[0] = 9.0
+    copy.air.gusts[0].amplitude_m_per_s = 9.0
+    copy.arm_mount.translation = [9.0, 9.0, 9.0]
+    copy.simulator_config.accuracy = 0.5
+    assert scenario.quadrotor_initial_state.position_m[0] == 2.657
+    assert scenario.air.gusts[0].amplitude_m_per_s == 1.5
+    assert list(scenario.arm_mount.translation) == [0.1, 0.2, 0.3]
+    assert scenario.simulator_config.accuracy == 1e-5
+
+
 def _final_position(scenario: Scenario) -> list:
     return list(run_scenario(scenario).quadrotor_state[-1, 6:9])
 
