@@ -6,7 +6,7 @@ BASE_STAMP := $(VENV)/.installed-base
 TEST_STAMP := $(VENV)/.installed-test
 DEPS := pyproject.toml constraints.txt
 
-.PHONY: demo test lint bench bench-sweep figures diagrams browser graphviz clean notebook-pages
+.PHONY: demo test lint bench bench-sweep sweep-figures figures diagrams browser graphviz clean notebook-pages
 
 $(VENV)/bin/python:
 	$(PYTHON) -m venv $(VENV)
@@ -71,6 +71,19 @@ figures: demo browser
 	cp results/realistic/fig8_grasp.png docs/realistic_fig8_grasp.png
 	$(PY) -m tools.screenshot results/realistic/animation.html docs/realistic_animation.png \
 		--time 0 --time 3 --time 4.7 --time 9
+
+## sweep-figures: run the two shipped sweeps (about 30 minutes on 2 cores; --resume
+## completes an interrupted one) and copy their report figures into docs/
+sweep-figures: $(BASE_STAMP)
+	$(VENV)/bin/recovery-drake sweep --spec paper_start_box \
+		--output results/sweeps/paper_start_box --resume
+	$(VENV)/bin/recovery-drake sweep --spec realistic_disturbances \
+		--output results/sweeps/realistic_disturbances --resume
+	for name in success_rate capture_map distributions; do \
+		cp results/sweeps/paper_start_box/report/$$name.png docs/sweep_paper_$$name.png && \
+		cp results/sweeps/realistic_disturbances/report/$$name.png \
+			docs/sweep_realistic_$$name.png || exit 1; \
+	done
 
 ## diagrams: re-make every diagrams/*.svg (each script builds, simulates, draws)
 diagrams: $(BASE_STAMP) graphviz

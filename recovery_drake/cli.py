@@ -242,14 +242,14 @@ def _sweep(args) -> int:
         name
         for name, given in (
             ("--serial", args.serial),
-            ("--scheduler", args.scheduler),
+            ("--scheduler", args.scheduler is not None),
             ("--workers", args.workers is not None),
         )
         if given
     ]
     if len(chosen) > 1:
         raise ScenarioError(f"{' and '.join(chosen)}: choose one way to run the samples")
-    client = connect(args.scheduler) if args.scheduler else None
+    client = connect(args.scheduler) if args.scheduler is not None else None
     try:
         table = run_sweep(
             spec,
@@ -266,8 +266,15 @@ def _sweep(args) -> int:
     summary = write_report(table, args.output, base_scenario(spec))
     rate = summary["success_rate"]
     low, high = summary["success_rate_wilson_95"]
-    print(f"samples            {summary['samples']}")
-    print(f"success rate       {rate:.3f} (Wilson 95%: {low:.3f} to {high:.3f})")
+    invalid = summary["samples"] - summary["valid_samples"]
+    print(
+        f"samples            {summary['samples']}"
+        + (f" ({invalid} invalid, left out of the rate)" if invalid else "")
+    )
+    if rate is None:
+        print("success rate       none: no sample was valid")
+    else:
+        print(f"success rate       {rate:.3f} (Wilson 95%: {low:.3f} to {high:.3f})")
     print("outcomes           " + ", ".join(f"{k} {v}" for k, v in summary["outcomes"].items()))
     print(f"rows written to    {args.output}/rows/")
     print(f"report written to  {args.output}/report/")

@@ -50,6 +50,18 @@ def test_a_sample_is_regenerated_from_the_seed_and_its_index_alone():
 @pytest.mark.parametrize(
     "old, new, expected",
     [
+        ("samples: 6", "samples: [6", "while parsing a flow sequence"),
+        ("samples: 6", 'samples: "six"', "samples must be a whole number"),
+        ("samples: 6", "samples: 6\nbogus: 1", "bogus is not a sweep spec field"),
+        ("base: paper", "base: nowhere.yaml", "base: nowhere.yaml: scenario file not found"),
+        ("distribution: normal, mean", "mean", r"parameters\[2\].distribution must be one of"),
+        (
+            "std: 0.2}",
+            "std: 0.2, low: 0, high: 1}",
+            "a normal distribution takes mean and std only",
+        ),
+        ('values: ["0.04", "0.05"]', 'values: ["1_0"]', "'1_0' is not a number"),
+        ("low: 1.5, high: 3.0", "low: -1e308, high: 1e308", r"within \+-1e\+06"),
         ("samples: 6", "samples: 0", "samples must be at least 1"),
         ("capture_radius_m", "capture_radius", "has no field 'capture_radius'"),
         ("low: 1.5, high: 3.0", "low: 3.0, high: 1.5", "low = 3 is above high = 1.5"),
@@ -58,8 +70,32 @@ def test_a_sample_is_regenerated_from_the_seed_and_its_index_alone():
     ],
 )
 def test_a_bad_spec_is_refused_naming_the_field(old, new, expected):
+    assert old in START_BOX
     with pytest.raises(ScenarioError, match=expected):
         LoadSweepSpec(data=START_BOX.replace(old, new))
+
+
+def test_choice_values_may_be_numbers_and_keep_every_digit():
+    spec = LoadSweepSpec(
+        data="""
+samples: 1
+parameters:
+  - {path: capture_radius_m, distribution: choice, values: [0.04, 1e-2]}
+  - {path: random_seed, distribution: grid, values: ["12345678901234567"]}
+  - {path: simulator_config.accuracy, distribution: choice, values: [1e-6]}
+  - {path: "arm_mount.translation[2]", distribution: uniform, low: 0.0, high: 0.1}
+"""
+    )
+    scenario = sample_scenario(spec, 0)
+    assert scenario.random_seed == 12345678901234567  # not rounded through a float
+    assert scenario.capture_radius_m in (0.04, 0.01)
+    assert scenario.simulator_config.accuracy == 1e-6
+    assert 0.0 <= scenario.arm_mount.translation[2] <= 0.1
+    with pytest.raises(ScenarioError, match="'extreme': air.turbulence.intensity must be one"):
+        LoadSweepSpec(
+            data="parameters:\n  - {path: air.turbulence.intensity, distribution: choice, "
+            "values: [extreme]}\n"
+        )
 
 
 def test_the_wilson_interval_is_the_textbook_one():
@@ -200,6 +236,11 @@ def test_a_sweep_runs_on_a_scheduler_and_a_worker_started_as_processes(tmp_path)
     )
     worker = None
     try:
+        from recovery_drake.sweep.engine import connect
+
+        # A scheduler without a worker is refused, not waited on for ever.
+        with pytest.raises(ScenarioError, match="no worker joined the scheduler within 2 s"):
+            connect(address, worker_timeout_s=2.0)
         worker = subprocess.Popen(
             [str(dask), "worker", address, "--nworkers", "1", "--nthreads", "1", "--no-dashboard"],
             **quiet,
@@ -441,3 +482,84 @@ def test_the_progress_bar_shows_runs_per_second_time_left_and_successes(tmp_path
         [*command, "--output", str(tmp_path / "pipe")], capture_output=True, text=True
     )
     assert quiet.returncode == 0 and quiet.stderr == ""
+
+
+def test_a_folder_of_foreign_or_broken_files_is_refused_and_nothing_of_the_users_is_touched(
+    tmp_path,
+):
+    spec = LoadSweepSpec(data=START_BOX.replace("samples: 6", "samples: 1"))
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / ".draft.tmp").write_text("the user's")
+    (mine / "spec.yaml.bak").write_text("the user's")
+    from recovery_drake.report.output_set import OutputError
+
+    with pytest.raises(OutputError, match="holds files that are not a sweep's"):
+        run_sweep(spec, serial=True, output_dir=mine)
+    assert (mine / ".draft.tmp").read_text() == "the user's"
+    assert sorted(p.name for p in mine.iterdir()) == [".draft.tmp", "spec.yaml.bak"]
+    # A foreign file in DIR/report is refused before any sample runs.
+    report = tmp_path / "report_held" / "report"
+    report.mkdir(parents=True)
+    (report / "notes.txt").write_text("x")
+    with pytest.raises(OutputError, match="notes.txt"):
+        run_sweep(spec, serial=True, output_dir=tmp_path / "report_held")
+    assert not (tmp_path / "report_held" / "rows").exists()
+    # A part file that does not read, or one that repeats a sample, is named.
+    done = tmp_path / "done"
+    run_sweep(spec, serial=True, output_dir=done)
+    part = next((done / "rows").glob("part-*.parquet"))
+    (done / "rows" / "part-000000099-1.parquet").write_bytes(part.read_bytes())
+    with pytest.raises(ScenarioError, match=r"sample 0 is in part-000000000-2.parquet and part-000000099-1.parquet"):
+        run_sweep(spec, serial=True, output_dir=done, resume=True)
+    (done / "rows" / "part-000000099-1.parquet").write_text("garbage")
+    with pytest.raises(ScenarioError, match="part-000000099-1.parquet: is not a whole part file"):
+        load_sweep(done)
+
+
+def test_invalid_samples_are_left_out_of_the_rate():
+    from recovery_drake.sweep.engine import sweep_summary
+
+    table = pandas.DataFrame(
+        {
+            "index": range(6),
+            "outcome": ["captured", "captured", "missed", "invalid", "invalid", "invalid"],
+            "closest_approach_m": [0.0, 0.0, 0.3, math.nan, math.nan, math.nan],
+        }
+    )
+    summary = sweep_summary(table)
+    assert summary["samples"] == 6 and summary["valid_samples"] == 3
+    assert summary["success_rate"] == pytest.approx(2 / 3)
+    assert summary["success_rate_wilson_95"] == list(wilson_interval(2, 3))
+    assert [case["index"] for case in summary["worst_cases"]] == [2]
+
+
+def test_a_server_that_is_no_dask_scheduler_and_too_many_workers_are_one_line(tmp_path):
+    import socket
+    import subprocess
+    import sys
+    import time
+
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(START_BOX.replace("samples: 6", "samples: 1"))
+    run = [sys.executable, "-m", "recovery_drake", "sweep", "--spec", str(spec)]
+    with socket.socket() as silent:  # accepts a connection, never answers
+        silent.bind(("127.0.0.1", 0))
+        silent.listen(4)
+        address = f"tcp://127.0.0.1:{silent.getsockname()[1]}"
+        start = time.monotonic()
+        done = subprocess.run(
+            [*run, "--output", str(tmp_path / "o"), "--scheduler", address],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+    assert done.returncode == 2 and done.stderr.count("\n") == 1, done.stderr
+    assert "no Dask scheduler answered within 5 s" in done.stderr
+    assert time.monotonic() - start < 60
+    for option in (["--scheduler", ""], ["--workers", "100000"]):
+        done = subprocess.run(
+            [*run, "--output", str(tmp_path / "o"), *option], capture_output=True, text=True
+        )
+        assert done.returncode == 2 and done.stderr.count("\n") == 1, done.stderr
+    assert not (tmp_path / "o").exists()

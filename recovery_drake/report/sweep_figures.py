@@ -25,6 +25,8 @@ OUTCOME_COLORS = {
     "diverged": "tab:purple",
     "invalid": "0.6",
 }
+# A sample whose scenario the validation refused never ran: it counts in no rate.
+INVALID = "invalid"
 PARAMETER_PREFIX = "param:"
 # The sample's own seed is a parameter of every sweep, but not one to plot against.
 NOT_PLOTTED = ("random_seed",)
@@ -110,23 +112,34 @@ def _grid(count: int, width: float = 4.2, height: float = 3.2):
     return figure, list(axes.flat[:count])
 
 
+def valid_rows(table):
+    """The rows of the samples that ran (not ``invalid``)."""
+    return table[table["outcome"] != INVALID]
+
+
 def figure_success_rate(table):
-    """The success rate (captured or held) against each varied parameter, with
-    Wilson 95 % intervals, beside the whole sweep's rate and interval."""
+    """The success rate (captured or held) of the valid samples against each
+    varied parameter, with Wilson 95 % intervals, beside the whole sweep's."""
+    invalid = int((table["outcome"] == INVALID).sum())
+    table = valid_rows(table)
     paths = varied_parameters(table)
     figure, axes = _grid(max(1, len(paths)))
     ok = _succeeded(table)
     low, high = wilson_interval(int(ok.sum()), len(ok))
     rate = ok.mean() if len(ok) else math.nan
     for ax, path in zip(axes, paths or [None], strict=True):
-        ax.axhspan(100 * low, 100 * high, color="0.85", label="all samples (95 %)")
+        ax.axhspan(100 * low, 100 * high, color="0.85", label="all samples, 95 %")
         ax.axhline(100 * rate, color="0.4", linestyle="--", linewidth=0.8)
         ax.set_ylim(-2, 102)
         ax.set_ylabel("success rate (%)")
         if path is None:
             ax.set_title("no varied parameter", fontsize=9)
             continue
-        groups = success_by_parameter(table, path)
+        groups = success_by_parameter(table, path) if len(table) else []
+        if not groups:
+            ax.set_title("no valid sample", fontsize=9)
+            ax.set_xlabel(path, fontsize=8)
+            continue
         x = np.array([g[1] for g in groups], dtype=float)
         rates = np.array([100 * g[2] / g[3] for g in groups])
         bounds = np.array([wilson_interval(g[2], g[3]) for g in groups]) * 100
@@ -142,15 +155,18 @@ def figure_success_rate(table):
         for xi, (_, _, _, n) in zip(x, groups, strict=True):
             ax.annotate(f"n={n}", (xi, 2), fontsize=7, ha="center", color="0.3")
         if _is_discrete(table[PARAMETER_PREFIX + path].to_numpy()):
-            ax.set_xticks(x, [g[0] for g in groups], fontsize=8)
+            ax.set_xticks(x, [g[0] for g in groups], fontsize=8, rotation=20)
             ax.set_xlim(x.min() - 0.5, x.max() + 0.5)
+        ax.tick_params(labelsize=8)
         ax.set_xlabel(path, fontsize=8)
-    axes[0].legend(fontsize=7, loc="lower left")
+    handles, labels = axes[0].get_legend_handles_labels()
+    left_out = f"; {invalid} invalid samples left out" if invalid else ""
     figure.suptitle(
         f"Success rate {100 * rate:.1f} % of {len(ok)} samples "
-        f"(Wilson 95 %: {100 * low:.1f} to {100 * high:.1f} %)"
+        f"(Wilson 95 %: {100 * low:.1f} to {100 * high:.1f} %){left_out}"
     )
-    figure.tight_layout()
+    figure.tight_layout(rect=(0, 0, 1, 0.93))
+    figure.legend(handles, labels, loc="upper right", fontsize=7, ncols=2)
     return figure
 
 
@@ -177,7 +193,7 @@ def _axis_label(path: str) -> str:
     return path
 
 
-def figure_capture_map(table, rally_point_m=None):
+def figure_capture_map(table, rally_point_m=None):  # invalid samples shown grey
     """Each sample at its start (or its first two numeric parameters), coloured
     by outcome; the rally point marked where the axes are the start's."""
     pairs = map_axes(table)
@@ -217,6 +233,15 @@ def figure_distributions(table, capture_radius_m: float = None):
     """Histograms of the scope entry and capture times, of the relative speed at
     capture, and of the closest approach of the samples that were not recovered."""
     figure, axes = plt.subplots(1, 3, figsize=(13.5, 3.6))
+    swept_radius = f"{PARAMETER_PREFIX}capture_radius_m" in table.columns
+    radii = (
+        sorted(set(table[f"{PARAMETER_PREFIX}capture_radius_m"].tolist()))
+        if swept_radius
+        else [capture_radius_m]
+        if capture_radius_m is not None
+        else []
+    )
+    table = valid_rows(table)
     ok = _succeeded(table)
     entry = table["scope_entry_time_s"].to_numpy(dtype=float)
     capture = table["capture_time_s"].to_numpy(dtype=float)
@@ -250,12 +275,18 @@ def figure_distributions(table, capture_radius_m: float = None):
     if miss.size:
         axes[2].hist(100 * miss, bins=30, color="tab:red", alpha=0.7)
         axes[2].set_title(f"Closest approach of the {miss.size} not recovered", fontsize=9)
+    elif len(table):
+        axes[2].set_title(f"all {len(table)} valid samples were recovered", fontsize=9)
     else:
-        axes[2].set_title("every sample was recovered", fontsize=9)
-    if capture_radius_m is not None:
+        axes[2].set_title("no valid sample", fontsize=9)
+    for i, radius in enumerate(radii[:MAX_DISCRETE_VALUES]):
         axes[2].axvline(
-            100 * capture_radius_m, color="tab:green", linestyle="-.", label="capture radius"
+            100 * radius,
+            color="tab:green",
+            linestyle="-.",
+            label="capture radius" + (" (swept)" if swept_radius else "") if i == 0 else None,
         )
+    if radii:
         axes[2].legend(fontsize=7)
     axes[2].set_xlabel("miss distance: closest tip to quadrotor (cm)")
     figure.tight_layout()

@@ -9,7 +9,7 @@ from pydrake.common.yaml import yaml_load_typed
 from recovery_drake.scenario.schema import Scenario, ScenarioError
 from recovery_drake.scenario.validation import (
     MAX_DOCUMENT_CHARACTERS,
-    _check_yaml_types,
+    check_yaml_types,
     validate_scenario,
 )
 
@@ -40,11 +40,11 @@ def paper_scenario_path() -> Path:
     return shipped_scenario_path(PAPER_SCENARIO)
 
 
-def _read_text(path: Path) -> str:
+def read_text(path: Path, noun: str = "scenario") -> str:
     if path.is_dir():
-        raise ScenarioError(f"{path}: is a folder, not a scenario file")
+        raise ScenarioError(f"{path}: is a folder, not a {noun} file")
     if not path.exists():
-        raise ScenarioError(f"{path}: scenario file not found")
+        raise ScenarioError(f"{path}: {noun} file not found")
     if not path.is_file():
         raise ScenarioError(f"{path}: is not a regular file")
     # Read no more than the longest document validation accepts could take
@@ -54,19 +54,17 @@ def _read_text(path: Path) -> str:
         with path.open("rb") as file:
             data = file.read(limit + 1)
     except OSError as error:
-        raise ScenarioError(f"{path}: cannot read scenario: {error.strerror}") from None
+        raise ScenarioError(f"{path}: cannot read the {noun}: {error.strerror}") from None
     if len(data) > limit:
-        raise ScenarioError(
-            f"{path}: the scenario is larger than the {limit} bytes a scenario may take"
-        )
+        raise ScenarioError(f"{path}: the {noun} is larger than the {limit} bytes it may take")
     try:
         return data.decode()
     except UnicodeDecodeError as error:
-        raise ScenarioError(f"{path}: cannot read scenario: {error}") from None
+        raise ScenarioError(f"{path}: cannot read the {noun}: {error}") from None
 
 
 def _load_layer(text: str, where: str, defaults: Scenario) -> Scenario:
-    _check_yaml_types(text, where=where)
+    check_yaml_types(text, where=where)
     try:
         return yaml_load_typed(schema=Scenario, data=text, defaults=defaults)
     except Exception as error:  # Drake raises RuntimeError; yaml.YAMLError too.
@@ -117,12 +115,12 @@ def LoadScenario(
     layers = [("defaults" if defaults is not None else "scenario", scenario)]
     if scenario_name is not None:
         path = shipped_scenario_path(scenario_name)
-        layers.append((str(path), _load_layer(_read_text(path), str(path), layers[-1][1])))
+        layers.append((str(path), _load_layer(read_text(path), str(path), layers[-1][1])))
     if filename is not None:
         if not isinstance(filename, (str, Path)):
             raise ScenarioError(f"filename must be a path, got {type(filename).__name__}")
         path = Path(filename)
-        layers.append((str(path), _load_layer(_read_text(path), str(path), layers[-1][1])))
+        layers.append((str(path), _load_layer(read_text(path), str(path), layers[-1][1])))
     if data is not None:
         if not isinstance(data, str):
             raise ScenarioError(f"data must be YAML text (a str), got {type(data).__name__}")

@@ -12,18 +12,26 @@ import dataclasses
 import math
 import re
 import typing
+from copy import deepcopy
 from pathlib import Path
 
 import numpy as np
+import yaml
 from pydrake.common.yaml import yaml_load_typed
 
 from recovery_drake.scenario.loading import (
-    scenario_from_argument,
+    LoadScenario,
+    read_text,
     scenarios_directory,
     shipped_scenario_names,
 )
 from recovery_drake.scenario.schema import Scenario, ScenarioError
-from recovery_drake.scenario.validation import validate_scenario
+from recovery_drake.scenario.validation import (
+    MAX_MAGNITUDE,
+    check_yaml_types,
+    read_yaml_document,
+    validate_scenario,
+)
 
 DISTRIBUTIONS = ("uniform", "normal", "log_uniform", "choice", "grid")
 # The largest sweep one spec describes (samples times the grid's points).
@@ -35,7 +43,8 @@ class SweepParameter:
     """One varied field: its path in the Scenario and its distribution."""
 
     path: str = ""
-    distribution: str = "uniform"
+    # DISTRIBUTIONS; given explicitly (there is no default).
+    distribution: str = ""
     low: float = math.nan
     high: float = math.nan
     mean: float = math.nan
@@ -61,30 +70,49 @@ class SweepSpec:
 _STEP = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)")
 
 
-def _parse_path(path: str) -> list:
+def _parse_path(path: str, where: str = "sweep spec") -> list:
     """``a.b[0].c`` as [("a", []), ("b", [0]), ("c", [])]; ScenarioError if malformed."""
+    if not isinstance(path, str) or not path:
+        raise ScenarioError(f"{where}: a parameter path must name a field, got {path!r}")
     steps = []
     for part in path.split("."):
         match = _STEP.fullmatch(part)
         if match is None:
-            raise ScenarioError(f"sweep spec: parameter path {path!r} is not a field path")
+            raise ScenarioError(f"{where}: {path!r} is not a field path")
         steps.append((match.group(1), [int(i) for i in re.findall(r"\d+", match.group(2))]))
     return steps
 
 
-def _get(scenario: Scenario, path: str):
+def _field_names(value) -> set:
+    """The fields of a dataclass, or of a pydrake schema class (SimulatorConfig,
+    Transform), which list theirs in ``__fields__``; none for anything else."""
+    if dataclasses.is_dataclass(value):
+        return {f.name for f in dataclasses.fields(value)}
+    return {f.name for f in getattr(type(value), "__fields__", ())}
+
+
+def _get(scenario: Scenario, path: str, where: str = "sweep spec"):
     value = scenario
-    for name, indices in _parse_path(path):
-        if not dataclasses.is_dataclass(value) or name not in {
-            f.name for f in dataclasses.fields(value)
-        }:
-            raise ScenarioError(f"sweep spec: the scenario has no field {path!r}")
+    for name, indices in _parse_path(path, where):
+        if name not in _field_names(value):
+            raise ScenarioError(f"{where}: the scenario has no field {path!r}")
         value = getattr(value, name)
         for index in indices:
-            if not isinstance(value, (list, tuple)) or not 0 <= index < len(value):
-                raise ScenarioError(f"sweep spec: {path!r} has no element [{index}]")
+            if not isinstance(value, (list, tuple, np.ndarray)) or not 0 <= index < len(value):
+                raise ScenarioError(f"{where}: {path!r} has no element [{index}]")
             value = value[index]
+    if isinstance(value, np.floating):
+        return float(value)
     return value
+
+
+def _replaced(value, name: str, new):
+    """A copy of a dataclass or schema-class value with field ``name`` set to ``new``."""
+    if dataclasses.is_dataclass(value):
+        return dataclasses.replace(value, **{name: new})
+    copy = deepcopy(value)
+    setattr(copy, name, new)
+    return copy
 
 
 def _with(value, steps: list, new):
@@ -92,9 +120,7 @@ def _with(value, steps: list, new):
     if not steps:
         return new
     (name, indices), rest = steps[0], steps[1:]
-    return dataclasses.replace(
-        value, **{name: _with_items(getattr(value, name), indices, rest, new)}
-    )
+    return _replaced(value, name, _with_items(getattr(value, name), indices, rest, new))
 
 
 def _with_items(value, indices: list, rest: list, new):
@@ -112,57 +138,99 @@ def with_field(scenario: Scenario, path: str, new) -> Scenario:
     return _with(scenario, _parse_path(path), new)
 
 
+# A choice's or grid's number as YAML writes one: no "1_0", no "0x10", no "inf".
+_NUMBER = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?")
+_INTEGER = re.compile(r"[+-]?\d+")
+
+
 def _typed(text: str, like, where: str):
     """A choice or grid value (YAML scalar text) as the type of the field it sets."""
     if isinstance(like, bool):
         raise ScenarioError(f"{where}: a yes/no field cannot be swept")
-    try:
-        if isinstance(like, int):
-            number = float(text)
-            if number != int(number):
-                raise ValueError
-            return int(number)
-        if isinstance(like, float):
-            value = float(text)
-            if not math.isfinite(value):
-                raise ValueError
+    if isinstance(like, (int, float)):
+        text = text.strip()
+        if isinstance(like, int) and _INTEGER.fullmatch(text):
+            value = int(text)  # exactly: float() would round past 2^53
+            if abs(value) > 2**63 - 1:
+                raise ScenarioError(f"{where}: {text!r} is out of range")
             return value
-    except ValueError:
-        raise ScenarioError(f"{where}: {text!r} is not a number") from None
+        if not _NUMBER.fullmatch(text):
+            raise ScenarioError(f"{where}: {text!r} is not a number")
+        value = float(text)
+        if not math.isfinite(value) or abs(value) > MAX_MAGNITUDE:
+            raise ScenarioError(f"{where}: {text!r} is not a number up to {MAX_MAGNITUDE:g}")
+        if isinstance(like, int):
+            if value != int(value):
+                raise ScenarioError(f"{where}: {text!r} is not a whole number")
+            return int(value)
+        return value
     if isinstance(like, str):
         return text
     raise ScenarioError(f"{where}: only a number or a named choice can be swept")
 
 
+# The fields each distribution takes; the others must be left out.
+_TAKES = {
+    "uniform": ("low", "high"),
+    "log_uniform": ("low", "high"),
+    "normal": ("mean", "std"),
+    "choice": ("values",),
+    "grid": ("values",),
+}
+
+
 def _check_parameter(parameter: SweepParameter, base: Scenario, where: str) -> None:
-    like = _get(base, parameter.path)
-    if parameter.distribution not in DISTRIBUTIONS:
+    if not isinstance(parameter, SweepParameter):
+        raise ScenarioError(f"{where}: must be a SweepParameter, got {type(parameter).__name__}")
+    like = _get(base, parameter.path, f"{where}.path")
+    kind = parameter.distribution
+    if kind not in DISTRIBUTIONS:
         raise ScenarioError(
-            f"{where}.distribution must be one of {list(DISTRIBUTIONS)}, "
-            f"got {parameter.distribution!r}"
+            f"{where}.distribution must be one of {list(DISTRIBUTIONS)}, got {kind!r}"
         )
-    if parameter.distribution in ("choice", "grid"):
+    for name in ("low", "high", "mean", "std"):
+        value = getattr(parameter, name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ScenarioError(f"{where}.{name} must be a number, got {value!r}")
+        if name not in _TAKES[kind] and not math.isnan(value):
+            raise ScenarioError(
+                f"{where}.{name}: a {kind} distribution takes {' and '.join(_TAKES[kind])} only"
+            )
+    if kind not in ("choice", "grid") and parameter.values:
+        raise ScenarioError(f"{where}.values: a {kind} distribution takes no values")
+    if kind in ("choice", "grid"):
         if not parameter.values:
             raise ScenarioError(f"{where}.values must list at least one value")
         for value in parameter.values:
-            _typed(value, like, f"{where}.values")
+            typed = _typed(str(value), like, f"{where}.values")
+            if isinstance(like, str):
+                # A named choice that no scenario accepts ("extreme") is refused now,
+                # not found in every row.
+                validate_scenario(
+                    with_field(base, parameter.path, typed), where=f"{where}.values {value!r}"
+                )
         return
     if isinstance(like, str) or not isinstance(like, (int, float)) or isinstance(like, bool):
         raise ScenarioError(
             f"{where}: {parameter.path} is not a number; sweep it with choice or grid"
         )
-    if parameter.distribution == "normal":
-        if not (math.isfinite(parameter.mean) and math.isfinite(parameter.std)):
+    if kind == "normal":
+        mean, std = parameter.mean, parameter.std
+        if not (math.isfinite(mean) and math.isfinite(std)):
             raise ScenarioError(f"{where}: a normal distribution needs a finite mean and std")
-        if parameter.std < 0:
-            raise ScenarioError(f"{where}.std must be non-negative, got {parameter.std:g}")
+        if std < 0:
+            raise ScenarioError(f"{where}.std must be non-negative, got {std:g}")
+        if abs(mean) > MAX_MAGNITUDE or std > MAX_MAGNITUDE:
+            raise ScenarioError(f"{where}: mean and std must be at most {MAX_MAGNITUDE:g}")
         return
     low, high = parameter.low, parameter.high
     if not (math.isfinite(low) and math.isfinite(high)):
-        raise ScenarioError(f"{where}: a {parameter.distribution} distribution needs low and high")
+        raise ScenarioError(f"{where}: a {kind} distribution needs low and high")
+    if max(abs(low), abs(high)) > MAX_MAGNITUDE:
+        raise ScenarioError(f"{where}: low and high must be within +-{MAX_MAGNITUDE:g}")
     if low > high:
         raise ScenarioError(f"{where}: low = {low:g} is above high = {high:g}")
-    if parameter.distribution == "log_uniform" and low <= 0:
+    if kind == "log_uniform" and low <= 0:
         raise ScenarioError(f"{where}: a log_uniform distribution needs low > 0, got {low:g}")
 
 
@@ -186,6 +254,36 @@ def shipped_sweep_names() -> tuple:
     return tuple(sorted(path.stem for path in sweeps_directory().glob("*.yaml")))
 
 
+class _QuotingDumper(yaml.SafeDumper):
+    """Writes every string double-quoted, so that "1e-4" stays text."""
+
+
+_QuotingDumper.add_representer(
+    str, lambda dumper, text: dumper.represent_scalar("tag:yaml.org,2002:str", text, style='"')
+)
+
+
+def _values_as_text(data: str) -> str:
+    """The spec with its choice and grid values written as quoted text
+    (``values: [0.04, 1e-4]`` as ``["0.04", "1e-4"]``): SweepParameter.values
+    holds YAML scalars of any field's type, as strings.  Anything unusual is
+    left to the typed loader to report."""
+    try:
+        document = read_yaml_document(data)
+    except (yaml.YAMLError, ScenarioError, ValueError):
+        return data  # the typed loader names what is wrong
+    parameters = document.get("parameters") if isinstance(document, dict) else None
+    changed = False
+    for parameter in parameters if isinstance(parameters, list) else ():
+        values = parameter.get("values") if isinstance(parameter, dict) else None
+        if isinstance(values, list) and all(
+            isinstance(v, (str, int, float)) and not isinstance(v, bool) for v in values
+        ):
+            parameter["values"] = [v if isinstance(v, str) else repr(v) for v in values]
+            changed = True
+    return yaml.dump(document, Dumper=_QuotingDumper, sort_keys=False) if changed else data
+
+
 def LoadSweepSpec(*, filename=None, data: str = None) -> SweepSpec:
     """Loads and checks a sweep spec from a YAML file or text.
 
@@ -198,18 +296,22 @@ def LoadSweepSpec(*, filename=None, data: str = None) -> SweepSpec:
     """
     if (filename is None) == (data is None):
         raise ScenarioError("sweep spec: give a file or YAML text, not both or neither")
+    if filename is not None and not isinstance(filename, (str, Path)):
+        raise ScenarioError(f"sweep spec: filename must be a path, got {filename!r}")
+    if data is not None and not isinstance(data, str):
+        raise ScenarioError(f"sweep spec: data must be YAML text, got {type(data).__name__}")
     if filename is not None and str(filename) in shipped_sweep_names():
         filename = sweeps_directory() / f"{filename}.yaml"
     where = "sweep spec" if filename is None else str(filename)
+    if filename is not None:
+        data = read_text(Path(filename), noun="sweep spec")
+    data = _values_as_text(data)
+    check_yaml_types(data, where, schema=SweepSpec, noun="sweep spec")
     try:
-        if filename is not None:
-            with open(filename, encoding="utf-8") as file:
-                data = file.read()
         spec = yaml_load_typed(schema=SweepSpec, data=data)
-    except OSError as error:
-        raise ScenarioError(f"{where}: cannot be read: {error.strerror or error}") from None
-    except RuntimeError as error:  # Drake's YAML reader: one line of what is wrong
-        raise ScenarioError(f"{where}: {str(error).splitlines()[0]}") from None
+    except Exception as error:  # Drake raises RuntimeError; yaml.YAMLError too.
+        message = " ".join(str(error).split())
+        raise ScenarioError(f"{where}: {message[:200]}") from None
     if (
         filename is not None
         and spec.base not in shipped_scenario_names()
@@ -223,18 +325,29 @@ def LoadSweepSpec(*, filename=None, data: str = None) -> SweepSpec:
 
 def check_sweep_spec(spec: SweepSpec, where: str = "sweep spec") -> None:
     """Raises ScenarioError, naming the field, for a spec that cannot run."""
-    if not isinstance(spec.samples, int) or spec.samples < 1:
+    if not isinstance(spec, SweepSpec):
+        raise ScenarioError(f"{where}: must be a SweepSpec, got {type(spec).__name__}")
+    for name, kind in (("samples", int), ("seed", int), ("base", str), ("stop_at_capture", bool)):
+        value = getattr(spec, name)
+        if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
+            raise ScenarioError(f"{where}: {name} must be a {kind.__name__}, got {value!r}")
+    if spec.samples < 1:
         raise ScenarioError(f"{where}: samples must be at least 1, got {spec.samples}")
     if not 0 <= spec.seed <= 2**63 - 1:
         raise ScenarioError(f"{where}: seed must be in [0, 2^63 - 1], got {spec.seed}")
-    base = base_scenario(spec)
+    if not isinstance(spec.parameters, list):
+        raise ScenarioError(f"{where}: parameters must be a list, got {spec.parameters!r}")
+    try:
+        base = base_scenario(spec)
+    except ScenarioError as error:
+        raise ScenarioError(f"{where}: base: {error}") from None
     paths = set()
     for i, parameter in enumerate(spec.parameters):
         name = f"{where}: parameters[{i}]"
+        _check_parameter(parameter, base, name)
         if parameter.path in paths:
             raise ScenarioError(f"{name}.path {parameter.path!r} is varied twice")
         paths.add(parameter.path)
-        _check_parameter(parameter, base, name)
     if sample_count(spec) > MAX_SAMPLES:
         raise ScenarioError(
             f"{where}: {sample_count(spec)} samples (samples x grid points) is more than "
@@ -244,7 +357,11 @@ def check_sweep_spec(spec: SweepSpec, where: str = "sweep spec") -> None:
 
 def base_scenario(spec: SweepSpec) -> Scenario:
     """The spec's base scenario (a shipped name or a scenario file), validated."""
-    return scenario_from_argument(spec.base)
+    if spec.base in shipped_scenario_names():
+        return LoadScenario(scenario_name=spec.base)
+    if not spec.base:
+        raise ScenarioError("must name a shipped scenario or a scenario file, got ''")
+    return LoadScenario(filename=Path(spec.base))
 
 
 def _draw(parameter: SweepParameter, rng: np.random.Generator, grid_value, like):

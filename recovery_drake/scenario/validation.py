@@ -179,7 +179,7 @@ _TagTolerantLoader.add_implicit_resolver(
 # differently or that look like a typo: sexagesimal ``1:30`` (90), a leading
 # zero ``017`` (octal 15), binary ``0b11``, digit separators ``1_000``.  They
 # resolve, ahead of YAML's own number resolvers, to a marker that
-# _check_yaml_types refuses with the field's name.
+# check_yaml_types refuses with the field's name.
 _YAML11_NUMBER_TAG = "tag:recovery-drake,2026:yaml-1.1-number"
 _YAML11_NUMBER = re.compile(
     r"""^(?:
@@ -478,12 +478,27 @@ def _check_yaml_shape(text: str, where: str) -> None:
         return  # malformed: Drake's loader reports it with its position.
 
 
-def _check_yaml_types(text: str, where: str) -> None:
+def read_yaml_document(text: str):
+    """The YAML document as plain Python values, read as check_yaml_types reads
+    it (numbers as YAML 1.2 has them, tags kept as plain nodes).
+
+    Raises:
+        yaml.YAMLError: malformed YAML; ScenarioError: a key given twice.
+    """
+    return yaml.load(text, Loader=_TagTolerantLoader)
+
+
+def check_yaml_types(text: str, where: str, schema=None, noun: str = "scenario") -> None:
     """Names the field of a wrongly typed value before Drake's loader sees it.
 
     Drake's yaml_load_typed rejects such a file too, but its message does not
     always say which key; unknown keys and malformed YAML are left to it.
+
+    Args:
+        schema: the dataclass the document holds (default Scenario).
+        noun: what the document is called in messages ("scenario", "sweep spec").
     """
+    schema = Scenario if schema is None else schema
     _check_yaml_shape(text, where)
     try:
         document = yaml.load(text, Loader=_TagTolerantLoader)
@@ -494,14 +509,14 @@ def _check_yaml_types(text: str, where: str) -> None:
     except ValueError as error:  # e.g. an integer past Python's digit limit
         raise ScenarioError(f"{where}: a value cannot be read: {_excerpt(error)}") from None
     if document is None:
-        raise ScenarioError(f"{where}: the scenario file is empty")
+        raise ScenarioError(f"{where}: the {noun} file is empty")
     if not isinstance(document, dict):
         raise ScenarioError(
-            f"{where}: a scenario must be a mapping of keys, got {_excerpt(document)}"
+            f"{where}: a {noun} must be a mapping of keys, got {_excerpt(document)}"
         )
     if isinstance(document, _TaggedMapping):
-        raise ScenarioError(f"{where}: a scenario takes no tag, got !{_cut(document.tag)}")
-    hints = typing.get_type_hints(Scenario)
+        raise ScenarioError(f"{where}: a {noun} takes no tag, got !{_cut(document.tag)}")
+    hints = typing.get_type_hints(schema)
     for key, value in document.items():
         if not isinstance(key, str):
             raise ScenarioError(f"{where}: keys must be field names, got {_excerpt(key)}")
@@ -509,7 +524,7 @@ def _check_yaml_types(text: str, where: str) -> None:
         if key not in hints:
             close = difflib.get_close_matches(key, list(hints), n=1)
             hint = f"did you mean {close[0]}?" if close else f"the fields are {', '.join(hints)}"
-            raise ScenarioError(f"{where}: {_cut(key)} is not a scenario field; {hint}")
+            raise ScenarioError(f"{where}: {_cut(key)} is not a {noun} field; {hint}")
         if key in hints:
             _check_node(value, hints[key], str(key), where)
 

@@ -12,9 +12,11 @@ future per index).  ``--resume`` reads the rows already there and runs the rest.
 
 import functools
 import hashlib
+import itertools
 import logging
 import math
 import os
+import re
 import time
 from pathlib import Path
 
@@ -35,6 +37,10 @@ from recovery_drake.scenario.sweep_spec import (
 )
 
 ROWS_FOLDER = "rows"
+# What DIR/report holds: replaced as one set (report/output_set.py) each time
+# a sweep ends, so that its summary and figures always describe the same rows.
+REPORT_FOLDER = "report"
+REPORT_FILES = ("summary.json",) + SWEEP_FIGURES
 # The columns every row has, before the varied parameters' (named by path).
 RESULT_COLUMNS = (
     "index",
@@ -112,16 +118,31 @@ def run_sample(spec_yaml: str, base_yaml: str, index: int) -> dict:
 
 
 def _write_part(rows: list, folder: Path) -> Path:
-    """Writes rows to a new part file, whole or not at all (write, then rename)."""
+    """Writes rows to a new part file, whole or not at all (write, then rename).
+
+    Raises:
+        OutputError: the file cannot be written (a full disk), naming it; no
+            temporary is left behind.
+    """
     import pandas
+
+    from recovery_drake.report.output_set import OutputError
 
     first = min(row["index"] for row in rows)
     path = folder / f"part-{first:09d}-{len(rows)}.parquet"
     temporary = folder / f".{path.name}.{os.getpid()}.tmp"
-    pandas.DataFrame(rows).to_parquet(temporary, engine="pyarrow", index=False)
-    with open(temporary, "rb") as file:
-        os.fsync(file.fileno())
-    os.replace(temporary, path)
+    try:
+        pandas.DataFrame(rows).to_parquet(temporary, engine="pyarrow", index=False)
+        with open(temporary, "rb") as file:
+            os.fsync(file.fileno())
+        os.replace(temporary, path)
+    except OSError as error:
+        temporary.unlink(missing_ok=True)
+        detail = error.strerror or " ".join(str(error).split()).split(" Detail: ")[-1]
+        raise OutputError(
+            f"{path}: cannot be written ({detail}); the rows written before are whole, "
+            "and --resume completes the sweep"
+        ) from None
     return path
 
 
@@ -133,8 +154,14 @@ BASE_FILE = "base_scenario.yaml"
 def _write_text(path: Path, text: str) -> None:
     """Writes a text file whole or not at all (write, then rename)."""
     temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    temporary.write_text(text, encoding="utf-8")
-    os.replace(temporary, path)
+    try:
+        temporary.write_text(text, encoding="utf-8")
+        os.replace(temporary, path)
+    except OSError as error:
+        temporary.unlink(missing_ok=True)
+        from recovery_drake.report.output_set import OutputError
+
+        raise OutputError(f"{path}: cannot be written ({error.strerror or error})") from None
 
 
 def _record_spec(folder: Path, spec_text: str, base_text: str, check: bool) -> None:
@@ -147,7 +174,7 @@ def _record_spec(folder: Path, spec_text: str, base_text: str, check: bool) -> N
         ] == [spec_text, base_text]
         if not same:
             raise ScenarioError(
-                f"--output {folder}: its rows come from another spec or base scenario; "
+                f"{folder}: its rows come from another spec or base scenario; "
                 "resume with the same spec, or choose another folder"
             )
         return
@@ -155,15 +182,112 @@ def _record_spec(folder: Path, spec_text: str, base_text: str, check: bool) -> N
     _write_text(folder / BASE_FILE, base_text)
 
 
-def load_sweep(output_dir) -> "pandas.DataFrame":  # noqa: F821
-    """Every row written so far under output_dir, by index (empty if none)."""
+# What a sweep's folder may hold: anything else is the user's, and the folder
+# is refused rather than mixed with it.
+OWN_ENTRIES = ("rows", "report", "spec.yaml", "base_scenario.yaml")
+# This module's temporaries (written, then renamed; a killed writer leaves them).
+_OWN_TEMPORARY = re.compile(r"\.(spec\.yaml|base_scenario\.yaml)\.\d+\.tmp")
+_OWN_PART_TEMPORARY = re.compile(r"\.part-\d{9}-\d+\.parquet\.\d+\.tmp")
+_PART = re.compile(r"part-\d{9}-\d+\.parquet")
+
+
+def _prepare_folder(output_dir: Path) -> Path:
+    """Makes DIR/rows; refuses a folder holding what no sweep wrote (so that
+    neither a user's file nor an older run of something else is mixed in or
+    overwritten); removes this module's temporaries that a killed run left."""
+    from recovery_drake.report.output_set import OutputError, check_only_outputs
+
+    if output_dir.exists() and not output_dir.is_dir():
+        raise OutputError(f"{output_dir}: cannot hold a sweep: it is not a folder")
+    if output_dir.is_dir():
+        foreign = sorted(
+            p.name
+            for p in output_dir.iterdir()
+            if p.name not in OWN_ENTRIES and not _OWN_TEMPORARY.fullmatch(p.name)
+        )
+        if foreign:
+            shown = ", ".join(foreign[:3]) + (" ..." if len(foreign) > 3 else "")
+            raise OutputError(
+                f"{output_dir}: holds files that are not a sweep's ({shown}); "
+                "choose an empty or new folder"
+            )
+        for name in ("rows", "report"):
+            if (output_dir / name).exists() and not (output_dir / name).is_dir():
+                raise OutputError(f"{output_dir / name}: is not a folder")
+        rows = output_dir / ROWS_FOLDER
+        if rows.is_dir():
+            foreign = sorted(
+                p.name
+                for p in rows.iterdir()
+                if not (_PART.fullmatch(p.name) or _OWN_PART_TEMPORARY.fullmatch(p.name))
+            )
+            if foreign:
+                raise OutputError(
+                    f"{rows}: holds files that are not a sweep's rows ({', '.join(foreign[:3])})"
+                )
+        # The report is replaced as a set when the sweep ends: refuse now, not then.
+        check_only_outputs(output_dir / REPORT_FOLDER, REPORT_FILES)
+    try:
+        (output_dir / ROWS_FOLDER).mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise OutputError(
+            f"{output_dir}: cannot be made a folder: {error.strerror or error}"
+        ) from None
+    for stale in output_dir.iterdir():
+        if _OWN_TEMPORARY.fullmatch(stale.name):
+            stale.unlink()
+    for stale in (output_dir / ROWS_FOLDER).iterdir():
+        if _OWN_PART_TEMPORARY.fullmatch(stale.name):
+            stale.unlink()
+    return output_dir / ROWS_FOLDER
+
+
+def load_sweep(output_dir, samples: int = None) -> "pandas.DataFrame":  # noqa: F821
+    """Every row written so far under output_dir, by index (empty if none).
+
+    Args:
+        samples: the sweep's sample count: an index outside [0, samples) is
+            refused (None: not checked).
+
+    Raises:
+        ScenarioError: a part file that does not read, or an index held twice
+            or out of range (a file that is not this sweep's), naming it.
+    """
     import pandas
+    import pyarrow
 
     folder = Path(output_dir) / ROWS_FOLDER
-    parts = sorted(folder.glob("part-*.parquet")) if folder.is_dir() else []
+    parts = sorted(p for p in folder.glob("part-*.parquet")) if folder.is_dir() else []
     if not parts:
         return pandas.DataFrame(columns=list(RESULT_COLUMNS))
-    table = pandas.concat([pandas.read_parquet(p) for p in parts], ignore_index=True)
+    tables = []
+    for part in parts:
+        try:
+            table = pandas.read_parquet(part)
+        except (OSError, pyarrow.ArrowException) as error:
+            first = " ".join(str(error).split())[:120]
+            raise ScenarioError(
+                f"{part}: is not a whole part file ({first}); remove it and --resume"
+            ) from None
+        if "index" not in table.columns or "outcome" not in table.columns:
+            raise ScenarioError(f"{part}: holds no sweep rows; remove it and --resume")
+        tables.append((part, table))
+    table = pandas.concat([t for _, t in tables], ignore_index=True)
+    twice = table["index"][table["index"].duplicated()]
+    if len(twice):
+        index = int(twice.iloc[0])
+        holders = [p.name for p, t in tables if (t["index"] == index).any()]
+        raise ScenarioError(
+            f"{folder}: sample {index} is in {' and '.join(holders)}; one of them is not "
+            "this sweep's"
+        )
+    if samples is not None:
+        outside = table["index"][(table["index"] < 0) | (table["index"] >= samples)]
+        if len(outside):
+            raise ScenarioError(
+                f"{folder}: holds sample {int(outside.iloc[0])}, outside this sweep's "
+                f"{samples} samples"
+            )
     return table.sort_values("index", kind="stable").reset_index(drop=True)
 
 
@@ -221,31 +345,77 @@ def run_sweep(
         )
 
 
+# How many samples wait on the cluster per worker: enough to keep each busy,
+# few enough that a long sweep holds a bounded number of futures.
+SUBMITTED_PER_WORKER = 8
+# The most worker processes a LocalCluster starts, per core.
+MAX_WORKERS_PER_CORE = 4
+
+
+def check_workers(workers) -> int:
+    """The LocalCluster's worker count: one per core by default, at most
+    MAX_WORKERS_PER_CORE per core (each is a process of some 200 MB)."""
+    cores = os.cpu_count() or 1
+    if workers is None:
+        return cores
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ScenarioError(f"workers must be a whole number of at least 1, got {workers!r}")
+    if workers > MAX_WORKERS_PER_CORE * cores:
+        raise ScenarioError(
+            f"workers: {workers} is more than {MAX_WORKERS_PER_CORE} per core "
+            f"({MAX_WORKERS_PER_CORE * cores} on this machine)"
+        )
+    return workers
+
+
+def _finished_rows(client, text, base_text, todo, digest):
+    """Rows as their samples finish, with a bounded number submitted at a time."""
+    from distributed import as_completed
+
+    def submit(i):
+        return client.submit(
+            run_sample, text, base_text, i, key=f"recovery-sample-{digest}-{i}", pure=False
+        )
+
+    window = SUBMITTED_PER_WORKER * max(1, len(client.scheduler_info().get("workers", {})))
+    queue = iter(todo)
+    running = as_completed([submit(i) for i in itertools.islice(queue, window)])
+    for future in running:
+        try:
+            row = future.result()
+        except Exception as error:  # the scheduler lost, a task cancelled
+            if isinstance(error, ScenarioError):
+                raise
+            first = " ".join(str(error).split())[:160] or type(error).__name__
+            raise SweepInterrupted(
+                f"the Dask cluster stopped answering mid-sweep ({type(error).__name__}: {first}); "
+                "the rows written so far are whole, and --resume completes the sweep"
+            ) from None
+        for i in itertools.islice(queue, 1):
+            running.add(submit(i))
+        yield row
+
+
+class SweepInterrupted(ScenarioError):
+    """The cluster failed mid-sweep: the rows so far are written, --resume goes on."""
+
+
 def _run_sweep(spec, client, output_dir, workers, serial, resume, progress, batch_rows, batch_s):
     import pandas
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import Client, LocalCluster
 
     total = sample_count(spec)
     folder = None
     done = set()
     rows = []
     text, base_text = spec_yaml_text(spec), base_yaml_text(spec)
+    workers = None if serial or client is not None else check_workers(workers)
     if output_dir is not None:
-        folder = Path(output_dir) / ROWS_FOLDER
-        try:
-            folder.mkdir(parents=True, exist_ok=True)
-        except OSError as error:
-            raise ScenarioError(
-                f"--output {output_dir}: cannot be made a folder: {error.strerror or error}"
-            ) from None
-        for stale in Path(output_dir).glob(".*.tmp"):
-            stale.unlink()
-        for stale in folder.glob(".part-*.tmp"):
-            stale.unlink()
-        existing = load_sweep(output_dir)
+        folder = _prepare_folder(Path(output_dir))
+        existing = load_sweep(output_dir, samples=total)
         if len(existing) and not resume:
             raise ScenarioError(
-                f"--output {output_dir}: holds rows of a sweep already; --resume to complete it"
+                f"{output_dir}: holds rows of a sweep already; --resume to complete it"
             )
         _record_spec(Path(output_dir), text, base_text, check=len(existing) > 0)
         done = set(int(i) for i in existing["index"])
@@ -277,21 +447,21 @@ def _run_sweep(spec, client, output_dir, workers, serial, resume, progress, batc
     # never share a task.
     digest = hashlib.sha256((text + base_text).encode()).hexdigest()[:16]
     own_cluster = None
-    if client is None and todo and not serial:
-        own_cluster = LocalCluster(
-            n_workers=workers or os.cpu_count() or 1,
-            threads_per_worker=1,
-            processes=True,
-            # A free port: with None the scheduler's HTTP server still tries
-            # 8787, and warns when another cluster (another sweep) holds it.
-            dashboard_address=":0",
-            # The workers' warnings (a task cancelled as a failed sweep stops)
-            # are Dask's bookkeeping, not the user's: errors only.
-            silence_logs=logging.ERROR,
-        )
-        client = Client(own_cluster)
+    pending = []
     try:
-        pending = []
+        if client is None and todo and not serial:
+            own_cluster = LocalCluster(
+                n_workers=workers,
+                threads_per_worker=1,
+                processes=True,
+                # A free port: with None the scheduler's HTTP server still tries
+                # 8787, and warns when another cluster (another sweep) holds it.
+                dashboard_address=":0",
+                # The workers' warnings (a task cancelled as a failed sweep stops)
+                # are Dask's bookkeeping, not the user's: errors only.
+                silence_logs=logging.ERROR,
+            )
+            client = Client(own_cluster)
         last_write = time.monotonic()
         successes = sum(1 for r in rows if r["outcome"] in SUCCESSES)
         if progress is not None:
@@ -299,13 +469,7 @@ def _run_sweep(spec, client, output_dir, workers, serial, resume, progress, batc
         if serial:
             finished = (run_sample(text, base_text, i) for i in todo)
         else:
-            futures = [
-                client.submit(
-                    run_sample, text, base_text, i, key=f"recovery-sample-{digest}-{i}", pure=False
-                )
-                for i in todo
-            ]
-            finished = (future.result() for future in as_completed(futures))
+            finished = _finished_rows(client, text, base_text, todo, digest) if todo else ()
         for row in finished:
             pending.append(row)
             successes += row["outcome"] in SUCCESSES
@@ -317,11 +481,12 @@ def _run_sweep(spec, client, output_dir, workers, serial, resume, progress, batc
                 pending, last_write = [], time.monotonic()
             if progress is not None:
                 progress(len(rows) + len(pending), total, successes)
-        if pending:
-            if folder is not None:
-                _write_part(pending, folder)
-            rows.extend(pending)
     finally:
+        # The rows that finished are written even when the sweep stops early
+        # (Ctrl+C, a lost cluster): --resume then runs only the rest.
+        if pending and folder is not None:
+            _write_part(pending, folder)
+        rows.extend(pending)
         if bar is not None:
             bar.close()
         if own_cluster is not None:
@@ -331,38 +496,80 @@ def _run_sweep(spec, client, output_dir, workers, serial, resume, progress, batc
     return table.sort_values("index", kind="stable").reset_index(drop=True)
 
 
-# How long the command waits for a scheduler that does not answer (s).
+# How long the command waits for a scheduler that does not answer (s), and
+# then for its first worker.
 CONNECT_TIMEOUT_S = 5.0
+WORKER_TIMEOUT_S = 30.0
 
 
-def connect(address: str):
-    """A Client of the Dask scheduler at ``address``; ScenarioError within
-    CONNECT_TIMEOUT_S if none answers there."""
+def connect(address: str, worker_timeout_s: float = WORKER_TIMEOUT_S):
+    """A Client of the Dask scheduler at ``address``, with at least one worker.
+
+    Raises:
+        ScenarioError: within CONNECT_TIMEOUT_S when nothing there answers as a
+            Dask scheduler does (a closed port, another server, garbage), and
+            within ``worker_timeout_s`` more when no worker has joined it.
+    """
+    import threading
+
     from distributed import Client
 
-    try:
-        return Client(address, timeout=CONNECT_TIMEOUT_S)
-    except (OSError, TimeoutError, ValueError) as error:
-        first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+    if not isinstance(address, str) or not address.strip():
+        raise ScenarioError(
+            f"--scheduler must be an address such as tcp://host:8786, got {address!r}"
+        )
+    outcome = {}
+
+    def attempt():
+        try:
+            outcome["client"] = Client(address, timeout=CONNECT_TIMEOUT_S)
+        except BaseException as error:  # anything, from any comm: reported below
+            outcome["error"] = error
+
+    # Dask's own timeout covers the connection, not a server that accepts it and
+    # never answers: the attempt runs in a thread given a deadline of its own.
+    thread = threading.Thread(target=attempt, daemon=True, name="recovery-drake-connect")
+    thread.start()
+    thread.join(CONNECT_TIMEOUT_S + 2.0)
+    if thread.is_alive() or "client" not in outcome:
+        error = outcome.get("error")
+        reason = (
+            "no answer"
+            if error is None
+            else (" ".join(str(error).split())[:160] or type(error).__name__)
+        )
         raise ScenarioError(
             f"--scheduler {address}: no Dask scheduler answered within "
-            f"{CONNECT_TIMEOUT_S:g} s ({first})"
+            f"{CONNECT_TIMEOUT_S:g} s ({reason})"
+        )
+    client = outcome["client"]
+    try:
+        client.wait_for_workers(1, timeout=worker_timeout_s)
+    except Exception:  # distributed raises TimeoutError
+        client.close()
+        raise ScenarioError(
+            f"--scheduler {address}: no worker joined the scheduler within "
+            f"{worker_timeout_s:g} s; start one with dask worker {address}"
         ) from None
+    return client
 
 
 def sweep_summary(table) -> dict:
-    """summary.json: the success rate and its Wilson 95 % interval, the counts by
-    outcome, the worst cases by index (the misses closest to a catch last)."""
+    """summary.json: the success rate over the valid samples (an ``invalid``
+    sample never ran) and its Wilson 95 % interval, the counts by outcome, the
+    worst cases by index (the misses closest to a catch last)."""
     samples = len(table)
-    successes = int(table["outcome"].isin(SUCCESSES).sum())
-    low, high = wilson_interval(successes, samples)
-    failures = table[~table["outcome"].isin(SUCCESSES)]
+    valid = table[table["outcome"] != INVALID]
+    successes = int(valid["outcome"].isin(SUCCESSES).sum())
+    low, high = wilson_interval(successes, len(valid))
+    failures = valid[~valid["outcome"].isin(SUCCESSES)]
     worst = failures.sort_values("closest_approach_m", ascending=False, na_position="first")
     return {
         "samples": samples,
+        "valid_samples": len(valid),
         "successes": successes,
-        "success_rate": successes / samples if samples else math.nan,
-        "success_rate_wilson_95": [low, high],
+        "success_rate": successes / len(valid) if len(valid) else None,
+        "success_rate_wilson_95": [None if math.isnan(v) else v for v in (low, high)],
         "outcomes": {k: int(v) for k, v in table["outcome"].value_counts().sort_index().items()},
         "worst_cases": [
             {
@@ -375,12 +582,6 @@ def sweep_summary(table) -> dict:
             for _, row in worst.head(10).iterrows()
         ],
     }
-
-
-# What DIR/report holds: replaced as one set (report/output_set.py) each time
-# a sweep ends, so that its summary and figures always describe the same rows.
-REPORT_FOLDER = "report"
-REPORT_FILES = ("summary.json",) + SWEEP_FIGURES
 
 
 def write_report(table, output_dir, base=None) -> dict:
