@@ -228,6 +228,8 @@ def _whole_number_at_least(minimum: int):
 
 
 def _sweep(args) -> int:
+    import logging
+
     from recovery_drake.scenario.schema import ScenarioError, scenario_to_yaml
     from recovery_drake.scenario.sweep_spec import LoadSweepSpec, base_scenario, sample_scenario
     from recovery_drake.sweep.engine import connect, run_sweep, write_report
@@ -249,6 +251,9 @@ def _sweep(args) -> int:
     ]
     if len(chosen) > 1:
         raise ScenarioError(f"{' and '.join(chosen)}: choose one way to run the samples")
+    # Dask's own log lines (a lost scheduler's reconnection attempts, a worker
+    # restarted) are not the command's: it says what happened in one line.
+    logging.getLogger("distributed").setLevel(logging.CRITICAL + 1)
     client = connect(args.scheduler) if args.scheduler is not None else None
     try:
         table = run_sweep(

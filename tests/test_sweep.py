@@ -193,7 +193,8 @@ def test_the_readmes_example_spec_loads_and_its_samples_validate():
 
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
     section = readme[readme.index("## Sweeps") :]
-    block = section[section.index("```yaml") + len("```yaml") : section.index("```\n", 10)]
+    start = section.index("```yaml") + len("```yaml")
+    block = section[start : section.index("```\n", start)]
     spec = LoadSweepSpec(data=block)
     assert sample_count(spec) == spec.samples * 2
     for index in (0, sample_count(spec) - 1):
@@ -353,7 +354,7 @@ def test_resume_refuses_a_folder_of_another_sweep_and_a_held_folder(tmp_path):
     other = LoadSweepSpec(
         data=START_BOX.replace("samples: 6", "samples: 1").replace("seed: 3", "seed: 5")
     )
-    with pytest.raises(ScenarioError, match="rows come from another spec"):
+    with pytest.raises(ScenarioError, match="rows of another sweep"):
         run_sweep(other, serial=True, output_dir=tmp_path, resume=True)
     with pytest.raises(ScenarioError, match="holds rows of a sweep already"):
         run_sweep(spec, serial=True, output_dir=tmp_path)
@@ -510,7 +511,9 @@ def test_a_folder_of_foreign_or_broken_files_is_refused_and_nothing_of_the_users
     run_sweep(spec, serial=True, output_dir=done)
     part = next((done / "rows").glob("part-*.parquet"))
     (done / "rows" / "part-000000099-1.parquet").write_bytes(part.read_bytes())
-    with pytest.raises(ScenarioError, match=r"sample 0 is in part-000000000-2.parquet and part-000000099-1.parquet"):
+    with pytest.raises(
+        ScenarioError, match=r"sample 0 is in part-000000000-2.parquet and part-000000099-1.parquet"
+    ):
         run_sweep(spec, serial=True, output_dir=done, resume=True)
     (done / "rows" / "part-000000099-1.parquet").write_text("garbage")
     with pytest.raises(ScenarioError, match="part-000000099-1.parquet: is not a whole part file"):
@@ -563,3 +566,45 @@ def test_a_server_that_is_no_dask_scheduler_and_too_many_workers_are_one_line(tm
         )
         assert done.returncode == 2 and done.stderr.count("\n") == 1, done.stderr
     assert not (tmp_path / "o").exists()
+
+
+def test_a_worker_restarted_for_its_memory_loses_no_sample(tmp_path):
+    """pydrake 1.51 leaks some MB per diagram built (RobotLocomotion/drake#23161):
+    the LocalCluster's nanny restarts a worker at its memory limit, and the sweep
+    still has every row once, equal to the serial run's."""
+    import os
+
+    from distributed import Client
+
+    from recovery_drake.sweep.engine import _local_cluster
+
+    spec = LoadSweepSpec(data=START_BOX.replace("samples: 6", "samples: 20"))
+    # About 150 MB at the start, some 3 MB more a sample: restarted at 95 % of 330 MB.
+    with _local_cluster(1, memory_limit=330_000_000) as cluster, Client(cluster) as client:
+        before = set(client.run(os.getpid).values())
+        table = run_sweep(spec, client)
+        after = set(client.run(os.getpid).values())
+    assert before != after, "the worker was never restarted: the test proves nothing"
+    serial = run_sweep(spec, serial=True)
+    pandas.testing.assert_frame_equal(_comparable(table), _comparable(serial))
+
+
+def test_a_folder_with_another_sweeps_spec_or_part_is_refused(tmp_path):
+    spec = LoadSweepSpec(data=START_BOX.replace("samples: 6", "samples: 1"))
+    theirs = tmp_path / "theirs"
+    theirs.mkdir()
+    (theirs / "spec.yaml").write_text("# the user's own spec\n")
+    with pytest.raises(ScenarioError, match="holds another sweep's spec"):
+        run_sweep(spec, serial=True, output_dir=theirs)
+    assert (theirs / "spec.yaml").read_text() == "# the user's own spec\n"
+    # A part file of another sweep (another seed) in place of one of this one's.
+    other = LoadSweepSpec(data=START_BOX.replace("samples: 6", "samples: 1").replace("3", "4"))
+    run_sweep(other, serial=True, output_dir=tmp_path / "other")
+    run_sweep(spec, serial=True, output_dir=tmp_path / "mine")
+    mine = tmp_path / "mine" / "rows"
+    first = sorted(mine.glob("part-*.parquet"))[0]
+    first.unlink()
+    for part in (tmp_path / "other" / "rows").glob("part-*.parquet"):
+        (mine / part.name).write_bytes(part.read_bytes())
+    with pytest.raises(ScenarioError, match="holds rows of another sweep"):
+        run_sweep(spec, serial=True, output_dir=tmp_path / "mine", resume=True)

@@ -165,8 +165,8 @@ def figure_success_rate(table):
         f"Success rate {100 * rate:.1f} % of {len(ok)} samples "
         f"(Wilson 95 %: {100 * low:.1f} to {100 * high:.1f} %){left_out}"
     )
-    figure.tight_layout(rect=(0, 0, 1, 0.93))
-    figure.legend(handles, labels, loc="upper right", fontsize=7, ncols=2)
+    figure.tight_layout(rect=(0, 0.05, 1, 0.95))
+    figure.legend(handles, labels, loc="lower center", fontsize=7, ncols=2)
     return figure
 
 
@@ -201,7 +201,11 @@ def figure_capture_map(table, rally_point_m=None):  # invalid samples shown grey
     outcomes = table["outcome"].to_numpy()
     for ax, pair in zip(axes, pairs or [None], strict=True):
         if pair is None:
-            ax.set_title("fewer than two numeric parameters: no map", fontsize=9)
+            ax.set_title(
+                "no map: fewer than two continuous parameters (a start position, or two "
+                "with more than 8 values)",
+                fontsize=8,
+            )
             continue
         x = table[PARAMETER_PREFIX + pair[0]].to_numpy(dtype=float)
         y = table[PARAMETER_PREFIX + pair[1]].to_numpy(dtype=float)
@@ -235,7 +239,7 @@ def figure_distributions(table, capture_radius_m: float = None):
     figure, axes = plt.subplots(1, 3, figsize=(13.5, 3.6))
     swept_radius = f"{PARAMETER_PREFIX}capture_radius_m" in table.columns
     radii = (
-        sorted(set(table[f"{PARAMETER_PREFIX}capture_radius_m"].tolist()))
+        sorted(set(valid_rows(table)[f"{PARAMETER_PREFIX}capture_radius_m"].tolist()))
         if swept_radius
         else [capture_radius_m]
         if capture_radius_m is not None

@@ -337,6 +337,9 @@ def _check_node(value, schema, dotted: str, where: str, *, from_yaml: bool = Tru
     elif schema is str:
         if not isinstance(value, str):
             raise ScenarioError(f"{where}: {dotted} must be a string, got {_excerpt(value)}")
+    elif schema is bool:
+        if not isinstance(value, bool):
+            raise ScenarioError(f"{where}: {dotted} must be true or false, got {_excerpt(value)}")
     elif origin is list:
         (item_type,) = typing.get_args(schema)
         if not isinstance(value, list if from_yaml else (list, tuple, np.ndarray)):

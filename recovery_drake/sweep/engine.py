@@ -55,6 +55,8 @@ RESULT_COLUMNS = (
     "max_abs_joint_torque_3_Nm",
     "simulated_s",
     "wall_time_s",
+    # The sweep's identity (a digest of its spec and base scenario).
+    "sweep_id",
 )
 # The outcome of a sample whose scenario the validation refused.
 INVALID = "invalid"
@@ -164,17 +166,17 @@ def _write_text(path: Path, text: str) -> None:
         raise OutputError(f"{path}: cannot be written ({error.strerror or error})") from None
 
 
-def _record_spec(folder: Path, spec_text: str, base_text: str, check: bool) -> None:
-    """Writes the sweep's spec and base scenario beside its rows; with ``check``
-    (rows are there already) refuses a folder whose rows came from another sweep."""
-    if check:
-        recorded = [folder / SPEC_FILE, folder / BASE_FILE]
+def _record_spec(folder: Path, spec_text: str, base_text: str, rows_exist: bool) -> None:
+    """Writes the sweep's spec and base scenario beside its rows, or, where either
+    is there already (or rows are), refuses a folder of another sweep."""
+    recorded = [folder / SPEC_FILE, folder / BASE_FILE]
+    if rows_exist or any(p.exists() for p in recorded) or (folder / REPORT_FOLDER).exists():
         same = all(p.is_file() for p in recorded) and [
-            p.read_text(encoding="utf-8") for p in recorded
+            p.read_text(encoding="utf-8", errors="replace") for p in recorded
         ] == [spec_text, base_text]
         if not same:
             raise ScenarioError(
-                f"{folder}: its rows come from another spec or base scenario; "
+                f"{folder}: holds another sweep's spec, base scenario or results; "
                 "resume with the same spec, or choose another folder"
             )
         return
@@ -242,12 +244,14 @@ def _prepare_folder(output_dir: Path) -> Path:
     return output_dir / ROWS_FOLDER
 
 
-def load_sweep(output_dir, samples: int = None) -> "pandas.DataFrame":  # noqa: F821
+def load_sweep(output_dir, samples: int = None, sweep_id: str = None) -> "pandas.DataFrame":  # noqa: F821,E501
     """Every row written so far under output_dir, by index (empty if none).
 
     Args:
         samples: the sweep's sample count: an index outside [0, samples) is
             refused (None: not checked).
+        sweep_id: the sweep's identity (each row's ``sweep_id``): a part of
+            another sweep is refused (None: not checked).
 
     Raises:
         ScenarioError: a part file that does not read, or an index held twice
@@ -271,6 +275,13 @@ def load_sweep(output_dir, samples: int = None) -> "pandas.DataFrame":  # noqa: 
             ) from None
         if "index" not in table.columns or "outcome" not in table.columns:
             raise ScenarioError(f"{part}: holds no sweep rows; remove it and --resume")
+        if sweep_id is not None and (
+            "sweep_id" not in table.columns or not (table["sweep_id"] == sweep_id).all()
+        ):
+            raise ScenarioError(
+                f"{part}: holds rows of another sweep (another spec or base scenario); "
+                "remove it and --resume"
+            )
         tables.append((part, table))
     table = pandas.concat([t for _, t in tables], ignore_index=True)
     twice = table["index"][table["index"].duplicated()]
@@ -400,9 +411,56 @@ class SweepInterrupted(ScenarioError):
     """The cluster failed mid-sweep: the rows so far are written, --resume goes on."""
 
 
+# Each recovery diagram a worker builds leaks some 2 to 3 MB in pydrake 1.51
+# (RobotLocomotion/drake#23161: Python systems in a diagram stay referenced).
+# A LocalCluster's worker is restarted by its nanny once it holds this much;
+# the sample it was running runs again (each index is written once).
+WORKER_MEMORY_LIMIT_BYTES = 1_500_000_000
+
+
+def _local_cluster(workers: int, memory_limit=None):
+    """A LocalCluster of ``workers`` single-threaded processes, each restarted
+    by its nanny at 95 % of ``memory_limit`` (WORKER_MEMORY_LIMIT_BYTES, or an
+    even share of this machine's memory if smaller)."""
+    import dask
+    from distributed import LocalCluster
+
+    if memory_limit is None:
+        share = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // max(1, workers)
+        memory_limit = min(WORKER_MEMORY_LIMIT_BYTES, share)
+    # No pausing, spilling or target: they wait for memory to be freed, and
+    # leaked memory never is; the restart at "terminate" is what frees it.
+    memory = {
+        "distributed.worker.memory.target": False,
+        "distributed.worker.memory.spill": False,
+        "distributed.worker.memory.pause": False,
+        "distributed.worker.memory.terminate": 0.95,
+    }
+    with dask.config.set(memory):
+        return LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            memory_limit=memory_limit,
+            # A free port: with None the scheduler's HTTP server still tries
+            # 8787, and warns when another cluster (another sweep) holds it.
+            dashboard_address=":0",
+            # The workers' warnings (a task cancelled as a failed sweep stops,
+            # a restart for memory) are Dask's bookkeeping: errors only.
+            silence_logs=logging.ERROR,
+        )
+
+
+def _ignore_interrupts() -> None:
+    """Run on each worker (in its main thread): SIGINT is the client's to handle."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _run_sweep(spec, client, output_dir, workers, serial, resume, progress, batch_rows, batch_s):
     import pandas
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     total = sample_count(spec)
     folder = None
@@ -410,14 +468,17 @@ def _run_sweep(spec, client, output_dir, workers, serial, resume, progress, batc
     rows = []
     text, base_text = spec_yaml_text(spec), base_yaml_text(spec)
     workers = None if serial or client is not None else check_workers(workers)
+    # The sweep's identity: its spec and base; each row carries it, and tasks'
+    # keys on a shared cluster are unique to it.
+    digest = hashlib.sha256((text + base_text).encode()).hexdigest()[:16]
     if output_dir is not None:
         folder = _prepare_folder(Path(output_dir))
-        existing = load_sweep(output_dir, samples=total)
+        existing = load_sweep(output_dir, samples=total, sweep_id=digest)
         if len(existing) and not resume:
             raise ScenarioError(
                 f"{output_dir}: holds rows of a sweep already; --resume to complete it"
             )
-        _record_spec(Path(output_dir), text, base_text, check=len(existing) > 0)
+        _record_spec(Path(output_dir), text, base_text, rows_exist=len(existing) > 0)
         done = set(int(i) for i in existing["index"])
         rows = existing.to_dict("records")
     todo = [i for i in range(total) if i not in done]
@@ -443,25 +504,15 @@ def _run_sweep(spec, client, output_dir, workers, serial, resume, progress, batc
             bar.set_postfix_str(f"{successes} recovered", refresh=False)
             bar.update(count - bar.n)
 
-    # Keys unique to this spec and base, so that two sweeps on one cluster
-    # never share a task.
-    digest = hashlib.sha256((text + base_text).encode()).hexdigest()[:16]
     own_cluster = None
     pending = []
     try:
         if client is None and todo and not serial:
-            own_cluster = LocalCluster(
-                n_workers=workers,
-                threads_per_worker=1,
-                processes=True,
-                # A free port: with None the scheduler's HTTP server still tries
-                # 8787, and warns when another cluster (another sweep) holds it.
-                dashboard_address=":0",
-                # The workers' warnings (a task cancelled as a failed sweep stops)
-                # are Dask's bookkeeping, not the user's: errors only.
-                silence_logs=logging.ERROR,
-            )
+            own_cluster = _local_cluster(workers)
             client = Client(own_cluster)
+            # Ctrl+C reaches the whole process group: the workers leave it to
+            # this process, which writes the finished rows and stops them.
+            client.run(_ignore_interrupts)
         last_write = time.monotonic()
         successes = sum(1 for r in rows if r["outcome"] in SUCCESSES)
         if progress is not None:
@@ -471,6 +522,7 @@ def _run_sweep(spec, client, output_dir, workers, serial, resume, progress, batc
         else:
             finished = _finished_rows(client, text, base_text, todo, digest) if todo else ()
         for row in finished:
+            row["sweep_id"] = digest
             pending.append(row)
             successes += row["outcome"] in SUCCESSES
             if folder is not None and (
