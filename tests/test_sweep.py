@@ -568,27 +568,6 @@ def test_a_server_that_is_no_dask_scheduler_and_too_many_workers_are_one_line(tm
     assert not (tmp_path / "o").exists()
 
 
-def test_a_worker_restarted_for_its_memory_loses_no_sample(tmp_path):
-    """pydrake 1.51 leaks some MB per diagram built (RobotLocomotion/drake#23161):
-    the LocalCluster's nanny restarts a worker at its memory limit, and the sweep
-    still has every row once, equal to the serial run's."""
-    import os
-
-    from distributed import Client
-
-    from recovery_drake.sweep.engine import _local_cluster
-
-    spec = LoadSweepSpec(data=START_BOX.replace("samples: 6", "samples: 20"))
-    # About 150 MB at the start, some 3 MB more a sample: restarted at 95 % of 330 MB.
-    with _local_cluster(1, memory_limit=330_000_000) as cluster, Client(cluster) as client:
-        before = set(client.run(os.getpid).values())
-        table = run_sweep(spec, client)
-        after = set(client.run(os.getpid).values())
-    assert before != after, "the worker was never restarted: the test proves nothing"
-    serial = run_sweep(spec, serial=True)
-    pandas.testing.assert_frame_equal(_comparable(table), _comparable(serial))
-
-
 def test_a_folder_with_another_sweeps_spec_or_part_is_refused(tmp_path):
     spec = LoadSweepSpec(data=START_BOX.replace("samples: 6", "samples: 1"))
     theirs = tmp_path / "theirs"

@@ -413,21 +413,22 @@ class SweepInterrupted(ScenarioError):
 
 # Each recovery diagram a worker builds leaks some 2 to 3 MB in pydrake 1.51
 # (RobotLocomotion/drake#23161: Python systems in a diagram stay referenced).
-# A LocalCluster's worker is restarted by its nanny once it holds this much;
-# the sample it was running runs again (each index is written once).
-WORKER_MEMORY_LIMIT_BYTES = 1_500_000_000
+# A LocalCluster's worker is restarted by its nanny at 95 % of an even share
+# of this machine's memory (some 4000 paper samples a worker here); the sample
+# it was running runs again, as when a worker is killed (each index is written
+# once).  Dask's pause, spill and target are off: they wait for memory to be
+# freed, and leaked memory never is.
 
 
 def _local_cluster(workers: int, memory_limit=None):
     """A LocalCluster of ``workers`` single-threaded processes, each restarted
-    by its nanny at 95 % of ``memory_limit`` (WORKER_MEMORY_LIMIT_BYTES, or an
-    even share of this machine's memory if smaller)."""
+    by its nanny at 95 % of ``memory_limit`` (default: an even share of this
+    machine's memory)."""
     import dask
     from distributed import LocalCluster
 
     if memory_limit is None:
-        share = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // max(1, workers)
-        memory_limit = min(WORKER_MEMORY_LIMIT_BYTES, share)
+        memory_limit = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // max(1, workers)
     # No pausing, spilling or target: they wait for memory to be freed, and
     # leaked memory never is; the restart at "terminate" is what frees it.
     memory = {
