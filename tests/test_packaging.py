@@ -28,12 +28,14 @@ NOT_COPIED = shutil.ignore_patterns(
 
 
 def _expected_package_files() -> set:
-    """Every module of every subpackage, and the data files of models/ and scenarios/."""
+    """Every module of every subpackage, and the data files of models/ and scenarios/
+    (with the shipped sweep specs, scenarios/sweeps/)."""
     modules = {path for path in PACKAGE.rglob("*.py") if "__pycache__" not in path.parts}
     data = {
         *PACKAGE.glob("models/*.urdf"),
         PACKAGE / "models" / "package.xml",
         *PACKAGE.glob("scenarios/*.yaml"),
+        *PACKAGE.glob("scenarios/sweeps/*.yaml"),
     }
     return {path.relative_to(ROOT).as_posix() for path in modules | data}
 
