@@ -68,7 +68,11 @@ def tilt_cosine(phi, theta):
 
 
 def cascade_control_law(
-    x: Sequence, x_desired: Sequence, parameters: Sequence, horizontal_sign: float
+    x: Sequence,
+    x_desired: Sequence,
+    parameters: Sequence,
+    horizontal_sign: float,
+    outer_bias: Sequence = (0.0, 0.0, 0.0),
 ) -> np.ndarray:
     """Eqs (13)-(15): thrust and body torques for a desired position/velocity.
 
@@ -81,6 +85,10 @@ def cascade_control_law(
         parameters: the controller's constants, CascadeParameters layout.
         horizontal_sign: +1 for the printed model, -1 for the rigid body
             (quadrotor_dynamics.HORIZONTAL_SIGN).
+        outer_bias: ``[b_x, b_y, b_z]`` added to the PD terms of eqs (14a)
+            and (13a), in their units (the paper: zero).  An integral action
+            enters here (model/integral_law.py), so eqs (13)-(15) stay
+            written once.
 
     Returns:
         ``u = [F tau_x tau_y tau_z]`` (QuadrotorInput layout).
@@ -89,7 +97,7 @@ def cascade_control_law(
     d = QuadrotorTarget(x_desired)
     k = CascadeParameters(parameters)
     # eq (13a)
-    u_z = k.K_z_p * (d.z - s.z) + k.K_z_d * (d.vz - s.vz)
+    u_z = k.K_z_p * (d.z - s.z) + k.K_z_d * (d.vz - s.vz) + outer_bias[2]
     # eq (13b), guarded.
     # cos(phi) cos(theta) never exceeds 1, so only the floor is applied: an
     # upper clip at 1 would tie at hover, where a symbolic min has no
@@ -99,8 +107,8 @@ def cascade_control_law(
     # eq (14a).  With the rigid-body model the horizontal accelerations carry
     # the opposite sign (quadrotor_dynamics), so the commanded u_xd, u_yd of
     # eqs (14b-c) flip sign to keep the loop's feedback negative.
-    u_xd = horizontal_sign * (k.K_xy_p * (d.x - s.x) + k.K_xy_d * (d.vx - s.vx))
-    u_yd = horizontal_sign * (k.K_xy_p * (d.y - s.y) + k.K_xy_d * (d.vy - s.vy))
+    u_xd = horizontal_sign * (k.K_xy_p * (d.x - s.x) + k.K_xy_d * (d.vx - s.vx) + outer_bias[0])
+    u_yd = horizontal_sign * (k.K_xy_p * (d.y - s.y) + k.K_xy_d * (d.vy - s.vy) + outer_bias[1])
     # eqs (15a), (15b): the attitude that realises eqs (14b), (14c).
     s_psi, c_psi = drake_math.sin(s.psi), drake_math.cos(s.psi)
     phi_d = drake_math.asin(clip(s_psi * u_xd - c_psi * u_yd, -1.0, 1.0))

@@ -311,6 +311,55 @@ class ArmGains:
     kd: List[float] = field(default_factory=lambda: [6.0, 15.0, 6.0])
 
 
+@dataclass
+class IntegralControllerDesign:
+    """The LQR weights of quadrotor_controller "integral" (model/integral_law.py).
+
+    Each is the diagonal of Q on one axis's augmented outer loop
+    ``[xi, e, de/dt]`` (integrated error, error, its rate), with R = 1; the
+    gains are derived from them (systems/integral_controller.py).  Not in the
+    paper.  The defaults put the horizontal loop's slow poles at -0.57 +-
+    0.08j rad/s (below the attitude loop's -2.7 rad/s; the paper's slowest is
+    -0.77) and the vertical ones at -0.46 and -1.41 +- 1.05j rad/s.
+    """
+
+    Q_xy: List[float] = field(default_factory=lambda: [0.01, 0.06, 0.1])
+    Q_z: List[float] = field(default_factory=lambda: [2.0, 10.0, 2.0])
+    # Conditional integration: the error is integrated at e / (1 + (e/band)^2).
+    anti_windup_band_m: float = 0.1
+    # The PD terms see the target at most about this far away (m): a distant
+    # target is approached at about K_p L / K_d, not flung at (carrot_target).
+    approach_limit_m: float = 2.0
+
+
+@dataclass
+class PredictivePlannerParameters:
+    """arm_planner "predictive" (systems/intercept_planner.py); not in the paper."""
+
+    # How often the intercept is planned again (s).
+    planning_period_s: float = 0.05
+    # How far ahead the quadrotor's path is forecast (s).
+    horizon_s: float = 4.0
+    # The tip meets the forecast path this far ahead of the quadrotor (s) ...
+    lead_s: float = 0.5
+    # ... and slides back along it to the quadrotor over this time (s).
+    converge_s: float = 1.5
+    # The meeting point must be this far inside the reach (m).
+    reach_margin_m: float = 0.02
+    # Within this time of the meeting the plan is no longer changed (s).
+    freeze_s: float = 0.3
+    # The plan keeps each joint's speed and torque within these fractions of
+    # the URDF's limits (velocity 10 rad/s, effort 150 N m).
+    speed_limit_fraction: float = 0.5
+    torque_limit_fraction: float = 0.5
+
+
+# The choices of Scenario.arm_planner and Scenario.quadrotor_controller; a
+# user's own is named "package.module:factory" (systems/strategies.py).
+ARM_PLANNERS = ("paper", "predictive")
+QUADROTOR_CONTROLLERS = ("cascade", "integral")
+
+
 def _default_simulator_config() -> SimulatorConfig:
     return SimulatorConfig(
         integration_scheme="runge_kutta3",
@@ -348,6 +397,18 @@ class Scenario:
     elbow_branch: str = "positive"
     # "zero" (omega_d = 0 in eq 11) or "jacobian" (omega_d = J^-1 v_quad).
     joint_velocity_reference: str = "zero"
+    # The strategy (systems/strategies.py): the arm's planner, ARM_PLANNERS
+    # ("paper": Appendix 3's IK of the current position, engaged at scope
+    # entry; "predictive": an intercept planned on the forecast path) or a
+    # user's "module:factory", and the quadrotor's controller,
+    # QUADROTOR_CONTROLLERS ("cascade": eqs 13-15; "integral": with integral
+    # action) or a user's "module:factory".
+    arm_planner: str = "paper"
+    quadrotor_controller: str = "cascade"
+    predictive_planner: PredictivePlannerParameters = field(
+        default_factory=PredictivePlannerParameters
+    )
+    integral_controller: IntegralControllerDesign = field(default_factory=IntegralControllerDesign)
     # Assumption 8: captured when |p_T - p_quad| < capture_radius_m.
     capture_radius_m: float = 0.05
     # A constant external force on the quadrotor in N (wind); not in the paper.

@@ -26,7 +26,9 @@ from recovery_drake.model.quadrotor_dynamics import HORIZONTAL_SIGN
 from recovery_drake.model.turbulence import FOOT_M, LOW_ALTITUDE_RANGE_FT, low_altitude_parameters
 from recovery_drake.scenario.schema import (
     ARM_MOTOR_MODELS,
+    ARM_PLANNERS,
     GRASP_MODELS,
+    QUADROTOR_CONTROLLERS,
     ROTOR_MODELS,
     SATELLITE_GRADES,
     SENSING_MODELS,
@@ -124,6 +126,13 @@ _POSITIVE_FIELDS = (
     "rotors.max_thrust_per_rotor_N",
     "rotors.yaw_torque_per_thrust_m",
     "rotors.motor_time_constant_s",
+    "integral_controller.anti_windup_band_m",
+    "integral_controller.approach_limit_m",
+    "predictive_planner.planning_period_s",
+    "predictive_planner.horizon_s",
+    "predictive_planner.converge_s",
+    "predictive_planner.speed_limit_fraction",
+    "predictive_planner.torque_limit_fraction",
 )
 _NON_NEGATIVE_GAINS = _VECTOR2_FIELDS + ("arm_gains.kp", "arm_gains.kd")
 _CHOICES = {
@@ -905,6 +914,63 @@ def _check_gusts(scenario, where: str, duration_s: float = None) -> None:
             )
 
 
+# A user's own strategy: "package.module:factory" (systems/strategies.py).
+_FACTORY_PATH = re.compile(
+    r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*:[A-Za-z_][A-Za-z0-9_]*$"
+)
+
+
+def is_factory_path(name) -> bool:
+    """Whether a strategy name is a user's ``"package.module:factory"``."""
+    return isinstance(name, str) and _FACTORY_PATH.match(name) is not None
+
+
+def _check_strategy(scenario: Scenario, where: str) -> None:
+    """The planner and controller names, and the numbers of their parameters."""
+    for name, choices in (
+        ("arm_planner", ARM_PLANNERS),
+        ("quadrotor_controller", QUADROTOR_CONTROLLERS),
+    ):
+        value = getattr(scenario, name)
+        if value not in choices and not is_factory_path(value):
+            raise ScenarioError(
+                f"{where}: {name} must be one of {list(choices)} or a factory "
+                f"'package.module:function', got {_excerpt(value)}"
+            )
+    design = scenario.integral_controller
+    for name in ("Q_xy", "Q_z"):
+        weights = getattr(design, name)
+        if len(weights) != 3:
+            raise ScenarioError(
+                f"{where}: integral_controller.{name} must have 3 weights "
+                f"[integral, error, rate], got {len(weights)}"
+            )
+        if min(weights) < 0 or weights[0] < MIN_POSITIVE:
+            raise ScenarioError(
+                f"{where}: integral_controller.{name} must be non-negative with a positive "
+                f"integral weight (LQR needs Q >= 0 and the integral observed), got "
+                f"{list(weights)}"
+            )
+    planner = scenario.predictive_planner
+    for name in ("lead_s", "reach_margin_m", "freeze_s"):
+        if getattr(planner, name) < 0:
+            raise ScenarioError(
+                f"{where}: predictive_planner.{name} must be non-negative, "
+                f"got {getattr(planner, name):g}"
+            )
+    for name in ("speed_limit_fraction", "torque_limit_fraction"):
+        if getattr(planner, name) > 1:
+            raise ScenarioError(
+                f"{where}: predictive_planner.{name} must be at most 1 (a fraction of the "
+                f"URDF's limit), got {getattr(planner, name):g}"
+            )
+    if planner.horizon_s < planner.planning_period_s:
+        raise ScenarioError(
+            f"{where}: predictive_planner.horizon_s must be at least its planning_period_s, "
+            f"got {planner.horizon_s:g} < {planner.planning_period_s:g}"
+        )
+
+
 def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
     """Checks that a scenario is well typed and physically meaningful.
 
@@ -1014,6 +1080,7 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
                 f"{where}: quadrotor.{name} = {value:g} is more than the sum of the other two "
                 f"moments of inertia ({others:g}): no rigid body has such moments"
             )
+    _check_strategy(scenario, where)
     for name, choices in _CHOICES.items():
         value = _get(scenario, name)
         if value not in choices:

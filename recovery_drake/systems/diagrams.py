@@ -14,7 +14,7 @@ import numpy as np
 from pydrake.geometry import SceneGraph
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.controllers import JointStiffnessController
-from pydrake.systems.framework import Context, Diagram, DiagramBuilder
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, System
 from pydrake.systems.primitives import Adder, ConstantVectorSource, Gain, MatrixGain, Multiplexer
 
 from recovery_drake.model import frames
@@ -72,12 +72,15 @@ from recovery_drake.systems.grasp import (
     stow_state,
 )
 from recovery_drake.systems.ik_planner import IkPlanner
+from recovery_drake.systems.integral_controller import IntegralController
+from recovery_drake.systems.intercept_planner import InterceptPlanner
 from recovery_drake.systems.names import (
     AERODYNAMIC_DRAG,
     AIR_VELOCITY,
     ARM_APPLIED_FORCES,
     ARM_CARRIER_FORCES,
     ARM_CONTROL_DIAGRAM,
+    ARM_PLANNER,
     ARM_PLANT,
     ARM_TORQUE_FEEDFORWARD,
     CAPTURE_MONITOR,
@@ -92,12 +95,15 @@ from recovery_drake.systems.names import (
     GRASP_COMPENSATION,
     IK_PLANNER,
     INERTIAL_SENSOR,
+    INTEGRAL_CONTROLLER,
+    INTERCEPT_PLANNER,
     JOINT_MOTOR_LIMITS,
     MEAN_AIR_VELOCITY,
     OUTCOME_MONITOR,
     PD_GRAVITY_CONTROLLER,
     QUADROTOR,
     QUADROTOR_CONTROL_DIAGRAM,
+    QUADROTOR_CONTROLLER,
     QUADROTOR_PLANT_DIAGRAM,
     RALLY_POINT,
     RECOVERY_DIAGRAM,
@@ -124,6 +130,15 @@ from recovery_drake.systems.randomness import (
     numpy_generator,
 )
 from recovery_drake.systems.sensors import INERTIAL_SIZE, AddSensors, satellite_sigmas
+from recovery_drake.systems.strategies import (
+    CONTROLLER_INPUTS,
+    CONTROLLER_OUTPUTS,
+    PLANNER_INPUTS,
+    PLANNER_OUTPUTS,
+    check_ports,
+    forecast_model,
+    import_factory,
+)
 from recovery_drake.visualization.quadrotor_geometry import QuadrotorGeometry
 from recovery_drake.visualization.scene import RegisterSceneGeometry
 
@@ -343,8 +358,88 @@ def analysis_model_leaves_out(scenario: Scenario) -> list:
     return left_out
 
 
+def _strategy_system(override, scenario, *factory_arguments):
+    """A strategy's system given to a factory: the System itself, or a factory's."""
+    if isinstance(override, System):
+        return override
+    if callable(override):
+        return override(scenario, *factory_arguments)
+    raise TypeError(f"expected a System or a factory, got {type(override).__name__}")
+
+
+def _add_quadrotor_controller(builder: DiagramBuilder, scenario: Scenario, override=None):
+    """Adds the scenario's quadrotor controller (systems/strategies.py), or ``override``."""
+    field = "quadrotor_controller"
+    if override is not None:
+        name = QUADROTOR_CONTROLLER
+        controller = _strategy_system(override, scenario)
+    elif scenario.quadrotor_controller == "cascade":
+        name = CASCADE_CONTROLLER
+        controller = _system_class(scenario, CASCADE_CONTROLLER)(
+            gains=scenario.cascade_gains,
+            mass_kg=scenario.quadrotor.mass_kg,
+            horizontal_model=scenario.horizontal_model,
+        )
+    elif scenario.quadrotor_controller == "integral":
+        name = INTEGRAL_CONTROLLER
+        controller = IntegralController(
+            design=scenario.integral_controller,
+            attitude_gains=scenario.cascade_gains,
+            mass_kg=scenario.quadrotor.mass_kg,
+            horizontal_model=scenario.horizontal_model,
+        )
+    else:
+        name = QUADROTOR_CONTROLLER
+        controller = import_factory(scenario.quadrotor_controller, field)(scenario)
+    check_ports(controller, CONTROLLER_INPUTS, CONTROLLER_OUTPUTS, field)
+    return builder.AddNamedSystem(name, controller)
+
+
+def _add_arm_planner(builder: DiagramBuilder, scenario: Scenario, plant, override=None):
+    """Adds the scenario's arm planner (systems/strategies.py), or ``override``."""
+    field = "arm_planner"
+    X_NA = scenario.arm_mount.GetDeterministicValue()
+    # A sampled estimate jumps into the reach between steps.
+    check_every_step = scenario.sensing.is_estimated()
+    if override is not None:
+        name = ARM_PLANNER
+        planner = _strategy_system(override, scenario, plant)
+    elif scenario.arm_planner == "paper":
+        name = IK_PLANNER
+        planner = _system_class(scenario, IK_PLANNER)(
+            X_NA=X_NA,
+            hold_positions=scenario.arm_initial_positions_rad,
+            elbow_branch=scenario.elbow_branch,
+            joint_velocity_reference=scenario.joint_velocity_reference,
+            link_lengths_m=link_lengths_from_plant(plant),
+            check_every_step=check_every_step,
+        )
+    elif scenario.arm_planner == "predictive":
+        name = INTERCEPT_PLANNER
+        planner = InterceptPlanner(
+            plant,
+            X_NA,
+            forecast_model(scenario),
+            scenario.arm_gains.kp,
+            parameters=scenario.predictive_planner,
+            hold_positions=scenario.arm_initial_positions_rad,
+            elbow_branch=scenario.elbow_branch,
+            link_lengths_m=link_lengths_from_plant(plant),
+            check_every_step=check_every_step,
+        )
+    else:
+        name = ARM_PLANNER
+        planner = import_factory(scenario.arm_planner, field)(scenario, plant)
+    check_ports(planner, PLANNER_INPUTS, PLANNER_OUTPUTS, field)
+    return builder.AddNamedSystem(name, planner)
+
+
 def _add_quadrotor_loop(
-    builder: DiagramBuilder, scenario: Scenario, export_inputs=False, analysis_model=False
+    builder: DiagramBuilder,
+    scenario: Scenario,
+    export_inputs=False,
+    analysis_model=False,
+    controller_override=None,
 ) -> _QuadrotorLoop:
     """Adds the quadrotor, its cascade controller, the rally point and the wind.
 
@@ -356,15 +451,8 @@ def _add_quadrotor_loop(
     the loop the analysis trims and linearises, with the paper's ideal actuators.
     """
     quadrotor = _add_quadrotor(builder, scenario)
-    controller = builder.AddNamedSystem(
-        CASCADE_CONTROLLER,
-        _system_class(scenario, CASCADE_CONTROLLER)(
-            gains=scenario.cascade_gains,
-            mass_kg=scenario.quadrotor.mass_kg,
-            horizontal_model=scenario.horizontal_model,
-        ),
-    )
-    applied = controller.get_thrust_and_torques_output_port()
+    controller = _add_quadrotor_controller(builder, scenario, controller_override)
+    applied = controller.GetOutputPort("thrust_and_torques")
     thrust_handover = None
     if scenario.grasp.is_on() and not analysis_model:
         # Held, the quadrotor ramps its thrust to idle (its capture and loss
@@ -391,12 +479,12 @@ def _add_quadrotor_loop(
     if scenario.sensing.is_estimated() and not analysis_model:
         seen, estimator, sensors = _add_sensing(builder, scenario, quadrotor, applied)
         estimate = estimator.get_estimate_output_port()
-    builder.Connect(seen, controller.get_quadrotor_state_input_port())
+    builder.Connect(seen, controller.GetInputPort("quadrotor_state"))
     external_force, total_force, air_velocity = _external_force_input(
         builder, scenario, quadrotor, analysis_model
     )
     if export_inputs:
-        builder.ExportInput(controller.get_desired_state_input_port(), "desired_state")
+        builder.ExportInput(controller.GetInputPort("desired_state"), "desired_state")
         # The force may go into a C++ input (the compiled quadrotor's, or the
         # air model's Adder), which has no default: a ZeroIfUnconnected in
         # front makes it zero while unconnected, alike for every backend.
@@ -411,7 +499,7 @@ def _add_quadrotor_loop(
         rally_point = builder.AddNamedSystem(
             RALLY_POINT, ConstantVectorSource(scenario_desired_state(scenario))
         )
-        builder.Connect(rally_point.get_output_port(), controller.get_desired_state_input_port())
+        builder.Connect(rally_point.get_output_port(), controller.GetInputPort("desired_state"))
         other_force = _add_wind(builder, scenario, external_force)
     return _QuadrotorLoop(
         quadrotor,
@@ -624,7 +712,11 @@ def AddPdGravityController(
 
 
 def _add_arm_control(
-    builder: DiagramBuilder, scenario: Scenario, plant: MultibodyPlant, with_grasp=False
+    builder: DiagramBuilder,
+    scenario: Scenario,
+    plant: MultibodyPlant,
+    with_grasp=False,
+    planner_override=None,
 ):
     """Adds the IK planner and the PD + gravity controller around the arm plant.
 
@@ -633,18 +725,7 @@ def _add_arm_control(
         grasp's generalized force or None).  The planner's quadrotor_state
         input is left for the caller to connect.
     """
-    planner = builder.AddNamedSystem(
-        IK_PLANNER,
-        _system_class(scenario, IK_PLANNER)(
-            X_NA=scenario.arm_mount.GetDeterministicValue(),
-            hold_positions=scenario.arm_initial_positions_rad,
-            elbow_branch=scenario.elbow_branch,
-            joint_velocity_reference=scenario.joint_velocity_reference,
-            link_lengths_m=link_lengths_from_plant(plant),
-            # A sampled estimate jumps into the reach between steps.
-            check_every_step=scenario.sensing.is_estimated(),
-        ),
-    )
+    planner = _add_arm_planner(builder, scenario, plant, planner_override)
     motor_limits = None
     if scenario.arm_motor_model == "torque_speed":
         motor_limits = builder.AddNamedSystem(
@@ -655,7 +736,7 @@ def _add_arm_control(
     pd_gravity = AddPdGravityController(
         builder, plant, scenario.arm_gains, motor_limits, feedforward=grasp
     )
-    builder.Connect(plant.get_state_output_port(), planner.get_arm_state_input_port())
+    builder.Connect(plant.get_state_output_port(), planner.GetInputPort("arm_state"))
     applied = []
     if scenario.carrier_manoeuvres:
         # The fictitious force -m a_C on every link (model/carrier.py); the PD +
@@ -680,7 +761,7 @@ def _add_arm_control(
             else:
                 builder.Connect(port, total.get_input_port(i))
         builder.Connect(total.get_output_port(), plant.get_applied_generalized_force_input_port())
-    desired = planner.get_desired_state_output_port()
+    desired = planner.GetOutputPort("desired_state")
     stow = None
     if grasp:
         # Held, the arm carries the quadrotor to the stow pose.
@@ -694,7 +775,12 @@ def _add_arm_control(
 
 
 def MakeRecoveryDiagram(
-    scenario: Scenario, *, scene_graph: bool = False, export_inputs: bool = False
+    scenario: Scenario,
+    *,
+    scene_graph: bool = False,
+    export_inputs: bool = False,
+    arm_planner=None,
+    quadrotor_controller=None,
 ) -> Diagram:
     """Builds the recovery system of section 3 (Fig. 3) from a scenario.
 
@@ -735,6 +821,12 @@ def MakeRecoveryDiagram(
             With drag in the scenario's air, ``air_velocity``,
             ``aerodynamic_drag`` and ``external_forces`` (their sum with the
             wind force) are added too.
+        arm_planner: a System with the planner's ports, or a factory
+            ``f(scenario, plant) -> System`` (systems/strategies.py), in place
+            of the scenario's ``arm_planner``; named ``arm_planner``.
+        quadrotor_controller: a System with the controller's ports, or a
+            factory ``f(scenario) -> System``, in place of the scenario's
+            ``quadrotor_controller``; named ``quadrotor_controller``.
 
     Returns:
         The Diagram, named ``recovery_system``.  Its default context starts
@@ -752,10 +844,12 @@ def MakeRecoveryDiagram(
     # integrator assumes of the whole vector; with the quadrotor first it
     # integrated the wrong entries as positions (tests/test_integrators.py).
     plant = _add_arm_plant(builder, scenario, scene_graph=scene)
-    loop = _add_quadrotor_loop(builder, scenario, export_inputs)
+    loop = _add_quadrotor_loop(
+        builder, scenario, export_inputs, controller_override=quadrotor_controller
+    )
     quadrotor = loop.quadrotor
     planner, pd_gravity, grasp_arm_input, stow = _add_arm_control(
-        builder, scenario, plant, with_grasp=True
+        builder, scenario, plant, with_grasp=True, planner_override=arm_planner
     )
     monitor = builder.AddNamedSystem(
         CAPTURE_MONITOR,
@@ -770,7 +864,7 @@ def MakeRecoveryDiagram(
         ),
     )
     # The planner acts on what the controllers see; the capture is physical.
-    builder.Connect(loop.seen_state, planner.get_quadrotor_state_input_port())
+    builder.Connect(loop.seen_state, planner.GetInputPort("quadrotor_state"))
     builder.Connect(quadrotor.get_state_output_port(), monitor.get_quadrotor_state_input_port())
     builder.Connect(plant.get_state_output_port(), monitor.get_arm_state_input_port())
     grasp = None
@@ -828,12 +922,12 @@ def MakeRecoveryDiagram(
         "quadrotor_external_force": loop.external_force,
         "estimate": loop.estimate,
         "arm_state": plant.get_state_output_port(),
-        "desired_joint_state": planner.get_desired_state_output_port(),
+        "desired_joint_state": planner.GetOutputPort("desired_state"),
         "joint_torque_command": pd_gravity.get_output_port_actuation(),
         "joint_torque": plant.get_net_actuation_output_port(),
         "tip_position": monitor.get_tip_position_output_port(),
         "tip_to_quadrotor_distance": monitor.get_tip_to_quadrotor_distance_output_port(),
-        "scope_entry": planner.get_scope_entry_output_port(),
+        "scope_entry": planner.GetOutputPort("scope_entry"),
         "capture": monitor.get_capture_output_port(),
         "outcome": outcome.get_outcome_output_port(),
     }
@@ -882,7 +976,7 @@ def MakeQuadrotorControlDiagram(scenario: Scenario) -> Diagram:
     loop = _add_quadrotor_loop(builder, scenario, analysis_model=True)
     quadrotor, controller = loop.quadrotor, loop.controller
     builder.ExportOutput(quadrotor.get_state_output_port(), "quadrotor_state")
-    builder.ExportOutput(controller.get_thrust_and_torques_output_port(), "thrust_and_torques")
+    builder.ExportOutput(controller.GetOutputPort("thrust_and_torques"), "thrust_and_torques")
     diagram = builder.Build()
     diagram.set_name(QUADROTOR_CONTROL_DIAGRAM)
     return diagram
@@ -933,9 +1027,9 @@ def MakeArmControlDiagram(scenario: Scenario) -> Diagram:
     builder = DiagramBuilder()
     plant = _add_arm_plant(builder, scenario)
     planner, pd_gravity, _, _ = _add_arm_control(builder, scenario, plant)
-    builder.ExportInput(planner.get_quadrotor_state_input_port(), "quadrotor_state")
+    builder.ExportInput(planner.GetInputPort("quadrotor_state"), "quadrotor_state")
     builder.ExportOutput(plant.get_state_output_port(), "arm_state")
-    builder.ExportOutput(planner.get_desired_state_output_port(), "desired_joint_state")
+    builder.ExportOutput(planner.GetOutputPort("desired_state"), "desired_joint_state")
     builder.ExportOutput(pd_gravity.get_output_port_actuation(), "joint_torque_command")
     builder.ExportOutput(plant.get_net_actuation_output_port(), "joint_torque")
     diagram = builder.Build()

@@ -15,6 +15,9 @@ ARM_CLOSED_LOOP_DIAGRAM = "arm_closed_loop"
 # The subsystems.
 QUADROTOR = "quadrotor"
 CASCADE_CONTROLLER = "cascade_controller"
+# quadrotor_controller "integral", and a user's own (systems/strategies.py).
+INTEGRAL_CONTROLLER = "integral_controller"
+QUADROTOR_CONTROLLER = "quadrotor_controller"
 # The rotor model (scenario.rotors.model: limited), between controller and quadrotor.
 ROTORS = "rotors"
 # The arm motors' torque-speed limits (arm_motor_model: torque_speed).
@@ -62,6 +65,9 @@ SEEN_STATE = "seen_state"
 EXACT_ESTIMATE = "exact_estimate"
 ARM_PLANT = "arm_plant"
 IK_PLANNER = "ik_planner"
+# arm_planner "predictive", and a user's own (systems/strategies.py).
+INTERCEPT_PLANNER = "intercept_planner"
+ARM_PLANNER = "arm_planner"
 PD_GRAVITY_CONTROLLER = "pd_gravity_controller"
 CAPTURE_MONITOR = "capture_monitor"
 OUTCOME_MONITOR = "outcome_monitor"

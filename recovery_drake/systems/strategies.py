@@ -1,0 +1,145 @@
+"""The recovery strategies: which arm planner and which quadrotor controller.
+
+A scenario names each (``arm_planner``, ``quadrotor_controller``): one of the
+package's, or a user's own as ``"package.module:factory"``.  MakeRecoveryDiagram
+also takes a factory, or a System, directly.  What a strategy's system must
+offer is its ports, by name:
+
+- an arm planner: inputs ``quadrotor_state`` (the 12-state the controllers
+  see, in N) and ``arm_state`` (``[q, v]``); outputs ``desired_state``
+  (``[q_d, v_d]`` for eq 11's PD + gravity) and ``scope_entry``
+  (``[entered, time_s]``, EventState: when the quadrotor entered the reach);
+- a quadrotor controller: inputs ``quadrotor_state`` and ``desired_state``
+  (the target ``[p, v]`` in N); output ``thrust_and_torques``
+  (``[F tau_x tau_y tau_z]``).
+
+A factory is called ``factory(scenario, plant)`` for a planner (``plant``:
+the finalized arm MultibodyPlant) and ``factory(scenario)`` for a controller,
+and returns a new System.  The named strategies compared by ``recovery-drake
+compare`` are STRATEGIES: each is the scenario fields it sets.
+"""
+
+import importlib
+
+import numpy as np
+
+from recovery_drake.model.aerodynamics import air_velocity_in_carrier_frame, rotor_drag_force
+from recovery_drake.model.intercept import closed_loop_model
+from recovery_drake.model.quadrotor_dynamics import HORIZONTAL_SIGN
+from recovery_drake.scenario import ScenarioError
+from recovery_drake.scenario.validation import is_factory_path
+from recovery_drake.systems.aerodynamics import drag_parameter_vector
+from recovery_drake.systems.cascade_controller import cascade_parameter_vector
+from recovery_drake.systems.integral_controller import integral_controller_vectors
+from recovery_drake.systems.names import (
+    ARM_PLANNER,
+    CASCADE_CONTROLLER,
+    IK_PLANNER,
+    INTEGRAL_CONTROLLER,
+    INTERCEPT_PLANNER,
+    QUADROTOR_CONTROLLER,
+)
+from recovery_drake.systems.quadrotor import quadrotor_constant_vector
+
+# Ports a planner and a controller must have (by name).
+PLANNER_INPUTS = ("quadrotor_state", "arm_state")
+PLANNER_OUTPUTS = ("desired_state", "scope_entry")
+CONTROLLER_INPUTS = ("quadrotor_state", "desired_state")
+CONTROLLER_OUTPUTS = ("thrust_and_torques",)
+
+# The strategies by name: the scenario fields each sets.
+STRATEGIES = {
+    # The paper: the IK of the current position once in reach, eqs 13-15.
+    "paper": {"arm_planner": "paper", "quadrotor_controller": "cascade"},
+    # The paper's planner with the integral controller (disturbance rejection alone).
+    "integral": {"arm_planner": "paper", "quadrotor_controller": "integral"},
+    # The intercept planned on the forecast path, with the integral controller.
+    "predictive": {"arm_planner": "predictive", "quadrotor_controller": "integral"},
+}
+
+
+def strategy_fields(name: str) -> dict:
+    """The scenario fields a named strategy sets (STRATEGIES)."""
+    if name not in STRATEGIES:
+        raise ScenarioError(f"strategy must be one of {list(STRATEGIES)}, got {name!r}")
+    return dict(STRATEGIES[name])
+
+
+def import_factory(path: str, field: str):
+    """The callable a ``"package.module:factory"`` names, or a one-line error."""
+    if not is_factory_path(path):
+        raise ScenarioError(f"{field}: {path!r} is not a 'package.module:factory' path")
+    module_name, attribute = path.split(":")
+    try:
+        module = importlib.import_module(module_name)
+    except Exception as error:  # any import failure of the user's module
+        raise ScenarioError(
+            f"{field}: cannot import {module_name!r}: {type(error).__name__}: {error}"
+        ) from None
+    factory = getattr(module, attribute, None)
+    if not callable(factory):
+        raise ScenarioError(f"{field}: {module_name!r} has no callable {attribute!r}")
+    return factory
+
+
+def check_ports(system, inputs, outputs, field: str) -> None:
+    """Refuses a strategy's system without the ports it must have."""
+    for kind, names, has in (
+        ("input", inputs, system.HasInputPort),
+        ("output", outputs, system.HasOutputPort),
+    ):
+        missing = [name for name in names if not has(name)]
+        if missing:
+            raise ScenarioError(
+                f"{field}: the system {system.get_name() or type(system).__name__!r} has no "
+                f"{kind} port {', '.join(missing)} (a strategy needs inputs "
+                f"{list(inputs)} and outputs {list(outputs)})"
+            )
+
+
+def controller_subsystem_name(scenario) -> str:
+    """The subsystem name of the scenario's quadrotor controller."""
+    return {"cascade": CASCADE_CONTROLLER, "integral": INTEGRAL_CONTROLLER}.get(
+        scenario.quadrotor_controller, QUADROTOR_CONTROLLER
+    )
+
+
+def planner_subsystem_name(scenario) -> str:
+    """The subsystem name of the scenario's arm planner."""
+    return {"paper": IK_PLANNER, "predictive": INTERCEPT_PLANNER}.get(
+        scenario.arm_planner, ARM_PLANNER
+    )
+
+
+def forecast_model(scenario):
+    """``(A, c, x_h)`` of the quadrotor's closed loop for the predictive planner.
+
+    The scenario's controller's cascade law (the integral controller's derived
+    PD gains; a user's controller is taken to act as the cascade), with its
+    rotor drag in the mean air and its wind_force_N (model/intercept.py).
+    """
+    if scenario.quadrotor_controller == "integral":
+        parameters, _ = integral_controller_vectors(
+            scenario.integral_controller, scenario.cascade_gains, scenario.quadrotor.mass_kg
+        )
+    else:
+        parameters = cascade_parameter_vector(scenario.cascade_gains, scenario.quadrotor.mass_kg)
+    air = scenario.air
+    v_air = air_velocity_in_carrier_frame(air.mean_wind_m_per_s, air.carrier_velocity_m_per_s)
+    drag = drag_parameter_vector(air, scenario.quadrotor.mass_kg)
+    wind = np.asarray(scenario.wind_force_N, float)
+
+    def external_force(x):
+        return rotor_drag_force(x, v_air, drag) + wind
+
+    target = np.concatenate([scenario.rally_point_m, scenario.rally_velocity_m_per_s])
+    A, c, x_h = closed_loop_model(
+        target,
+        parameters,
+        quadrotor_constant_vector(scenario.quadrotor),
+        HORIZONTAL_SIGN[scenario.horizontal_model],
+        external_force,
+    )
+    if scenario.quadrotor_controller == "integral":
+        c = np.zeros_like(c)  # its integral state balances the steady force
+    return A, c, x_h
