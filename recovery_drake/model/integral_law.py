@@ -66,9 +66,7 @@ def carrot_target(x: Sequence, x_desired: Sequence, approach_limit_m) -> np.ndar
     scale = 1.0 / sqrt(1.0 + e.dot(e) / approach_limit_m**2)
     s = QuadrotorState(x)
     d = QuadrotorTarget(x_desired)
-    return np.array(
-        [s.x + scale * e[0], s.y + scale * e[1], s.z + scale * e[2], d.vx, d.vy, d.vz]
-    )
+    return np.array([s.x + scale * e[0], s.y + scale * e[1], s.z + scale * e[2], d.vx, d.vy, d.vz])
 
 
 def integral_bias(xi: Sequence, parameters: Sequence) -> np.ndarray:

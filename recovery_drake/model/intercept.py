@@ -58,22 +58,39 @@ def closed_loop_model(
     return np.asarray(A, float), c, x_h
 
 
-def forecast_transitions(A, c, times_s):
-    """``(Phi, gamma)``: ``x(t_k) = x_h + Phi[k] (x(0) - x_h) + gamma[k]``."""
+def forecast_transitions(A, c, step_s: float, count: int):
+    """``(Phi, gamma, Gamma)`` at the times ``k step_s``, ``k = 0 .. count - 1``:
+
+    ``x(t_k) = x_h + Phi[k] (x(0) - x_h) + gamma[k] + Gamma[k] d`` for
+    ``x' = A (x - x_h) + c + d`` with a constant ``d``; ``Gamma[k]`` is the
+    integral of ``expm(A s)`` over ``[0, t_k]``.  All three are blocks of the
+    exponential of the augmented ``[[A, c, I], [0, 0, 0]]``, whose value at
+    ``k step_s`` is its value at ``step_s`` to the k-th power (one ``expm``).
+    """
     n = A.shape[0]
-    augmented = np.zeros((n + 1, n + 1))
+    augmented = np.zeros((2 * n + 1, 2 * n + 1))
     augmented[:n, :n] = A
     augmented[:n, n] = c
-    exponentials = np.array([scipy.linalg.expm(augmented * t) for t in times_s])
-    return exponentials[:, :n, :n], exponentials[:, :n, n]
+    augmented[:n, n + 1 :] = np.eye(n)
+    one_step = scipy.linalg.expm(augmented * step_s)
+    exponentials = np.empty((count, 2 * n + 1, 2 * n + 1))
+    exponentials[0] = np.eye(2 * n + 1)
+    for k in range(1, count):
+        exponentials[k] = exponentials[k - 1] @ one_step
+    return exponentials[:, :n, :n], exponentials[:, :n, n], exponentials[:, :n, n + 1 :]
 
 
-def forecast_path(transitions, x_h, x):
-    """The forecast positions and velocities in N at the transitions' times.
+def forecast_states(transitions, x_h, x, acceleration=None):
+    """The forecast 12-states at the transitions' times, shape (K, 12).
 
-    Returns:
-        (positions (K, 3), velocities (K, 3)).
+    ``acceleration``: a constant extra acceleration along N (the planner's
+    estimate of what the model leaves out: gusts, turbulence, an integral
+    state not yet settled), or None.
     """
-    Phi, gamma = transitions
+    Phi, gamma, Gamma = transitions
     states = x_h + np.einsum("kij,j->ki", Phi, np.asarray(x, float) - x_h) + gamma
-    return states[:, POSITION], states[:, VELOCITY]
+    if acceleration is not None:
+        d = np.zeros(x_h.size)
+        d[VELOCITY] = acceleration
+        states = states + np.einsum("kij,j->ki", Gamma, d)
+    return states

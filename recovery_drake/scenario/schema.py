@@ -336,7 +336,9 @@ class IntegralControllerDesign:
 class PredictivePlannerParameters:
     """arm_planner "predictive" (systems/intercept_planner.py); not in the paper."""
 
-    # How often the intercept is planned again (s).
+    # How often the reference to eq (11) is computed, and held between (s).
+    reference_period_s: float = 0.005
+    # How often the intercept is planned again (s): a multiple of the above.
     planning_period_s: float = 0.05
     # How far ahead the quadrotor's path is forecast (s).
     horizon_s: float = 4.0

@@ -129,6 +129,7 @@ _POSITIVE_FIELDS = (
     "integral_controller.anti_windup_band_m",
     "integral_controller.approach_limit_m",
     "predictive_planner.planning_period_s",
+    "predictive_planner.reference_period_s",
     "predictive_planner.horizon_s",
     "predictive_planner.converge_s",
     "predictive_planner.speed_limit_fraction",
@@ -964,6 +965,13 @@ def _check_strategy(scenario: Scenario, where: str) -> None:
                 f"{where}: predictive_planner.{name} must be at most 1 (a fraction of the "
                 f"URDF's limit), got {getattr(planner, name):g}"
             )
+    ratio = planner.planning_period_s / planner.reference_period_s
+    if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+        raise ScenarioError(
+            f"{where}: predictive_planner.planning_period_s must be a whole multiple of its "
+            f"reference_period_s, got {planner.planning_period_s:g} and "
+            f"{planner.reference_period_s:g}"
+        )
     if planner.horizon_s < planner.planning_period_s:
         raise ScenarioError(
             f"{where}: predictive_planner.horizon_s must be at least its planning_period_s, "

@@ -54,6 +54,13 @@ from recovery_drake.model.arm_kinematics import (
 )
 from recovery_drake.model.cascade_law import CascadeParameters, cascade_control_law
 from recovery_drake.model.grasp import soft_catch_margin, tip_velocity
+from recovery_drake.model.integral_law import (
+    IntegralParameters,
+    IntegralState,
+    carrot_target,
+    integral_bias,
+    integral_rate,
+)
 from recovery_drake.model.quadrotor_dynamics import (
     HORIZONTAL_SIGN,
     QuadrotorConstants,
@@ -78,7 +85,13 @@ from recovery_drake.model.state import (
     TipPosition,
     size,
 )
-from recovery_drake.scenario import AirParameters, CascadeGains, QuadrotorParameters, Scenario
+from recovery_drake.scenario import (
+    AirParameters,
+    CascadeGains,
+    IntegralControllerDesign,
+    QuadrotorParameters,
+    Scenario,
+)
 from recovery_drake.systems.aerodynamics import GUST_ROW_SIZE, drag_parameter_vector
 from recovery_drake.systems.cascade_controller import (
     cascade_parameter_vector,
@@ -86,6 +99,7 @@ from recovery_drake.systems.cascade_controller import (
     set_gains,
 )
 from recovery_drake.systems.event_latch import EventLatchSystem
+from recovery_drake.systems.integral_controller import integral_controller_vectors
 from recovery_drake.systems.quadrotor import quadrotor_constant_vector
 
 # The size of EventState ([fired, time]).
@@ -291,6 +305,101 @@ class CompiledCascadeController(_ParameterisedDiagram):
     def SetAssumedMass(self, context, mass_kg) -> None:
         """Sets the mass the controller assumes (eq 13b) in a context."""
         set_assumed_mass(self.get_mutable_parameter_vector(context), mass_kg)
+
+    def get_quadrotor_state_input_port(self):
+        return self.get_input_port(self._state_port_index)
+
+    def get_desired_state_input_port(self):
+        return self.get_input_port(self._desired_port_index)
+
+    def get_thrust_and_torques_output_port(self):
+        return self.get_output_port(self._control_port_index)
+
+
+class CompiledIntegralController(_ParameterisedDiagram):
+    """The IntegralController (eqs 13-15 with integral action) evaluated in C++.
+
+    Ports and accessors as IntegralController's.  Subsystems: ``parameters``
+    (CascadeParameters then IntegralParameters, one Context parameter),
+    ``inputs`` (a Multiplexer) and ``law`` (a SymbolicVectorSystem whose state
+    is the integrated error xi: integral_rate, and cascade_control_law with
+    the carrot target and the integral bias).
+    """
+
+    def __init__(
+        self,
+        design=None,
+        attitude_gains: CascadeGains = None,
+        mass_kg: float = QuadrotorParameters.mass_kg,
+        horizontal_model: str = "as_printed",
+    ):
+        Diagram.__init__(self)
+        _check_choice("horizontal_model", horizontal_model, HORIZONTAL_SIGN)
+        self._horizontal_model = horizontal_model
+        cascade, integral = integral_controller_vectors(
+            design if design is not None else IntegralControllerDesign(),
+            attitude_gains if attitude_gains is not None else CascadeGains(),
+            mass_kg,
+        )
+        self._sizes = (cascade.size, integral.size)
+        with _tracing():
+            x, x_e = _variables("x", QuadrotorState)
+            d, d_e = _variables("x_d", QuadrotorTarget)
+            k, k_e = _variables("k", CascadeParameters)
+            j, j_e = _variables("k_i", IntegralParameters)
+            xi = MakeVectorVariable(size(IntegralState), "xi")
+            xi_e = _expressions(xi)
+            gains = IntegralParameters(j_e)
+            rate = integral_rate(x_e, d_e, gains.band_m)
+            u = cascade_control_law(
+                x_e,
+                carrot_target(x_e, d_e, gains.approach_limit_m),
+                k_e,
+                HORIZONTAL_SIGN[horizontal_model],
+                outer_bias=integral_bias(xi_e, j_e),
+            )
+        builder = DiagramBuilder()
+        self._parameters = builder.AddNamedSystem(
+            "parameters", ConstantVectorSource(np.concatenate([cascade, integral]))
+        )
+        inputs = builder.AddNamedSystem(
+            "inputs",
+            Multiplexer([QUADROTOR_STATE_SIZE, QUADROTOR_TARGET_SIZE, k.size + j.size]),
+        )
+        law = builder.AddNamedSystem(
+            "law",
+            SymbolicVectorSystem(
+                state=xi,
+                input=np.concatenate([x, d, k, j]),
+                dynamics=_expressions(rate),
+                output=_expressions(u),
+            ),
+        )
+        builder.Connect(self._parameters.get_output_port(), inputs.get_input_port(2))
+        builder.Connect(inputs.get_output_port(), law.get_input_port())
+        self._state_port_index = builder.ExportInput(inputs.get_input_port(0), "quadrotor_state")
+        self._desired_port_index = builder.ExportInput(inputs.get_input_port(1), "desired_state")
+        self._control_port_index = builder.ExportOutput(law.get_output_port(), "thrust_and_torques")
+        builder.BuildInto(self)
+        self._law = law
+
+    @property
+    def horizontal_model(self) -> str:
+        return self._horizontal_model
+
+    def get_parameters(self, context):
+        """Named views (CascadeParameters, IntegralParameters) of the context's."""
+        source_context = self.GetSubsystemContext(self._parameters, context)
+        values = self._parameters.get_source_value(source_context).CopyToVector()
+        return (
+            CascadeParameters(values[: self._sizes[0]]),
+            IntegralParameters(values[self._sizes[0] :]),
+        )
+
+    def get_integral_state(self, context):
+        """A named view (IntegralState) of xi in a context of this system."""
+        law_context = self.GetSubsystemContext(self._law, context)
+        return IntegralState(law_context.get_continuous_state_vector().CopyToVector())
 
     def get_quadrotor_state_input_port(self):
         return self.get_input_port(self._state_port_index)

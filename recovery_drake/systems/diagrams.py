@@ -58,6 +58,7 @@ from recovery_drake.systems.compiled import (
     CompiledCaptureMonitor,
     CompiledCascadeController,
     CompiledIkPlanner,
+    CompiledIntegralController,
     CompiledJointMotorLimits,
     CompiledQuadrotor,
     CompiledWindGusts,
@@ -185,6 +186,7 @@ SYSTEM_CLASSES = {
         WIND_GUSTS: WindGusts,
         QUADROTOR: Quadrotor,
         CASCADE_CONTROLLER: CascadeController,
+        INTEGRAL_CONTROLLER: IntegralController,
         IK_PLANNER: IkPlanner,
         CAPTURE_MONITOR: CaptureMonitor,
         JOINT_MOTOR_LIMITS: JointMotorLimits,
@@ -194,6 +196,7 @@ SYSTEM_CLASSES = {
         WIND_GUSTS: CompiledWindGusts,
         QUADROTOR: CompiledQuadrotor,
         CASCADE_CONTROLLER: CompiledCascadeController,
+        INTEGRAL_CONTROLLER: CompiledIntegralController,
         IK_PLANNER: CompiledIkPlanner,
         CAPTURE_MONITOR: CompiledCaptureMonitor,
         JOINT_MOTOR_LIMITS: CompiledJointMotorLimits,
@@ -382,7 +385,7 @@ def _add_quadrotor_controller(builder: DiagramBuilder, scenario: Scenario, overr
         )
     elif scenario.quadrotor_controller == "integral":
         name = INTEGRAL_CONTROLLER
-        controller = IntegralController(
+        controller = _system_class(scenario, INTEGRAL_CONTROLLER)(
             design=scenario.integral_controller,
             attitude_gains=scenario.cascade_gains,
             mass_kg=scenario.quadrotor.mass_kg,

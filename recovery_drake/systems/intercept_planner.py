@@ -54,7 +54,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from recovery_drake.model import frames
 from recovery_drake.model.arm_kinematics import ELBOW_SIGN, ArmKinematics
-from recovery_drake.model.intercept import forecast_path, forecast_transitions
+from recovery_drake.model.intercept import forecast_states, forecast_transitions
 from recovery_drake.model.state import (
     ARM_JOINT_COUNT,
     ARM_STATE_SIZE,
@@ -81,6 +81,14 @@ PLAN_SIZE = 15
 _LIMIT_SAMPLES = 9
 # The convergence's forecast is interpolated between transitions this far apart (s).
 _FINE_STEP_S = 0.002
+# The time constant of the estimate of the acceleration the model leaves out (s).
+DISTURBANCE_TIME_CONSTANT_S = 0.5
+# The observer's discrete state: that estimate (along N), the seen state and
+# the time of the last planning step, and whether there was one.
+_C_HAT = slice(0, 3)
+_X_PREV = slice(3, 15)
+_T_PREV, _HAS_PREV = 15, 16
+OBSERVER_SIZE = 17
 
 
 class InterceptPlanner(LeafSystem):
@@ -139,12 +147,14 @@ class InterceptPlanner(LeafSystem):
         self._A, self._c, self._x_h = (np.asarray(m, float) for m in forecast_model)
         step = p.planning_period_s
         self._lead_steps = int(round(p.lead_s / step))
-        self._times = np.arange(0.0, p.horizon_s + p.lead_s + 0.5 * step, step)
-        self._transitions = forecast_transitions(self._A, self._c, self._times)
+        count = int(np.floor((p.horizon_s + p.lead_s) / step + 1e-9)) + 1
+        self._times = step * np.arange(count)
+        self._transitions = forecast_transitions(self._A, self._c, step, count)
         # The convergence's forecast, on a finer grid over [0, lead_s].
         self._fine_step = _FINE_STEP_S
-        self._fine_times = np.arange(0.0, p.lead_s + 2.0 * _FINE_STEP_S, _FINE_STEP_S)
-        self._fine = forecast_transitions(self._A, self._c, self._fine_times)
+        fine_count = int(np.ceil(p.lead_s / _FINE_STEP_S - 1e-9)) + 2
+        self._fine_times = _FINE_STEP_S * np.arange(fine_count)
+        self._fine = forecast_transitions(self._A, self._c, _FINE_STEP_S, fine_count)
         self._hold = np.array(hold_positions, float)
         self._elbow_sign = ELBOW_SIGN[elbow_branch]
         self._kinematics = ArmKinematics(link_lengths_m) if link_lengths_m else ArmKinematics()
@@ -157,7 +167,14 @@ class InterceptPlanner(LeafSystem):
         initial[_MODE] = HOLD
         initial[_Q0] = initial[_Q1] = self._hold
         self._plan_index = self.DeclareDiscreteState(BasicVector(initial))
-        self.DeclarePeriodicDiscreteUpdateEvent(step, 0.0, self._update_plan)
+        self._observer_index = self.DeclareDiscreteState(OBSERVER_SIZE)
+        self._reference_index = self.DeclareDiscreteState(
+            BasicVector(np.concatenate([self._hold, np.zeros(ARM_JOINT_COUNT)]))
+        )
+        # The reference is computed every reference_period_s and held between:
+        # a discrete update whose output Drake caches, not a Python evaluation
+        # at every integration step.
+        self.DeclarePeriodicDiscreteUpdateEvent(p.reference_period_s, 0.0, self._update)
         self._engagement = EventLatch(
             self,
             float,
@@ -166,11 +183,10 @@ class InterceptPlanner(LeafSystem):
             output_port_name="scope_entry",
             check_every_step=check_every_step,
         )
-        self._desired_state_port = self.DeclareVectorOutputPort(
-            "desired_state",
-            ARM_STATE_SIZE,
-            self._calc_desired_state,
-            {self.xd_ticket(), self.all_input_ports_ticket(), self.time_ticket()},
+        # [q_d, v_d], held between updates: its port depends on discrete
+        # state alone, so Drake caches it.
+        self._desired_state_port = self.DeclareStateOutputPort(
+            "desired_state", self._reference_index
         )
 
     @property
@@ -240,20 +256,22 @@ class InterceptPlanner(LeafSystem):
             2.0 * p.lead_s / p.converge_s**2,
         )
 
-    def _forecast_at(self, x, tau):
+    def _forecast_at(self, x, tau, acceleration):
         """The forecast 12-state ``tau`` ahead (0 <= tau <= lead_s) and its derivative."""
         position = tau / self._fine_step
         k = min(int(position), len(self._fine_times) - 2)
         w = position - k
-        Phi = (1.0 - w) * self._fine[0][k] + w * self._fine[0][k + 1]
-        gamma = (1.0 - w) * self._fine[1][k] + w * self._fine[1][k + 1]
-        state = self._x_h + Phi @ (np.asarray(x, float) - self._x_h) + gamma
-        return state, self._A @ (state - self._x_h) + self._c
+        pair = tuple(m[k : k + 2] for m in self._fine)
+        states = forecast_states(pair, self._x_h, x, acceleration)
+        state = (1.0 - w) * states[0] + w * states[1]
+        derivative = self._A @ (state - self._x_h) + self._c
+        derivative[VELOCITY] += acceleration
+        return state, derivative
 
-    def _meeting_reference(self, x, t_since_meeting, q1_now):
+    def _meeting_reference(self, x, t_since_meeting, q1_now, acceleration):
         """(q, v, vdot) of the convergence and the tracking: the path's point delta ahead."""
         delta, rate, curvature = self._lead(t_since_meeting)
-        state, derivative = self._forecast_at(x, delta)
+        state, derivative = self._forecast_at(x, delta, acceleration)
         v_N = state[VELOCITY] * (1.0 + rate)
         a_N = derivative[VELOCITY] * (1.0 + rate) ** 2 + state[VELOCITY] * curvature
         kinematics = self._kinematics
@@ -273,20 +291,15 @@ class InterceptPlanner(LeafSystem):
         torque = plant.CalcMassMatrix(context) @ vdot + plant.CalcBiasTerm(context)
         return torque / self._stiffness
 
-    def _calc_desired_state(self, context, output):
-        plan = context.get_discrete_state(self._plan_index).get_value()
-        t = context.get_time()
+    def _reference(self, plan, t, x, q1_now, acceleration):
+        """``[q_d, v_d]`` for eq (11) at time t: the plan's, with the feedforward."""
         if plan[_MODE] == MEETING or (plan[_MODE] == MOVING and t >= plan[_T1]):
-            q, v, vdot = self._meeting_reference(
-                self._quadrotor_state_port.Eval(context),
-                t - plan[_T1],
-                ArmState(self._arm_state_port.Eval(context)).q1,
-            )
+            q, v, vdot = self._meeting_reference(x, t - plan[_T1], q1_now, acceleration)
         else:
             q, v, vdot = self._spline_reference(plan, t)
         if plan[_MODE] != HOLD:
             q = q + self._feedforward_offset(q, v, vdot)
-        output.SetFromVector(np.concatenate([q, v]))
+        return np.concatenate([q, v])
 
     def _within_limits(self, spline, t0, t1) -> bool:
         plant, context = self._plant, self._plant_context
@@ -303,27 +316,47 @@ class InterceptPlanner(LeafSystem):
                 return False
         return True
 
-    def _update_plan(self, context, discrete_state):
-        plan = context.get_discrete_state(self._plan_index).get_value().copy()
-        t = context.get_time()
+    def _observe(self, observer, x, t):
+        """Updates the estimate of the acceleration the forecast model leaves out.
+
+        The innovation is the seen velocity against the forecast from the
+        last planning step's state, over that step; a first-order filter of
+        time constant DISTURBANCE_TIME_CONSTANT_S (a disturbance observer on
+        the translational model).
+        """
+        if observer[_HAS_PREV] > 0.5:
+            # Planning steps are planning_period_s apart (validated a multiple
+            # of the reference's period): the forecast's first step is that one.
+            dt = self._parameters.planning_period_s
+            one_step = tuple(m[1:2] for m in self._transitions)
+            forecast = forecast_states(one_step, self._x_h, observer[_X_PREV], observer[_C_HAT])[0]
+            innovation = (x[VELOCITY] - forecast[VELOCITY]) / dt
+            observer[_C_HAT] += min(1.0, dt / DISTURBANCE_TIME_CONSTANT_S) * innovation
+        observer[_X_PREV] = x
+        observer[_T_PREV] = t
+        observer[_HAS_PREV] = 1.0
+
+    def _replan(self, plan, t, x, q1_now, acceleration) -> None:
+        """Plans the move to the meeting (module doc, step 1), in place."""
         p = self._parameters
         if plan[_MODE] == MEETING:
-            return EventStatus.DidNothing()
-        if plan[_MODE] == MOVING and t >= plan[_T1] - p.freeze_s:
-            if t >= plan[_T1]:
+            return
+        if plan[_MODE] == MOVING and t >= plan[_T1] - p.freeze_s - 1e-9:
+            if t >= plan[_T1] - 1e-9:
                 plan[_MODE] = MEETING
-                discrete_state.set_value(self._plan_index, plan)
-                return EventStatus.Succeeded()
-            return EventStatus.DidNothing()
-        x = self._quadrotor_state_port.Eval(context)
-        positions, velocities = forecast_path(self._transitions, self._x_h, x)
+            return
+        states = forecast_states(self._transitions, self._x_h, x, acceleration)
+        positions, velocities = states[:, POSITION], states[:, VELOCITY]
         kinematics = self._kinematics
         q_now, v_now, _ = self._spline_reference(plan, t)
-        q1_now = ArmState(self._arm_state_port.Eval(context)).q1
         _, rate, _ = self._lead(0.0)
-        for k in range(1, len(self._times) - self._lead_steps):
-            ahead = positions[k + self._lead_steps]
-            p_A = self._mount.p_AQ(ahead)
+        # The earliest meeting that keeps within the limits, and, planned again,
+        # no sooner than the freeze after now: the plan is then kept.
+        first = 1
+        if plan[_MODE] == MOVING:
+            first = int(np.ceil(p.freeze_s / p.planning_period_s - 1e-9)) + 1
+        for k in range(first, len(self._times) - self._lead_steps):
+            p_A = self._mount.p_AQ(positions[k + self._lead_steps])
             if kinematics.distance_outside_reach(p_A) > -p.reach_margin_m:
                 continue
             q_m = kinematics.inverse(kinematics.nearest_reachable(p_A), self._elbow_sign, q1_now)
@@ -336,9 +369,27 @@ class InterceptPlanner(LeafSystem):
                 plan[_MODE] = MOVING
                 plan[_T0], plan[_T1] = t, t_m
                 plan[_Q0], plan[_V0], plan[_Q1], plan[_V1] = q_now, v_now, q_m, v_m
-                discrete_state.set_value(self._plan_index, plan)
-                return EventStatus.Succeeded()
-        return EventStatus.DidNothing()
+                return
+
+    def _update(self, context, discrete_state):
+        plan = context.get_discrete_state(self._plan_index).get_value().copy()
+        observer = context.get_discrete_state(self._observer_index).get_value().copy()
+        t = context.get_time()
+        p = self._parameters
+        x = np.asarray(self._quadrotor_state_port.Eval(context), float)
+        q1_now = ArmState(self._arm_state_port.Eval(context)).q1
+        if (
+            observer[_HAS_PREV] < 0.5
+            or t >= observer[_T_PREV] + p.planning_period_s - 0.5 * p.reference_period_s
+        ):
+            self._observe(observer, x, t)
+            self._replan(plan, t, x, q1_now, observer[_C_HAT])
+            discrete_state.set_value(self._plan_index, plan)
+            discrete_state.set_value(self._observer_index, observer)
+        discrete_state.set_value(
+            self._reference_index, self._reference(plan, t, x, q1_now, observer[_C_HAT])
+        )
+        return EventStatus.Succeeded()
 
 
 def _hermite(t0, t1, q0, v0, q1, v1) -> PiecewisePolynomial:
