@@ -184,32 +184,78 @@ def _build_parser() -> argparse.ArgumentParser:
         metavar="DIR",
         help="folder for the rows and the summary (required unless --show)",
     )
-    sweep.add_argument(
-        "--workers",
-        type=_whole_number_at_least(1),
-        metavar="N",
-        help="worker processes of the local cluster (default: one per core)",
-    )
-    sweep.add_argument(
-        "--scheduler",
-        metavar="ADDRESS",
-        help="run on this Dask scheduler (tcp://host:port) instead of a local cluster",
-    )
-    sweep.add_argument(
-        "--serial",
-        action="store_true",
-        help="run the samples one after the other in this process, without Dask",
-    )
-    sweep.add_argument(
-        "--resume", action="store_true", help="run only the samples DIR has no row of yet"
-    )
+    _add_run_options(sweep)
     sweep.add_argument(
         "--show",
         type=_whole_number_at_least(0),
         metavar="INDEX",
         help="print sample INDEX's scenario as YAML (simulate --scenario reads it) and stop",
     )
+    compare = commands.add_parser(
+        "compare",
+        help="run one sweep's samples under several strategies and compare them",
+        description=(
+            "Run every sample of a sweep spec under each strategy (the arm planner and the "
+            "quadrotor controller: paper, integral, predictive), the same samples for each, "
+            "on a Dask LocalCluster, an existing cluster (--scheduler) or serially; each "
+            "strategy's rows land in DIR/<strategy>/rows/ as they finish, and "
+            "DIR/comparison/ holds table.csv, table.md, comparison.json (each strategy's "
+            "success rate with its Wilson 95% interval, capture delay after the scope entry, "
+            "relative speed at the capture and peak torques; against paper, the samples only "
+            "one recovered and the exact McNemar test) and success_rate.png, "
+            "capture_delay.png, relative_speed.png and peak_torques.png."
+        ),
+    )
+    compare.add_argument(
+        "--spec",
+        required=True,
+        metavar="SPEC",
+        help="the sweep spec: a YAML file, or a shipped spec's name",
+    )
+    compare.add_argument(
+        "--strategies",
+        required=True,
+        metavar="A,B,...",
+        help="the strategies to compare, comma-separated (paper, integral, predictive)",
+    )
+    compare.add_argument(
+        "--output",
+        required=True,
+        type=_folder,
+        metavar="DIR",
+        help="folder for each strategy's rows and the comparison",
+    )
+    compare.add_argument(
+        "--samples",
+        type=_whole_number_at_least(1),
+        metavar="N",
+        help="run N samples instead of the spec's (sample i is the same either way)",
+    )
+    _add_run_options(compare)
     return parser
+
+
+def _add_run_options(parser) -> None:
+    """Where a sweep's samples run, and --resume (sweep and compare)."""
+    parser.add_argument(
+        "--workers",
+        type=_whole_number_at_least(1),
+        metavar="N",
+        help="worker processes of the local cluster (default: one per core)",
+    )
+    parser.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on this Dask scheduler (tcp://host:port) instead of a local cluster",
+    )
+    parser.add_argument(
+        "--serial",
+        action="store_true",
+        help="run the samples one after the other in this process, without Dask",
+    )
+    parser.add_argument(
+        "--resume", action="store_true", help="run only the samples DIR has no row of yet"
+    )
 
 
 def _whole_number_at_least(minimum: int):
@@ -227,19 +273,13 @@ def _whole_number_at_least(minimum: int):
     return parse
 
 
-def _sweep(args) -> int:
+def _client(args):
+    """The Dask client of --scheduler, or None (a local cluster, or --serial)."""
     import logging
 
-    from recovery_drake.scenario.schema import ScenarioError, scenario_to_yaml
-    from recovery_drake.scenario.sweep_spec import LoadSweepSpec, base_scenario, sample_scenario
-    from recovery_drake.sweep.engine import connect, run_sweep, write_report
+    from recovery_drake.scenario.schema import ScenarioError
+    from recovery_drake.sweep.engine import connect
 
-    spec = LoadSweepSpec(filename=args.spec)
-    if args.show is not None:
-        print(scenario_to_yaml(sample_scenario(spec, args.show)), end="")
-        return 0
-    if args.output is None:
-        raise ScenarioError("--output DIR is required to run a sweep")
     chosen = [
         name
         for name, given in (
@@ -254,7 +294,69 @@ def _sweep(args) -> int:
     # Dask's own log lines (a lost scheduler's reconnection attempts, a worker
     # restarted) are not the command's: it says what happened in one line.
     logging.getLogger("distributed").setLevel(logging.CRITICAL + 1)
-    client = connect(args.scheduler) if args.scheduler is not None else None
+    return connect(args.scheduler) if args.scheduler is not None else None
+
+
+def _compare(args) -> int:
+    import dataclasses
+
+    from recovery_drake.scenario.sweep_spec import LoadSweepSpec
+    from recovery_drake.sweep.compare import (
+        COMPARISON_FOLDER,
+        parse_strategies,
+        run_comparison,
+        write_comparison,
+    )
+
+    spec = LoadSweepSpec(filename=args.spec)
+    if args.samples is not None:
+        spec = dataclasses.replace(spec, samples=args.samples)
+    strategies = parse_strategies(args.strategies)
+    client = _client(args)
+    try:
+        tables = run_comparison(
+            spec,
+            strategies,
+            client,
+            output_dir=args.output,
+            workers=args.workers,
+            serial=args.serial,
+            resume=args.resume,
+            progress="bar",
+        )
+    finally:
+        if client is not None:
+            client.close()
+    summary = write_comparison(tables, spec, args.output)
+    for row in summary["strategies"]:
+        low, high = row["wilson_95_low"], row["wilson_95_high"]
+        rate = row["success_rate"]
+        shown = (
+            "none valid" if rate is None else f"{rate:.3f} (Wilson 95%: {low:.3f} to {high:.3f})"
+        )
+        print(f"{row['strategy']:<18} {row['successes']}/{row['valid_samples']} recovered, {shown}")
+    for name, counts in summary.get("against_paper", {}).items():
+        print(
+            f"{name} against paper: {counts['only_other_recovered']} samples only {name} "
+            f"recovered, {counts['only_reference_recovered']} only paper "
+            f"(McNemar exact p = {counts['mcnemar_exact_p_value']:.3g})"
+        )
+    print(f"comparison written to {args.output}/{COMPARISON_FOLDER}/")
+    return 0
+
+
+def _sweep(args) -> int:
+    from recovery_drake.scenario.schema import ScenarioError, scenario_to_yaml
+    from recovery_drake.scenario.sweep_spec import LoadSweepSpec, base_scenario, sample_scenario
+    from recovery_drake.sweep.engine import run_sweep, write_report
+
+    spec = LoadSweepSpec(filename=args.spec)
+    if args.show is not None:
+        print(scenario_to_yaml(sample_scenario(spec, args.show)), end="")
+        return 0
+    if args.output is None:
+        raise ScenarioError("--output DIR is required to run a sweep")
+    client = _client(args)
     try:
         table = run_sweep(
             spec,
@@ -568,6 +670,8 @@ def _main(argv) -> int:
             return _simulate(args)
         if args.command == "sweep":
             return _sweep(args)
+        if args.command == "compare":
+            return _compare(args)
         return _analyze(args)
     except (
         ScenarioError,

@@ -29,6 +29,7 @@ from recovery_drake.analysis.operating_point import (
     QuadrotorOperatingPoint,
     closed_loop_derivatives,
 )
+from recovery_drake.model.integral_law import IntegralState
 from recovery_drake.model.state import JOINT_ANGLES, ArmState
 from recovery_drake.scenario import ArmGains, Scenario
 from recovery_drake.systems.arm_plant import MakeArmPlant
@@ -87,18 +88,34 @@ def cascade_controller_jacobian(
 def linearize_quadrotor_closed_loop(diagram: Diagram, context: Context, state) -> LinearModel:
     """A MakeQuadrotorControlDiagram linearised at ``state`` with the context's parameters.
 
+    ``state`` is the closed loop's continuous state (QuadrotorOperatingPoint.full_state):
+    the 12-state, then the controller's own, named ``xi_x``, ``xi_y``, ``xi_z`` for
+    the integral controller.
+
     Raises:
         AnalysisError: the state is not an equilibrium of the closed loop.
     """
     residual = closed_loop_derivatives(diagram, context, state)
+    names = closed_loop_state_names(len(residual))
     if np.max(np.abs(residual)) > 1e3 * EQUILIBRIUM_TOLERANCE:
         worst = int(np.argmax(np.abs(residual)))
         raise AnalysisError(
             "the quadrotor operating point is not an equilibrium of the closed loop: "
-            f"d{QUADROTOR_STATE_NAMES[worst]}/dt = {residual[worst]:.3g}"
+            f"d{names[worst]}/dt = {residual[worst]:.3g}"
         )
     linear = linearize(diagram, context, what="the quadrotor closed loop")
-    return LinearModel(linear.A(), None, QUADROTOR_STATE_NAMES)
+    return LinearModel(linear.A(), None, names)
+
+
+def closed_loop_state_names(size: int) -> tuple:
+    """The quadrotor closed loop's state names: the 12-state's, then the integral
+    controller's xi (IntegralState) when the loop has it."""
+    if size == len(QUADROTOR_STATE_NAMES):
+        return QUADROTOR_STATE_NAMES
+    extra = IntegralState.get_fields()
+    if size != len(QUADROTOR_STATE_NAMES) + len(extra):
+        raise AnalysisError(f"the quadrotor closed loop has {size} states: no names for them")
+    return tuple(QUADROTOR_STATE_NAMES) + tuple(extra)
 
 
 def quadrotor_closed_loop(
@@ -107,7 +124,7 @@ def quadrotor_closed_loop(
     """The quadrotor + cascade controller closed loop, linearised (A only)."""
     diagram = MakeQuadrotorControlDiagram(scenario)
     return linearize_quadrotor_closed_loop(
-        diagram, diagram.CreateDefaultContext(), operating_point.state
+        diagram, diagram.CreateDefaultContext(), operating_point.full_state()
     )
 
 

@@ -56,6 +56,7 @@ from recovery_drake.systems.names import (
     ARM_CLOSED_LOOP_DIAGRAM,
     ARM_PLANT,
     CASCADE_CONTROLLER,
+    INTEGRAL_CONTROLLER,
     PD_GRAVITY_CONTROLLER,
     QUADROTOR,
     WIND,
@@ -78,6 +79,14 @@ class QuadrotorOperatingPoint:
     thrust_and_torques: np.ndarray  # u = [F tau_x tau_y tau_z] the controller gives there
     desired_state: np.ndarray  # [rally point, rally velocity] (QuadrotorTarget)
     wind_force_N: np.ndarray
+    # The closed loop's whole continuous state there: the 12-state, then the
+    # controller's own (the integral controller's integrated error), as
+    # MakeQuadrotorControlDiagram orders them.  None: the 12-state alone.
+    closed_loop_state: np.ndarray = None
+
+    def full_state(self) -> np.ndarray:
+        """The closed loop's continuous state (closed_loop_state, or the 12-state)."""
+        return self.state if self.closed_loop_state is None else self.closed_loop_state
 
     @property
     def position(self) -> np.ndarray:
@@ -107,16 +116,30 @@ def set_quadrotor_state(diagram: Diagram, context: Context, x) -> None:
     diagram.GetSubsystemByName(QUADROTOR).GetMyMutableContextFromRoot(context).SetContinuousState(x)
 
 
+def quadrotor_state_of(diagram: Diagram, context: Context) -> np.ndarray:
+    """The quadrotor's 12-state in a MakeQuadrotorControlDiagram context."""
+    quadrotor = diagram.GetSubsystemByName(QUADROTOR)
+    return quadrotor.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector()
+
+
 def closed_loop_derivatives(diagram: Diagram, context: Context, x) -> np.ndarray:
-    """The closed loop's xdot at the quadrotor state x (the context is left at x)."""
-    set_quadrotor_state(diagram, context, x)
+    """The closed loop's xdot at its continuous state x (the context is left at x).
+
+    ``x`` is the whole diagram's continuous state: the quadrotor's 12-state and
+    a controller's own (the integral controller's integrated error), in the
+    diagram's order.
+    """
+    context.SetContinuousState(x)
     return diagram.EvalTimeDerivatives(context).CopyToVector()
 
 
-def _hover_guess(scenario: Scenario) -> np.ndarray:
+def _hover_guess(diagram: Diagram, context: Context, scenario: Scenario) -> np.ndarray:
+    """The level hover at the rally point, the controller's own state zero."""
+    context.SetContinuousState(np.zeros(context.num_continuous_states()))
     x = QuadrotorState.Zero()
     x[POSITION] = scenario.rally_point_m
-    return np.array(x[:], dtype=float)
+    set_quadrotor_state(diagram, context, np.array(x[:], dtype=float))
+    return context.get_continuous_state_vector().CopyToVector()
 
 
 def _required_tilt_cosine(scenario: Scenario) -> float:
@@ -164,6 +187,18 @@ def _is_singular(diagram: Diagram, context: Context, x: np.ndarray) -> bool:
     return np.linalg.cond(_closed_loop_jacobian(diagram, context)) > _SINGULAR_CONDITION
 
 
+def quadrotor_controller(diagram: Diagram):
+    """The quadrotor controller of a MakeQuadrotorControlDiagram: the cascade or the
+    integral one (a user's own has no parameters the equilibrium can read)."""
+    for name in (CASCADE_CONTROLLER, INTEGRAL_CONTROLLER):
+        if diagram.HasSubsystemNamed(name):
+            return diagram.GetSubsystemByName(name)
+    raise AnalysisError(
+        "the quadrotor's equilibrium is found for the cascade and the integral controllers "
+        "only (quadrotor_controller: cascade or integral)"
+    )
+
+
 def find_quadrotor_equilibrium(scenario: Scenario) -> QuadrotorOperatingPoint:
     """The closed-loop equilibrium of the quadrotor: hover, offset by any wind.
 
@@ -199,8 +234,10 @@ def solve_quadrotor_equilibrium(
     Raises:
         AnalysisError: the wind leaves no hover (module doc).
     """
-    controller = diagram.GetSubsystemByName(CASCADE_CONTROLLER)
+    controller = quadrotor_controller(diagram)
     parameters = controller.get_parameters(controller.GetMyContextFromRoot(context))
+    if isinstance(parameters, tuple):  # the integral controller's (cascade, integral)
+        parameters = parameters[0]
     min_cos_tilt = float(parameters.min_cos_tilt)
     weight = scenario.quadrotor.mass_kg * frames.GRAVITY_M_PER_S2
     wind = Vector3(np.array(scenario.wind_force_N, float))
@@ -227,7 +264,7 @@ def solve_quadrotor_equilibrium(
 
     # Continuation in the wind: from the level hover (no wind) to the full wind,
     # each Newton solve starting from the last equilibrium.
-    x, fraction, increment = _hover_guess(scenario), 0.0, 1.0
+    x, fraction, increment = _hover_guess(diagram, context, scenario), 0.0, 1.0
     while fraction < 1.0:
         target = min(1.0, fraction + increment)
         set_wind(target * wind)
@@ -244,9 +281,11 @@ def solve_quadrotor_equilibrium(
             continue
         x, fraction, increment = solution, target, min(1.0, 2 * increment)
     closed_loop_derivatives(diagram, context, x)  # leaves the context at x
-    u = controller.get_thrust_and_torques_output_port().Eval(
+    u = controller.GetOutputPort("thrust_and_torques").Eval(
         controller.GetMyContextFromRoot(context)
     )
+    full = x
+    x = quadrotor_state_of(diagram, context)
     state = QuadrotorState(x)
     cos_tilt = float(tilt_cosine(state.phi, state.theta))
     thrust = QuadrotorInput(u).F
@@ -261,6 +300,7 @@ def solve_quadrotor_equilibrium(
         thrust_and_torques=np.array(u),
         desired_state=scenario_desired_state(scenario),
         wind_force_N=wind,
+        closed_loop_state=full,
     )
 
 

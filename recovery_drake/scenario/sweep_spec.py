@@ -26,6 +26,7 @@ from recovery_drake.scenario.loading import (
     shipped_scenario_names,
 )
 from recovery_drake.scenario.schema import Scenario, ScenarioError
+from recovery_drake.scenario.strategies import apply_strategy, check_strategy_name
 from recovery_drake.scenario.validation import (
     MAX_MAGNITUDE,
     check_yaml_types,
@@ -65,6 +66,9 @@ class SweepSpec:
     # outcome is known (its closest approach and joint torques are then those
     # until the capture); false runs every sample for the scenario's duration.
     stop_at_capture: bool = True
+    # A named strategy (scenario/strategies.py) applied to the base scenario,
+    # or "" for the base's own planner and controller.
+    strategy: str = ""
 
 
 _STEP = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)")
@@ -327,7 +331,13 @@ def check_sweep_spec(spec: SweepSpec, where: str = "sweep spec") -> None:
     """Raises ScenarioError, naming the field, for a spec that cannot run."""
     if not isinstance(spec, SweepSpec):
         raise ScenarioError(f"{where}: must be a SweepSpec, got {type(spec).__name__}")
-    for name, kind in (("samples", int), ("seed", int), ("base", str), ("stop_at_capture", bool)):
+    for name, kind in (
+        ("samples", int),
+        ("seed", int),
+        ("base", str),
+        ("stop_at_capture", bool),
+        ("strategy", str),
+    ):
         value = getattr(spec, name)
         if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
             raise ScenarioError(f"{where}: {name} must be a {kind.__name__}, got {value!r}")
@@ -337,6 +347,8 @@ def check_sweep_spec(spec: SweepSpec, where: str = "sweep spec") -> None:
         raise ScenarioError(f"{where}: seed must be in [0, 2^63 - 1], got {spec.seed}")
     if not isinstance(spec.parameters, list):
         raise ScenarioError(f"{where}: parameters must be a list, got {spec.parameters!r}")
+    if spec.strategy:
+        check_strategy_name(spec.strategy, f"{where}: strategy")
     try:
         base = base_scenario(spec)
     except ScenarioError as error:
@@ -356,12 +368,18 @@ def check_sweep_spec(spec: SweepSpec, where: str = "sweep spec") -> None:
 
 
 def base_scenario(spec: SweepSpec) -> Scenario:
-    """The spec's base scenario (a shipped name or a scenario file), validated."""
+    """The spec's base scenario (a shipped name or a scenario file) with its
+    strategy applied, validated."""
     if spec.base in shipped_scenario_names():
-        return LoadScenario(scenario_name=spec.base)
-    if not spec.base:
+        base = LoadScenario(scenario_name=spec.base)
+    elif not spec.base:
         raise ScenarioError("must name a shipped scenario or a scenario file, got ''")
-    return LoadScenario(filename=Path(spec.base))
+    else:
+        base = LoadScenario(filename=Path(spec.base))
+    if spec.strategy:
+        base = apply_strategy(base, spec.strategy)
+        validate_scenario(base)
+    return base
 
 
 def _draw(parameter: SweepParameter, rng: np.random.Generator, grid_value, like):

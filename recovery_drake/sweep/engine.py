@@ -10,6 +10,7 @@ scheduler runs its tasks again elsewhere, and each index is written once (one
 future per index).  ``--resume`` reads the rows already there and runs the rest.
 """
 
+import contextlib
 import functools
 import hashlib
 import itertools
@@ -326,6 +327,7 @@ def run_sweep(
     progress=None,
     batch_rows: int = 16,
     batch_s: float = 2.0,
+    label: str = "sweep",
 ):
     """Runs every sample of the spec and returns their rows, by index.
 
@@ -339,20 +341,19 @@ def run_sweep(
             them in memory only.
         resume: run only the samples whose rows are not in output_dir yet.
         progress: a callable(done, total, successes) called as rows land, or
-            "bar" for a tqdm bar on stderr (quiet unless stderr is a terminal).
+            "bar" for a tqdm bar on stderr (quiet unless stderr is a terminal),
+            named ``label``.
 
     Returns:
         A pandas DataFrame, one row per sample, sorted by index.
     """
-    import contextlib
-
     from recovery_drake.report.output_set import output_lock
 
     check_sweep_spec(spec)
     # One sweep at a time into a folder: a second is refused at once.
     with output_lock(output_dir) if output_dir is not None else contextlib.nullcontext():
         return _run_sweep(
-            spec, client, output_dir, workers, serial, resume, progress, batch_rows, batch_s
+            spec, client, output_dir, workers, serial, resume, progress, batch_rows, batch_s, label
         )
 
 
@@ -452,6 +453,25 @@ def _local_cluster(workers: int, memory_limit=None):
         )
 
 
+@contextlib.contextmanager
+def local_client(workers: int):
+    """A Client of a LocalCluster of ``workers`` processes (_local_cluster), closed after.
+
+    Ctrl+C reaches the whole process group: the workers leave it to the client's
+    process, which writes the finished rows and stops them.
+    """
+    from distributed import Client
+
+    cluster = _local_cluster(workers)
+    client = Client(cluster)
+    try:
+        client.run(_ignore_interrupts)
+        yield client
+    finally:
+        client.close()
+        cluster.close()
+
+
 def _ignore_interrupts() -> None:
     """Run on each worker (in its main thread): SIGINT is the client's to handle."""
     import signal
@@ -459,9 +479,10 @@ def _ignore_interrupts() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _run_sweep(spec, client, output_dir, workers, serial, resume, progress, batch_rows, batch_s):
+def _run_sweep(
+    spec, client, output_dir, workers, serial, resume, progress, batch_rows, batch_s, label
+):
     import pandas
-    from distributed import Client
 
     total = sample_count(spec)
     folder = None
@@ -493,7 +514,7 @@ def _run_sweep(spec, client, output_dir, workers, serial, resume, progress, batc
             total=total,
             initial=len(done),
             unit="run",
-            desc="sweep",
+            desc=label,
             smoothing=0.1,
             file=sys.stderr,
             disable=not sys.stderr.isatty(),
@@ -505,15 +526,11 @@ def _run_sweep(spec, client, output_dir, workers, serial, resume, progress, batc
             bar.set_postfix_str(f"{successes} recovered", refresh=False)
             bar.update(count - bar.n)
 
-    own_cluster = None
     pending = []
+    own_cluster = contextlib.ExitStack()
     try:
         if client is None and todo and not serial:
-            own_cluster = _local_cluster(workers)
-            client = Client(own_cluster)
-            # Ctrl+C reaches the whole process group: the workers leave it to
-            # this process, which writes the finished rows and stops them.
-            client.run(_ignore_interrupts)
+            client = own_cluster.enter_context(local_client(workers))
         last_write = time.monotonic()
         successes = sum(1 for r in rows if r["outcome"] in SUCCESSES)
         if progress is not None:
@@ -542,9 +559,7 @@ def _run_sweep(spec, client, output_dir, workers, serial, resume, progress, batc
         rows.extend(pending)
         if bar is not None:
             bar.close()
-        if own_cluster is not None:
-            client.close()
-            own_cluster.close()
+        own_cluster.close()
     table = pandas.DataFrame(rows)
     return table.sort_values("index", kind="stable").reset_index(drop=True)
 

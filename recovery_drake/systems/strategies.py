@@ -16,7 +16,7 @@ offer is its ports, by name:
 A factory is called ``factory(scenario, plant)`` for a planner (``plant``:
 the finalized arm MultibodyPlant) and ``factory(scenario)`` for a controller,
 and returns a new System.  The named strategies compared by ``recovery-drake
-compare`` are STRATEGIES: each is the scenario fields it sets.
+compare`` are scenario/strategies.py's STRATEGIES: the fields each sets.
 """
 
 import importlib
@@ -46,23 +46,6 @@ PLANNER_INPUTS = ("quadrotor_state", "arm_state")
 PLANNER_OUTPUTS = ("desired_state", "scope_entry")
 CONTROLLER_INPUTS = ("quadrotor_state", "desired_state")
 CONTROLLER_OUTPUTS = ("thrust_and_torques",)
-
-# The strategies by name: the scenario fields each sets.
-STRATEGIES = {
-    # The paper: the IK of the current position once in reach, eqs 13-15.
-    "paper": {"arm_planner": "paper", "quadrotor_controller": "cascade"},
-    # The paper's planner with the integral controller (disturbance rejection alone).
-    "integral": {"arm_planner": "paper", "quadrotor_controller": "integral"},
-    # The intercept planned on the forecast path, with the integral controller.
-    "predictive": {"arm_planner": "predictive", "quadrotor_controller": "integral"},
-}
-
-
-def strategy_fields(name: str) -> dict:
-    """The scenario fields a named strategy sets (STRATEGIES)."""
-    if name not in STRATEGIES:
-        raise ScenarioError(f"strategy must be one of {list(STRATEGIES)}, got {name!r}")
-    return dict(STRATEGIES[name])
 
 
 def import_factory(path: str, field: str):
