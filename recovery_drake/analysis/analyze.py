@@ -21,8 +21,8 @@ from recovery_drake.analysis.loops import (
     ARM_STATE_NAMES,
     CASCADE_GAIN_SET_NAMES,
     GAIN_SETS,
+    INTEGRAL_LOOP_STATES,
     QUADROTOR_LOOP_STATES,
-    QUADROTOR_STATE_NAMES,
 )
 from recovery_drake.analysis.margins import loop_margins
 from recovery_drake.analysis.modes import classify_modes
@@ -34,6 +34,7 @@ from recovery_drake.analysis.operating_point import (
 )
 from recovery_drake.analysis.symbolic import SymbolicLinearization, symbolic_hover_linearization
 from recovery_drake.scenario import Scenario
+from recovery_drake.systems.integral_controller import IntegralGains, derive_integral_gains
 
 
 @dataclass
@@ -59,14 +60,30 @@ class StabilityAnalysis:
     margins: dict  # loop -> Margins
     design_margins: dict  # gain set -> Margins of its design model
     sweeps: dict  # gain set -> GainSweep
+    # The integral controller's derived gains (systems/integral_controller.py),
+    # or None for the cascade (whose gains the inverse LQR explains).
+    integral_gains: IntegralGains = None
+
+    @property
+    def quadrotor_controller(self) -> str:
+        return self.scenario.quadrotor_controller
 
 
 def _require_closed_loops(scenario: Scenario) -> None:
-    """Every gain of every loop must be positive for the PD analysis to apply."""
-    gain_sets = {
-        f"cascade_gains.{name}": getattr(scenario.cascade_gains, name)
-        for name in CASCADE_GAIN_SET_NAMES
-    }
+    """Every gain of every loop must be positive for the PD analysis to apply.
+
+    The integral controller's outer gains are derived (positive); its
+    attitude gains are the scenario's cascade_gains.K_tau_*.
+    """
+    names = CASCADE_GAIN_SET_NAMES
+    if scenario.quadrotor_controller == "integral":
+        names = tuple(name for name in names if name.startswith("K_tau"))
+    elif scenario.quadrotor_controller != "cascade":
+        raise AnalysisError(
+            f"quadrotor_controller {scenario.quadrotor_controller!r}: the analysis covers the "
+            "cascade and the integral controllers"
+        )
+    gain_sets = {f"cascade_gains.{name}": getattr(scenario.cascade_gains, name) for name in names}
     gain_sets["arm_gains.kp"] = scenario.arm_gains.kp
     gain_sets["arm_gains.kd"] = scenario.arm_gains.kd
     for name, gains in gain_sets.items():
@@ -119,16 +136,23 @@ def analyze(
 
 def _analyze(scenario: Scenario, source: str, sweep_scales) -> StabilityAnalysis:
     _require_closed_loops(scenario)
+    integral = scenario.quadrotor_controller == "integral"
     quadrotor_point = find_quadrotor_equilibrium(scenario)
     arm_point = _arm_operating_point(scenario, quadrotor_point)
     open_loop = linear_models.quadrotor_open_loop(scenario, quadrotor_point)
-    D = linear_models.cascade_controller_jacobian(scenario, quadrotor_point)
+    D = linear_models.quadrotor_controller_jacobian(scenario, quadrotor_point)
     closed_loop = linear_models.quadrotor_closed_loop(scenario, quadrotor_point)
     arm_open = linear_models.arm_open_loop(scenario, arm_point)
     arm_D = linear_models.arm_controller_jacobian(scenario, arm_point)
     arm_closed = linear_models.arm_closed_loop(scenario, arm_point)
-    design = quadrotor_design_models(open_loop, D, scenario.cascade_gains)
-    loops = quadrotor_broken_loops(open_loop, D) + arm_broken_loops(arm_open, arm_D)
+    # The cascade's gains are explained by inverse LQR on each gain set's
+    # model; the integral controller's are LQR gains by construction.
+    design = {} if integral else quadrotor_design_models(open_loop, D, scenario.cascade_gains)
+    loops = quadrotor_broken_loops(open_loop, D, closed_loop if integral else None)
+    loops += arm_broken_loops(arm_open, arm_D)
+    # The gain sweep scales the cascade's gain sets in its Context parameters;
+    # with the integral controller, the arm's alone.
+    swept = ("K_arm",) if integral else GAIN_SETS
     return StabilityAnalysis(
         scenario=scenario,
         source=source,
@@ -137,7 +161,11 @@ def _analyze(scenario: Scenario, source: str, sweep_scales) -> StabilityAnalysis
         quadrotor_open_loop=open_loop,
         cascade_jacobian=D,
         quadrotor_closed_loop=closed_loop,
-        quadrotor_modes=classify_modes(closed_loop.A, QUADROTOR_STATE_NAMES, QUADROTOR_LOOP_STATES),
+        quadrotor_modes=classify_modes(
+            closed_loop.A,
+            closed_loop.state_names,
+            INTEGRAL_LOOP_STATES if integral else QUADROTOR_LOOP_STATES,
+        ),
         symbolic=symbolic_hover_linearization(scenario),
         arm_open_loop=arm_open,
         arm_controller_jacobian=arm_D,
@@ -157,6 +185,7 @@ def _analyze(scenario: Scenario, source: str, sweep_scales) -> StabilityAnalysis
         },
         sweeps={
             gain_set: gain_sweep(scenario, gain_set, sweep_scales, arm_operating_point=arm_point)
-            for gain_set in GAIN_SETS
+            for gain_set in swept
         },
+        integral_gains=derive_integral_gains(scenario.integral_controller) if integral else None,
     )

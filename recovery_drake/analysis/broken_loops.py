@@ -52,27 +52,47 @@ class BrokenLoop:
 
 
 def break_loop(
-    open_loop: LinearModel, D: np.ndarray, channel: int, columns, name: str, broken_at: str
+    open_loop: LinearModel,
+    D: np.ndarray,
+    channel: int,
+    columns,
+    name: str,
+    broken_at: str,
+    closed: np.ndarray = None,
 ) -> BrokenLoop:
-    """Cuts the feedback ``D[channel, columns]`` out of ``A + B D``.
+    """Cuts the feedback ``D[channel, columns]`` out of the closed loop.
 
     Args:
         open_loop: the plant (A, B) at the operating point.
-        D: the static controller's Jacobian ``du/dx``.
+        D: the controller's Jacobian ``du/dx``: of a static controller over the
+            plant's states, or of one with states of its own over the closed
+            loop's (the plant's, then the controller's).
         channel: the plant input the cut path drives.
         columns: the state indices of the cut path (all, for the whole channel).
         name: the loop's name.
         broken_at: where it is cut, in words.
+        closed: the closed loop's A (its linearisation), for a controller
+            with states; None: ``A + B D`` of the static controller.
     """
-    path = np.zeros(D.shape[1])
+    n = D.shape[1]
+    B = np.zeros((n, open_loop.B.shape[1]))
+    B[: open_loop.B.shape[0]] = open_loop.B  # a controller's own states have no input
+    path = np.zeros(n)
     path[list(columns)] = D[channel, list(columns)]
-    b = open_loop.B[:, channel]
-    closed = open_loop.A + open_loop.B @ D
+    b = B[:, channel]
+    if closed is None:
+        closed = open_loop.A + open_loop.B @ D
     return BrokenLoop(name, broken_at, closed - np.outer(b, path), b.copy(), -path)
 
 
-def quadrotor_broken_loops(open_loop: LinearModel, D: np.ndarray) -> list:
+def quadrotor_broken_loops(
+    open_loop: LinearModel, D: np.ndarray, closed_loop: LinearModel = None
+) -> list:
     """The six quadrotor loops, each broken with the others closed.
+
+    ``closed_loop``: the closed loop's linearisation, for a controller with
+    states of its own (the integral controller: ``D`` then spans its
+    integrated errors too, which the outer loops' cut paths include).
 
     Altitude, roll, pitch and yaw are broken at their plant input (F,
     tau_x, tau_y, tau_z: the whole channel, so roll and pitch include the
@@ -81,15 +101,19 @@ def quadrotor_broken_loops(open_loop: LinearModel, D: np.ndarray) -> list:
     loop closed: that is the input of the outer loop's plant, the
     attitude-stabilised vehicle.
     """
-    every_state = range(len(QUADROTOR_STATE_NAMES))
+    every_state = range(D.shape[1])
     translational = [state_index(QUADROTOR_STATE_NAMES, s) for s in TRANSLATIONAL_STATES]
+    translational += list(range(len(QUADROTOR_STATE_NAMES), D.shape[1]))
+    closed = None if closed_loop is None else closed_loop.A
     loops = []
     for loop in QUADROTOR_LOOP_STATES:
         if loop in QUADROTOR_CHANNEL_LOOPS:
             input_name = QUADROTOR_CHANNEL_LOOPS[loop]
             channel = state_index(QUADROTOR_INPUT_NAMES, input_name)
             loops.append(
-                break_loop(open_loop, D, channel, every_state, loop, f"plant input {input_name}")
+                break_loop(
+                    open_loop, D, channel, every_state, loop, f"plant input {input_name}", closed
+                )
             )
         else:
             channel = outer_loop_channel(D, QUADROTOR_LOOP_STATES[loop][0])
@@ -97,7 +121,7 @@ def quadrotor_broken_loops(open_loop: LinearModel, D: np.ndarray) -> list:
                 f"the position command into {QUADROTOR_INPUT_NAMES[channel]} "
                 "(outer-loop plant input), attitude loop closed"
             )
-            loops.append(break_loop(open_loop, D, channel, translational, loop, broken_at))
+            loops.append(break_loop(open_loop, D, channel, translational, loop, broken_at, closed))
     return loops
 
 

@@ -35,6 +35,7 @@ from recovery_drake.scenario import ArmGains, Scenario
 from recovery_drake.systems.arm_plant import MakeArmPlant
 from recovery_drake.systems.cascade_controller import CascadeController
 from recovery_drake.systems.diagrams import MakeQuadrotorControlDiagram, MakeQuadrotorPlantDiagram
+from recovery_drake.systems.integral_controller import IntegralController
 from recovery_drake.systems.names import ARM_PLANT, PD_GRAVITY_CONTROLLER
 
 # ---- the quadrotor ----------------------------------------------------------
@@ -83,6 +84,38 @@ def cascade_controller_jacobian(
         what="the cascade controller",
     )
     return linear.D()
+
+
+def quadrotor_controller_jacobian(
+    scenario: Scenario, operating_point: QuadrotorOperatingPoint
+) -> np.ndarray:
+    """``D = du/dx`` of the scenario's quadrotor controller at the operating point.
+
+    The cascade's is 4 x 12 (cascade_controller_jacobian).  The integral
+    controller's is 4 x 15: over the 12-state, then its integrated error
+    (``[D, C]`` of its linearisation, its state at the operating point's).
+    """
+    if scenario.quadrotor_controller != "integral":
+        return cascade_controller_jacobian(scenario, operating_point)
+    controller = IntegralController(
+        design=scenario.integral_controller,
+        attitude_gains=scenario.cascade_gains,
+        mass_kg=scenario.quadrotor.mass_kg,
+        horizontal_model=scenario.horizontal_model,
+    )
+    context = controller.CreateDefaultContext()
+    context.SetContinuousState(operating_point.full_state()[len(operating_point.state) :])
+    controller.get_quadrotor_state_input_port().FixValue(context, operating_point.state)
+    controller.get_desired_state_input_port().FixValue(context, operating_point.desired_state)
+    linear = linearize(
+        controller,
+        context,
+        input_port_index=controller.get_quadrotor_state_input_port().get_index(),
+        output_port_index=controller.get_thrust_and_torques_output_port().get_index(),
+        what="the integral controller",
+        equilibrium_check_tolerance=1e3 * EQUILIBRIUM_TOLERANCE,
+    )
+    return np.hstack([linear.D(), linear.C()])
 
 
 def linearize_quadrotor_closed_loop(diagram: Diagram, context: Context, state) -> LinearModel:

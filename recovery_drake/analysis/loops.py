@@ -27,6 +27,14 @@ QUADROTOR_LOOP_STATES = {
     "pitch": ("theta", "q"),
     "yaw": ("psi", "r"),
 }
+# With the integral controller, each outer loop also holds its integrated error
+# (model/integral_law.py's IntegralState).
+INTEGRAL_LOOP_STATES = {
+    **QUADROTOR_LOOP_STATES,
+    "altitude": ("z", "vz", "xi_z"),
+    "x": ("x", "vx", "xi_x"),
+    "y": ("y", "vy", "xi_y"),
+}
 ARM_LOOP_STATES = {
     "joint1": ("q1", "w1"),
     "joint2": ("q2", "w2"),
@@ -34,8 +42,10 @@ ARM_LOOP_STATES = {
 }
 # The loops broken at a physical plant input, and that input.
 QUADROTOR_CHANNEL_LOOPS = {"altitude": "F", "roll": "tau_x", "pitch": "tau_y", "yaw": "tau_z"}
-# The outer (position) loops: their law reads these states.
+# The outer (position) loops: their law reads these states (and, with the
+# integral controller, its integrated errors).
 TRANSLATIONAL_STATES = ("x", "y", "z", "vx", "vy", "vz")
+INTEGRAL_STATES = ("xi_x", "xi_y", "xi_z")
 ANGLE_STATES = ("phi", "theta", "psi")
 # The quadrotor loop that each cascade gain set drives.
 GAIN_SET_LOOPS = {

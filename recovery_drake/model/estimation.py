@@ -28,6 +28,8 @@ A position measurement ``z = p + n`` (n ~ N(0, R)) updates with the Joseph
 form (ibid., section 5.2), which keeps P symmetric and positive definite.
 """
 
+import functools
+
 import numpy as np
 
 # The filter's state: position, velocity and acceleration bias in N.
@@ -37,14 +39,25 @@ VELOCITY_ROWS = slice(3, 6)
 BIAS_ROWS = slice(6, 9)
 
 
+def _read_only(*arrays):
+    for array in arrays:
+        array.flags.writeable = False
+    return arrays if len(arrays) > 1 else arrays[0]
+
+
+# The filter re-runs its history at every step, over the same few intervals
+# (its period and the pieces the measurements' sample times cut it into), so
+# the matrices of an interval are computed once (read-only, shared).
+@functools.lru_cache(maxsize=4096)
 def transition(dt: float):
     """(F, G): ``x+ = F x + G a_u`` over dt for the [p, v, b] chain (9 x 9, 9 x 3)."""
     axis = np.array([[1.0, dt, dt**2 / 2], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
     F = np.kron(axis, np.eye(3))
     G = np.kron(np.array([[dt**2 / 2], [dt], [0.0]]), np.eye(3))
-    return F, G
+    return _read_only(F, G)
 
 
+@functools.lru_cache(maxsize=4096)
 def process_noise(dt: float, q_a: float, q_b: float) -> np.ndarray:
     """Q over dt of white acceleration noise q_a and a random-walk bias q_b (9 x 9)."""
     acceleration = q_a * np.array(
@@ -57,7 +70,7 @@ def process_noise(dt: float, q_a: float, q_b: float) -> np.ndarray:
             [dt**3 / 6, dt**2 / 2, dt],
         ]
     )
-    return np.kron(acceleration + bias, np.eye(3))
+    return _read_only(np.kron(acceleration + bias, np.eye(3)))
 
 
 def predict(x, P, a_u, dt: float, q_a: float, q_b: float):

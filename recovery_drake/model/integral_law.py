@@ -63,7 +63,9 @@ def carrot_target(x: Sequence, x_desired: Sequence, approach_limit_m) -> np.ndar
     (a "carrot on a stick"; the cruise speed is about ``K_p L / K_d``).
     """
     e = position_error(x, x_desired)
-    scale = 1.0 / sqrt(1.0 + e.dot(e) / approach_limit_m**2)
+    # Element by element: numpy's dot on object arrays warns of invalid values.
+    squared = e[0] * e[0] + e[1] * e[1] + e[2] * e[2]
+    scale = 1.0 / sqrt(1.0 + squared / approach_limit_m**2)
     s = QuadrotorState(x)
     d = QuadrotorTarget(x_desired)
     return np.array([s.x + scale * e[0], s.y + scale * e[1], s.z + scale * e[2], d.vx, d.vy, d.vz])

@@ -31,7 +31,11 @@ def figure_eigenvalues(analysis: StabilityAnalysis) -> Figure:
     figure = Figure(figsize=(11, 4.5), layout="constrained")
     axes = figure.subplots(1, 2)
     for ax, modes, title in (
-        (axes[0], analysis.quadrotor_modes, "quadrotor + cascade controller"),
+        (
+            axes[0],
+            analysis.quadrotor_modes,
+            f"quadrotor + {analysis.quadrotor_controller} controller",
+        ),
         (axes[1], analysis.arm_modes, "arm + PD/gravity (target fixed)"),
     ):
         for number, loop in enumerate(dict.fromkeys(m.loop for m in modes)):
@@ -133,7 +137,9 @@ def figure_gain_sweep(analysis: StabilityAnalysis) -> Figure:
     figure = Figure(figsize=(13, 8), layout="constrained")
     axes = figure.subplots(2, 3).ravel()
     scatter = None
-    for ax, (gain_set, sweep) in zip(axes, analysis.sweeps.items(), strict=True):
+    for ax in axes[len(analysis.sweeps) :]:
+        ax.set_visible(False)  # the integral controller's analysis sweeps K_arm alone
+    for ax, (gain_set, sweep) in zip(axes, analysis.sweeps.items(), strict=False):
         colour = np.repeat(np.log10(sweep.scales), sweep.eigenvalues.shape[1])
         values = sweep.eigenvalues.ravel()
         scatter = ax.scatter(
@@ -142,7 +148,7 @@ def figure_gain_sweep(analysis: StabilityAnalysis) -> Figure:
         paper = np.linalg.eigvals(
             analysis.arm_closed_loop.A if gain_set == "K_arm" else analysis.quadrotor_closed_loop.A
         )
-        ax.scatter(paper.real, paper.imag, marker="x", color="k", s=30, label="paper's gains")
+        ax.scatter(paper.real, paper.imag, marker="x", color="k", s=30, label="scenario's gains")
         ax.axvline(0.0, color="r", linewidth=0.8)
         ax.set_xscale("symlog", linthresh=1.0)
         limits = []

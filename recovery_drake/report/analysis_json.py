@@ -14,6 +14,7 @@ from recovery_drake.analysis.inverse_lqr import LqrCheck, lqr_verdict
 from recovery_drake.analysis.loops import (
     ARM_LOOP_STATES,
     GAIN_SET_LOOPS,
+    INTEGRAL_LOOP_STATES,
     QUADROTOR_INPUT_NAMES,
     QUADROTOR_LOOP_STATES,
     QUADROTOR_STATE_NAMES,
@@ -142,6 +143,28 @@ def _lqr_weights_json(analysis: StabilityAnalysis) -> dict:
     return lqr
 
 
+def _integral_json(gains) -> dict:
+    """The integral controller's derived gains (None for the cascade)."""
+    if gains is None:
+        return None
+    return {
+        "design": "LQR (pydrake LinearQuadraticRegulator) on [xi, e, de/dt], R = 1",
+        **{
+            axis: {
+                "Q": [_number(q) for q in Q],
+                "K_i": _number(K[0]),
+                "K_p": _number(K[1]),
+                "K_d": _number(K[2]),
+                "design_poles": _complex_list(poles),
+            }
+            for axis, K, Q, poles in (
+                ("K_xy", gains.K_xy, gains.Q_xy, gains.closed_loop_poles_xy),
+                ("K_z", gains.K_z, gains.Q_z, gains.closed_loop_poles_z),
+            )
+        },
+    }
+
+
 def analysis_json(analysis: StabilityAnalysis) -> dict:
     """The content of linearization.json (keys documented in the README)."""
     scenario = analysis.scenario
@@ -181,10 +204,14 @@ def analysis_json(analysis: StabilityAnalysis) -> dict:
                 for matrix, row, column, text in analysis.symbolic.nonzero_entries()
             ],
         },
+        "quadrotor_controller": analysis.quadrotor_controller,
         "cascade_controller_jacobian": _matrix(analysis.cascade_jacobian),
+        "quad_closed_loop_state_names": list(analysis.quadrotor_closed_loop.state_names),
         "quad_closed_loop_eigenvalues": _modes_json(
-            analysis.quadrotor_modes, QUADROTOR_LOOP_STATES
+            analysis.quadrotor_modes,
+            INTEGRAL_LOOP_STATES if analysis.integral_gains is not None else QUADROTOR_LOOP_STATES,
         ),
+        "integral_controller": _integral_json(analysis.integral_gains),
         "arm_closed_loop_eigenvalues": _modes_json(analysis.arm_modes, ARM_LOOP_STATES),
         "lqr_weights": _lqr_weights_json(analysis),
         "margins": {

@@ -77,6 +77,25 @@ def modes_text(title: str, modes: list) -> str:
     return "\n".join(lines)
 
 
+def integral_design_text(analysis: StabilityAnalysis) -> str:
+    """The integral controller's derived gains: its LQR weights, gains and design poles."""
+    gains = analysis.integral_gains
+    lines = ["integral controller  LQR on [xi, e, de/dt] of each outer loop (R = 1)"]
+    for axis, K, Q, poles in (
+        ("K_xy", gains.K_xy, gains.Q_xy, gains.closed_loop_poles_xy),
+        ("K_z", gains.K_z, gains.Q_z, gains.closed_loop_poles_z),
+    ):
+        shown = ", ".join(
+            f"{p.real:.3f}" + (f"{p.imag:+.3f}j" if abs(p.imag) > 1e-12 else "")
+            for p in sorted(poles, key=lambda p: (p.real, p.imag))
+        )
+        lines.append(
+            f"  {axis:<12} Q = {list(Q)}: K_i {K[0]:.4g}, K_p {K[1]:.4g}, K_d {K[2]:.4g}; "
+            f"design poles {shown}"
+        )
+    return "\n".join(lines)
+
+
 def lqr_text(analysis: StabilityAnalysis) -> str:
     """Each gain set's LQR verdict, and why K_arm has none."""
     lines = ["LQR weights (R = 1)"]
@@ -131,7 +150,7 @@ def sweep_text(analysis: StabilityAnalysis) -> str:
     """Each gain set's stability limits in the sweep, and those its gain margins predict."""
     first = next(iter(analysis.sweeps.values()))
     lines = [
-        f"gain sweep         {first.scales[0]:g}x to {first.scales[-1]:g}x the paper's gains "
+        f"gain sweep         {first.scales[0]:g}x to {first.scales[-1]:g}x the scenario's gains "
         f"({len(first.scales)} scales)"
     ]
     for gain_set, sweep in analysis.sweeps.items():
@@ -152,7 +171,7 @@ def sweep_text(analysis: StabilityAnalysis) -> str:
 def sweep_limits_text(sweep: GainSweep) -> str:
     """Where a sweep loses stability, in words."""
     if not sweep.stable_at_paper_gains:
-        return "unstable at the paper's gains"
+        return "unstable at the scenario's gains"
     found = []
     if sweep.lower_limit is not None:
         found.append(f"below {_format_scale(sweep.lower_limit)}")
@@ -168,6 +187,7 @@ def summary_text(analysis: StabilityAnalysis) -> str:
             operating_point_text(analysis),
             modes_text("quad closed loop", analysis.quadrotor_modes),
             modes_text("arm closed loop", analysis.arm_modes),
+            *([integral_design_text(analysis)] if analysis.integral_gains is not None else []),
             lqr_text(analysis),
             margins_text(analysis),
             sweep_text(analysis),

@@ -51,3 +51,9 @@ sensing:
 # spring-damper that breaks past 40 N; held 0.5 s, the quadrotor idles and the
 # arm stows it.
 grasp: {model: spring_damper}
+# The integrator: the paper's runge_kutta3 at 1e-5 needs ~2 ms steps here
+# (the rotors' 30 ms lag after every 200 Hz command change), 18000 steps; a
+# fifth-order method meets the same accuracy at the 5 ms between the inertial
+# samples, 3400 steps (the events bound them).
+simulator_config:
+  integration_scheme: runge_kutta5

@@ -66,7 +66,12 @@ class EventLatch:
         )
         system.DeclareInitializationUnrestrictedUpdateEvent(self._fire_if_inside)
         if check_every_step:
-            system.DeclarePerStepUnrestrictedUpdateEvent(self._fire_if_inside)
+            # A discrete update: the Simulator handles it after the step's
+            # unrestricted updates (the estimator's, the other latches'), so it
+            # sees the input as it is from this instant on, whatever the step
+            # size; and it returns DidNothing unless it fires, so that the
+            # Simulator writes nothing back and keeps its caches.
+            system.DeclarePerStepDiscreteUpdateEvent(self._fire_if_newly_inside)
 
     @property
     def state_index(self):
@@ -102,6 +107,17 @@ class EventLatch:
             state.get_mutable_discrete_state(self._index).set_value(
                 np.array(latched[:], dtype=float)
             )
+
+    def _fire_if_newly_inside(self, context, discrete_state):
+        if self.fired_value(context) > 0.5 or not self._signed_distance(context) <= 0.0:
+            return EventStatus.DidNothing()
+        latched = EventState.Zero()
+        latched.fired = 1.0
+        latched.time = context.get_time()
+        discrete_state.get_mutable_vector(self._index).SetFromVector(
+            np.array(latched[:], dtype=float)
+        )
+        return EventStatus.Succeeded()
 
     def _fire_if_inside(self, context, state):
         if self._signed_distance(context) <= 0.0:

@@ -309,9 +309,11 @@ class InterceptPlanner(LeafSystem):
                 return False
             plant.SetPositions(context, q)
             plant.SetVelocities(context, v)
+            # Drake's inverse dynamics leaves the force elements (gravity) to
+            # the caller: the motors hold the weight too.
             torque = plant.CalcInverseDynamics(
                 context, spline.EvalDerivative(t, 2).ravel(), self._forces
-            )
+            ) - plant.CalcGravityGeneralizedForces(context)
             if np.any(np.abs(torque) > self._torque_limits):
                 return False
         return True

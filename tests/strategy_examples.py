@@ -1,0 +1,41 @@
+"""A user's own strategies, named in scenarios as ``tests.strategy_examples:...``."""
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from recovery_drake.systems.ik_planner import IkPlanner
+
+
+def paper_planner_of(scenario, plant):
+    """The paper's planner built by a user: a factory returning a new System."""
+    return IkPlanner(
+        X_NA=scenario.arm_mount.GetDeterministicValue(),
+        hold_positions=scenario.arm_initial_positions_rad,
+    )
+
+
+class _HoverThrust(LeafSystem):
+    """A controller that commands hover thrust and no torque (for the port check)."""
+
+    def __init__(self, scenario, with_desired_input=True):
+        LeafSystem.__init__(self)
+        self._thrust = scenario.quadrotor.mass_kg * 9.81
+        self.DeclareVectorInputPort("quadrotor_state", 12)
+        if with_desired_input:
+            self.DeclareVectorInputPort("desired_state", 6)
+        self.DeclareVectorOutputPort("thrust_and_torques", 4, self._calc)
+
+    def _calc(self, context, output):
+        output.SetFromVector(np.array([self._thrust, 0.0, 0.0, 0.0]))
+
+
+def hover_controller(scenario):
+    return _HoverThrust(scenario)
+
+
+def controller_without_target(scenario):
+    """Lacks the desired_state input: MakeRecoveryDiagram must refuse it."""
+    return _HoverThrust(scenario, with_desired_input=False)
+
+
+NOT_CALLABLE = 3
