@@ -152,9 +152,7 @@ def test_the_predictive_planner_keeps_within_the_joint_limits_it_is_given():
     np.testing.assert_allclose(run.arm_state[:, :3], 0.0, atol=1e-9)
     # With the default fractions the arm moves to meet the quadrotor.
     moved = run_scenario(
-        _scenario("arm_planner: predictive
-quadrotor_controller: integral
-duration_s: 4.0")
+        _scenario("arm_planner: predictive\nquadrotor_controller: integral\nduration_s: 4.0")
     )
     assert np.max(np.abs(moved.arm_state[:, :3])) > 0.3
 

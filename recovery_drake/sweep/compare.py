@@ -54,7 +54,13 @@ def _check_folder(output_dir: Path, strategies: list) -> None:
     if not output_dir.is_dir():
         raise ScenarioError(f"{output_dir}: is not a folder")
     allowed = set(strategies) | {COMPARISON_FOLDER}
-    foreign = sorted(p.name for p in output_dir.iterdir() if p.name not in allowed)
+    # Each folder's lock and staging names beside it (report/output_set.py).
+    hidden = tuple(f".{name}." for name in allowed)
+    foreign = sorted(
+        p.name
+        for p in output_dir.iterdir()
+        if p.name not in allowed and not p.name.startswith(hidden)
+    )
     if foreign:
         shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
         raise ScenarioError(
