@@ -8,12 +8,14 @@ integral controller adds ``K_i * xi`` to the PD terms of eqs (13a) and (14a)
 where ``xi`` integrates the position error.
 
 Anti-windup (conditional integration, Astrom and Murray, *Feedback Systems*,
-2nd ed., section 11.4): far from the target the error is not integrated.  The
-rate is ``e / (1 + (e / band)^2)``, smooth, equal to ``e`` to second order near
-zero (so the linearisation at hover is the plain integrator), at most
-``band / 2`` in magnitude, and about ``band^2 / e`` for a large error: the
-quadrotor's 3.7 m flight from the paper's start winds the integrator up by
-0.1 m s, not 5 m s.
+2nd ed., section 11.4): far from the target, or on the move, the error is
+hardly integrated.  The rate is ``e / (1 + (e / band)^2 + |v|^2 / v_band^2)``:
+smooth, equal to ``e`` to second order at rest on the target (so the
+linearisation at hover is the plain integrator), about ``band^2 / e`` for a
+large error and small while the quadrotor flies.  A steady offset (the
+quadrotor at rest off its target, held there by the wind) is integrated at
+nearly the full rate: with the error band alone, a 0.26 m offset (a 2.7 m/s
+headwind) was integrated at an eighth of it and took some 30 s to remove.
 
 The gains are LQR gains (systems/integral_controller.py) of each axis's
 augmented outer-loop model, the state ``[xi, e, de/dt]`` with ``e`` the
@@ -35,7 +37,8 @@ from recovery_drake.model.state import QuadrotorState, QuadrotorTarget
 # The integral controller's parameters beyond CascadeParameters: the integral
 # gains of the horizontal and vertical loops and the anti-windup band (m).
 IntegralParameters = namedview(
-    "IntegralParameters", ("K_xy_i", "K_z_i", "band_m", "approach_limit_m")
+    "IntegralParameters",
+    ("K_xy_i", "K_z_i", "band_m", "speed_band_m_per_s", "approach_limit_m"),
 )
 # The integral state xi: the integrated position error along N (m s).
 IntegralState = namedview("IntegralState", ("xi_x", "xi_y", "xi_z"))
@@ -47,10 +50,12 @@ def position_error(x: Sequence, x_desired: Sequence) -> np.ndarray:
     return np.array([d.x - s.x, d.y - s.y, d.z - s.z])
 
 
-def integral_rate(x: Sequence, x_desired: Sequence, band_m) -> np.ndarray:
+def integral_rate(x: Sequence, x_desired: Sequence, band_m, speed_band_m_per_s) -> np.ndarray:
     """``d xi / dt``: the position error, conditionally integrated (anti-windup above)."""
     e = position_error(x, x_desired)
-    return np.array([e_i / (1.0 + (e_i / band_m) ** 2) for e_i in e])
+    s = QuadrotorState(x)
+    moving = (s.vx * s.vx + s.vy * s.vy + s.vz * s.vz) / speed_band_m_per_s**2
+    return np.array([e_i / (1.0 + (e_i / band_m) ** 2 + moving) for e_i in e])
 
 
 def carrot_target(x: Sequence, x_desired: Sequence, approach_limit_m) -> np.ndarray:

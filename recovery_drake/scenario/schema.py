@@ -325,8 +325,10 @@ class IntegralControllerDesign:
 
     Q_xy: List[float] = field(default_factory=lambda: [0.01, 0.06, 0.1])
     Q_z: List[float] = field(default_factory=lambda: [2.0, 10.0, 2.0])
-    # Conditional integration: the error is integrated at e / (1 + (e/band)^2).
-    anti_windup_band_m: float = 0.1
+    # Conditional integration: the error is integrated at
+    # e / (1 + (e/band)^2 + |v|^2/speed^2) (model/integral_law.py).
+    anti_windup_band_m: float = 0.5
+    anti_windup_speed_m_per_s: float = 0.3
     # The PD terms see the target at most about this far away (m): a distant
     # target is approached at about K_p L / K_d, not flung at (carrot_target).
     approach_limit_m: float = 2.0

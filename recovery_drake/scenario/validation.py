@@ -127,6 +127,7 @@ _POSITIVE_FIELDS = (
     "rotors.yaw_torque_per_thrust_m",
     "rotors.motor_time_constant_s",
     "integral_controller.anti_windup_band_m",
+    "integral_controller.anti_windup_speed_m_per_s",
     "integral_controller.approach_limit_m",
     "predictive_planner.planning_period_s",
     "predictive_planner.reference_period_s",

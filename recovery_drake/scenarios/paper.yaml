@@ -35,6 +35,11 @@ arm_gains:
   kd: [6.0, 15.0, 6.0]
 elbow_branch: positive
 joint_velocity_reference: zero
+# The strategy (not a choice the paper makes): its planner, Appendix 3's IK of
+# the quadrotor's current position once in reach, and its cascade controller.
+# "predictive" and "integral" are the package's better ones (README, Strategies).
+arm_planner: paper
+quadrotor_controller: cascade
 capture_radius_m: 0.05
 wind_force_N: [0.0, 0.0, 0.0]
 # The air (not in the paper): wind and carrier velocity over the ground in N's

@@ -350,7 +350,7 @@ class CompiledIntegralController(_ParameterisedDiagram):
             xi = MakeVectorVariable(size(IntegralState), "xi")
             xi_e = _expressions(xi)
             gains = IntegralParameters(j_e)
-            rate = integral_rate(x_e, d_e, gains.band_m)
+            rate = integral_rate(x_e, d_e, gains.band_m, gains.speed_band_m_per_s)
             u = cascade_control_law(
                 x_e,
                 carrot_target(x_e, d_e, gains.approach_limit_m),

@@ -93,6 +93,7 @@ def integral_controller_vectors(
     integral.K_xy_i = gains.K_xy[0]
     integral.K_z_i = gains.K_z[0]
     integral.band_m = float(design.anti_windup_band_m)
+    integral.speed_band_m_per_s = float(design.anti_windup_speed_m_per_s)
     integral.approach_limit_m = float(design.approach_limit_m)
     return cascade_parameter_vector(cascade, mass_kg), np.array(integral[:], float)
 
