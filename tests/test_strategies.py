@@ -200,3 +200,35 @@ def test_a_users_own_system_given_to_the_factory(paper_scenario):
 def test_bad_strategies_are_refused_naming_the_field(data, message):
     with pytest.raises(ScenarioError, match=message):
         MakeRecoveryDiagram(_scenario(data))
+
+
+def test_the_analysis_covers_the_integral_controller(tmp_path):
+    from recovery_drake.analysis.analyze import analyze
+    from recovery_drake.analysis.operating_point import find_quadrotor_equilibrium
+    from recovery_drake.report.analysis_json import analysis_json
+
+    data = f"quadrotor_controller: integral\nwind_force_N: [{WIND_N}, 0.0, 0.0]"
+    scenario = _scenario(data)
+    point = find_quadrotor_equilibrium(scenario)
+    # The integral action removes the wind's offset: the hover is on the rally point.
+    assert np.max(np.abs(point.offset_from_rally_point())) < 1e-9
+    cascade_point = find_quadrotor_equilibrium(_scenario(f"wind_force_N: [{WIND_N}, 0.0, 0.0]"))
+    assert np.linalg.norm(cascade_point.offset_from_rally_point()) > 0.1
+    analysis = analyze(scenario, sweep_scales=[0.5, 1.0, 2.0])
+    closed = analysis.quadrotor_closed_loop
+    assert closed.A.shape == (15, 15) and closed.state_names[-3:] == ("xi_x", "xi_y", "xi_z")
+    assert np.max(closed.eigenvalues().real) < 0
+    assert analysis.cascade_jacobian.shape == (4, 15)
+    for loop in ("altitude", "x", "y", "roll", "pitch", "yaw"):
+        margins = analysis.margins[loop]
+        assert margins.closed_loop_stable
+        assert margins.phase_margin_deg > 20 and margins.delay_margin_s > 0.005
+    # Breaking the x loop with its integrator in it: L(s) has the integrator's
+    # extra pole at 0, so |L| grows without bound at low frequency.
+    loop = analysis.broken_loops["x"]
+    assert abs(loop.frequency_response([1e-4])[0]) > 100 * abs(loop.frequency_response([1e-2])[0])
+    document = analysis_json(analysis)
+    assert document["quadrotor_controller"] == "integral"
+    assert document["integral_controller"]["K_xy"]["K_i"] == pytest.approx(
+        derive_integral_gains(scenario.integral_controller).K_xy[0]
+    )

@@ -197,14 +197,16 @@ def IntegralController_(T):
             return self._control_port
 
         def DoCalcTimeDerivatives(self, context, derivatives):
-            band = context.get_numeric_parameter(int(self._integral_index)).GetAtIndex(
-                IntegralParameters.get_fields().index("band_m")
+            gains = IntegralParameters(
+                context.get_numeric_parameter(int(self._integral_index)).CopyToVector()
             )
-            derivatives.get_mutable_vector().SetFromVector(
-                integral_rate(
-                    self._state_port.Eval(context), self._desired_port.Eval(context), band
-                )
+            rate = integral_rate(
+                self._state_port.Eval(context),
+                self._desired_port.Eval(context),
+                gains.band_m,
+                gains.speed_band_m_per_s,
             )
+            derivatives.get_mutable_vector().SetFromVector(rate)
 
         def _calc_control(self, context, output):
             xi = context.get_continuous_state_vector().CopyToVector()

@@ -5,8 +5,8 @@
 # direction (its north and east components, around realistic's (2, 1) m/s),
 # the camera's noise and the satellite fix's latency.  Each sample also draws
 # its own random_seed, so its turbulence and sensor noise differ too.
-# A sample takes 13 to 25 s here (a gripper's run goes the whole 15 s):
-# 200 samples took 46 minutes on two cores (a busy machine; about 25 when quiet).
+# A sample takes about 6 s here (a gripper's run goes the whole 15 s): 200
+# samples take some 10 minutes on two cores.
 #   recovery-drake sweep --spec realistic_disturbances --output results/realistic_disturbances
 base: realistic
 samples: 200
