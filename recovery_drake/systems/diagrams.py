@@ -429,6 +429,7 @@ def _add_arm_planner(builder: DiagramBuilder, scenario: Scenario, plant, overrid
             elbow_branch=scenario.elbow_branch,
             link_lengths_m=link_lengths_from_plant(plant),
             check_every_step=check_every_step,
+            capture_radius_m=scenario.capture_radius_m,
         )
     else:
         name = ARM_PLANNER

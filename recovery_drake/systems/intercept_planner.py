@@ -26,8 +26,9 @@ tip that moves nearly as it does:
    ``delta = lead_s (1 - (t - t_m) / converge_s)^2`` shrinking to zero: the
    tip slides back along the path to meet the quadrotor, their relative
    speed about ``|v| |d delta / dt|`` and falling as they close.
-3. **Track** (from ``t_m + converge_s``, ``delta = 0``): the reference is the
-   quadrotor's seen position, as the paper's, with its velocity.
+3. **Track** (from ``t_m + converge_s``, ``delta = 0``, or at once when the
+   tip comes within the capture radius of the seen quadrotor): the reference
+   is the quadrotor's seen position, as the paper's, with its velocity.
 
 Along the spline and the convergence, the reference sent to eq (11) is the
 joint trajectory plus ``Kp^-1 (M vdot + C v)``, so that on the trajectory
@@ -46,6 +47,8 @@ double-valued); ``desired_state`` and ``scope_entry`` are as the paper
 planner's, so the rest of the diagram is unchanged.
 """
 
+import math
+
 import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.multibody.tree import MultibodyForces
@@ -58,6 +61,7 @@ from recovery_drake.model.intercept import forecast_states, forecast_transitions
 from recovery_drake.model.state import (
     ARM_JOINT_COUNT,
     ARM_STATE_SIZE,
+    JOINT_ANGLES,
     POSITION,
     QUADROTOR_STATE_SIZE,
     VELOCITY,
@@ -68,7 +72,7 @@ from recovery_drake.systems.event_latch import EventLatch
 
 # The plan's modes: before the first plan, on the spline, converging and
 # tracking (from the meeting on; the reference's lead then tells which).
-HOLD, MOVING, MEETING = 0.0, 1.0, 2.0
+HOLD, MOVING, MEETING, CAUGHT = 0.0, 1.0, 2.0, 3.0
 # The plan, held in discrete state: the mode, the spline's start time and
 # the meeting time, and the spline's end states.
 _MODE, _T0, _T1 = 0, 1, 2
@@ -118,6 +122,10 @@ class InterceptPlanner(LeafSystem):
         link_lengths_m: the arm's link lengths (from the plant).
         check_every_step: test the scope entry at every step (a sampled
             estimate jumps into the reach between steps).
+        capture_radius_m: once the tip is this close to the seen quadrotor
+            (assumption 8's capture), it follows the quadrotor and leads it
+            no more: a gripper holds it (with the lead, the tip pulled the
+            held quadrotor along the path past the grasp's 40 N).
     """
 
     def __init__(
@@ -131,8 +139,10 @@ class InterceptPlanner(LeafSystem):
         elbow_branch: str = "positive",
         link_lengths_m=None,
         check_every_step: bool = False,
+        capture_radius_m: float = 0.05,
     ):
         LeafSystem.__init__(self)
+        self._capture_radius = float(capture_radius_m)
         if elbow_branch not in ELBOW_SIGN:
             raise ValueError(f"elbow_branch must be one of {sorted(ELBOW_SIGN)}")
         self._parameters = parameters if parameters is not None else PredictivePlannerParameters()
@@ -214,7 +224,9 @@ class InterceptPlanner(LeafSystem):
         """The current plan: its mode, the spline's start, the meeting and its state."""
         plan = context.get_discrete_state(self._plan_index).get_value()
         return {
-            "mode": {HOLD: "hold", MOVING: "moving", MEETING: "meeting"}[float(plan[_MODE])],
+            "mode": {HOLD: "hold", MOVING: "moving", MEETING: "meeting", CAUGHT: "caught"}[
+                float(plan[_MODE])
+            ],
             "start_s": float(plan[_T0]),
             "meeting_s": float(plan[_T1]),
             "meeting_positions": plan[_Q1].copy(),
@@ -293,6 +305,11 @@ class InterceptPlanner(LeafSystem):
 
     def _reference(self, plan, t, x, q1_now, acceleration):
         """``[q_d, v_d]`` for eq (11) at time t: the plan's, with the feedforward."""
+        if plan[_MODE] == CAUGHT:
+            # The tip follows the quadrotor it holds, as the paper's planner
+            # does (with the Jacobian's velocity), and no longer leads it.
+            q, v, _ = self._meeting_reference(x, math.inf, q1_now, np.zeros(3))
+            return np.concatenate([q, v])
         if plan[_MODE] == MEETING or (plan[_MODE] == MOVING and t >= plan[_T1]):
             q, v, vdot = self._meeting_reference(x, t - plan[_T1], q1_now, acceleration)
         else:
@@ -338,10 +355,15 @@ class InterceptPlanner(LeafSystem):
         observer[_T_PREV] = t
         observer[_HAS_PREV] = 1.0
 
+    def _caught(self, arm_state, x) -> bool:
+        """Whether the tip is within the capture radius of the seen quadrotor."""
+        p_AT = self._kinematics.forward(ArmState(arm_state)[JOINT_ANGLES])
+        return bool(np.linalg.norm(self._mount.p_NQ(p_AT) - x[POSITION]) < self._capture_radius)
+
     def _replan(self, plan, t, x, q1_now, acceleration) -> None:
         """Plans the move to the meeting (module doc, step 1), in place."""
         p = self._parameters
-        if plan[_MODE] == MEETING:
+        if plan[_MODE] in (MEETING, CAUGHT):
             return
         if plan[_MODE] == MOVING and t >= plan[_T1] - p.freeze_s - 1e-9:
             if t >= plan[_T1] - 1e-9:
@@ -386,8 +408,10 @@ class InterceptPlanner(LeafSystem):
         ):
             self._observe(observer, x, t)
             self._replan(plan, t, x, q1_now, observer[_C_HAT])
-            discrete_state.set_value(self._plan_index, plan)
             discrete_state.set_value(self._observer_index, observer)
+        if plan[_MODE] != CAUGHT and self._caught(self._arm_state_port.Eval(context), x):
+            plan[_MODE] = CAUGHT
+        discrete_state.set_value(self._plan_index, plan)
         discrete_state.set_value(
             self._reference_index, self._reference(plan, t, x, q1_now, observer[_C_HAT])
         )
