@@ -306,10 +306,13 @@ class InterceptPlanner(LeafSystem):
     def _reference(self, plan, t, x, q1_now, acceleration):
         """``[q_d, v_d]`` for eq (11) at time t: the plan's, with the feedforward."""
         if plan[_MODE] == CAUGHT:
-            # The tip follows the quadrotor it holds, as the paper's planner
-            # does (with the Jacobian's velocity), and no longer leads it.
-            q, v, _ = self._meeting_reference(x, math.inf, q1_now, np.zeros(3))
-            return np.concatenate([q, v])
+            # The tip follows the quadrotor it holds as the paper's planner
+            # does, the IK of its position with zero rates, and no longer
+            # leads it.  With the quadrotor's velocity fed forward the arm
+            # chased the quadrotor it was itself pulling (by the spring's sag)
+            # and folded at the elbow within the 0.5 s of confirmation.
+            q, _, _ = self._meeting_reference(x, math.inf, q1_now, np.zeros(3))
+            return np.concatenate([q, np.zeros(ARM_JOINT_COUNT)])
         if plan[_MODE] == MEETING or (plan[_MODE] == MOVING and t >= plan[_T1]):
             q, v, vdot = self._meeting_reference(x, t - plan[_T1], q1_now, acceleration)
         else:
