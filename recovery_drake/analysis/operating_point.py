@@ -79,14 +79,15 @@ class QuadrotorOperatingPoint:
     thrust_and_torques: np.ndarray  # u = [F tau_x tau_y tau_z] the controller gives there
     desired_state: np.ndarray  # [rally point, rally velocity] (QuadrotorTarget)
     wind_force_N: np.ndarray
-    # The closed loop's whole continuous state there: the 12-state, then the
-    # controller's own (the integral controller's integrated error), as
-    # MakeQuadrotorControlDiagram orders them.  None: the 12-state alone.
-    closed_loop_state: np.ndarray = None
+    # The controller's own continuous state there (the integral controller's
+    # integrated error), after the 12-state in MakeQuadrotorControlDiagram's
+    # order; empty for the cascade.
+    controller_state: np.ndarray = None
 
     def full_state(self) -> np.ndarray:
-        """The closed loop's continuous state (closed_loop_state, or the 12-state)."""
-        return self.state if self.closed_loop_state is None else self.closed_loop_state
+        """The closed loop's continuous state: the 12-state, then the controller's."""
+        extra = np.zeros(0) if self.controller_state is None else self.controller_state
+        return np.concatenate([self.state, extra])
 
     @property
     def position(self) -> np.ndarray:
@@ -300,7 +301,7 @@ def solve_quadrotor_equilibrium(
         thrust_and_torques=np.array(u),
         desired_state=scenario_desired_state(scenario),
         wind_force_N=wind,
-        closed_loop_state=full,
+        controller_state=full[len(x) :],
     )
 
 

@@ -537,10 +537,20 @@ def check_yaml_types(text: str, where: str, schema=None, noun: str = "scenario")
         _refuse_yaml11_numbers(value, key, where)
         if key not in hints:
             close = difflib.get_close_matches(key, list(hints), n=1)
-            hint = f"did you mean {close[0]}?" if close else f"the fields are {', '.join(hints)}"
+            listed = ", ".join(hints)
+            if close:
+                hint = f"did you mean {close[0]}?"
+            elif len(listed) <= _MAX_LISTED_FIELDS:
+                hint = f"the fields are {listed}"
+            else:  # the Scenario's 34: its shipped paper.yaml sets every one
+                hint = f"the {len(hints)} fields are all set in the shipped paper.yaml"
             raise ScenarioError(f"{where}: {_cut(key)} is not a {noun} field; {hint}")
         if key in hints:
             _check_node(value, hints[key], str(key), where)
+
+
+# A field list longer than this (characters) is not written into an error line.
+_MAX_LISTED_FIELDS = 300
 
 
 def _get(scenario: Scenario, dotted: str):

@@ -40,6 +40,26 @@ joint_velocity_reference: zero
 # "predictive" and "integral" are the package's better ones (README, Strategies).
 arm_planner: paper
 quadrotor_controller: cascade
+# The predictive planner's parameters (systems/intercept_planner.py), used with
+# arm_planner: predictive.
+predictive_planner:
+  reference_period_s: 0.005
+  planning_period_s: 0.05
+  horizon_s: 4.0
+  lead_s: 0.5
+  converge_s: 1.5
+  reach_margin_m: 0.02
+  freeze_s: 0.3
+  speed_limit_fraction: 0.5
+  torque_limit_fraction: 0.5
+# The integral controller's LQR weights and anti-windup (model/integral_law.py),
+# used with quadrotor_controller: integral.
+integral_controller:
+  Q_xy: [0.01, 0.06, 0.1]
+  Q_z: [2.0, 10.0, 2.0]
+  anti_windup_band_m: 0.5
+  anti_windup_speed_m_per_s: 0.3
+  approach_limit_m: 2.0
 capture_radius_m: 0.05
 wind_force_N: [0.0, 0.0, 0.0]
 # The air (not in the paper): wind and carrier velocity over the ground in N's
