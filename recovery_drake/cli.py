@@ -297,6 +297,25 @@ def _client(args):
     return connect(args.scheduler) if args.scheduler is not None else None
 
 
+def _run_with_client(args, run, *arguments):
+    """``run(*arguments, client, ...)`` with the run options (sweep and compare):
+    on --scheduler's cluster, a local one, or --serial."""
+    client = _client(args)
+    try:
+        return run(
+            *arguments,
+            client,
+            output_dir=args.output,
+            workers=args.workers,
+            serial=args.serial,
+            resume=args.resume,
+            progress="bar",
+        )
+    finally:
+        if client is not None:
+            client.close()
+
+
 def _compare(args) -> int:
     import dataclasses
 
@@ -312,21 +331,7 @@ def _compare(args) -> int:
     if args.samples is not None:
         spec = dataclasses.replace(spec, samples=args.samples)
     strategies = parse_strategies(args.strategies)
-    client = _client(args)
-    try:
-        tables = run_comparison(
-            spec,
-            strategies,
-            client,
-            output_dir=args.output,
-            workers=args.workers,
-            serial=args.serial,
-            resume=args.resume,
-            progress="bar",
-        )
-    finally:
-        if client is not None:
-            client.close()
+    tables = _run_with_client(args, run_comparison, spec, strategies)
     summary = write_comparison(tables, spec, args.output)
     for row in summary["strategies"]:
         low, high = row["wilson_95_low"], row["wilson_95_high"]
@@ -356,20 +361,7 @@ def _sweep(args) -> int:
         return 0
     if args.output is None:
         raise ScenarioError("--output DIR is required to run a sweep")
-    client = _client(args)
-    try:
-        table = run_sweep(
-            spec,
-            client,
-            output_dir=args.output,
-            workers=args.workers,
-            serial=args.serial,
-            resume=args.resume,
-            progress="bar",
-        )
-    finally:
-        if client is not None:
-            client.close()
+    table = _run_with_client(args, run_sweep, spec)
     summary = write_report(table, args.output, base_scenario(spec))
     rate = summary["success_rate"]
     low, high = summary["success_rate_wilson_95"]

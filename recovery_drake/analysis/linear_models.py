@@ -64,6 +64,24 @@ def quadrotor_open_loop(
     return LinearModel(linear.A(), linear.B(), QUADROTOR_STATE_NAMES, QUADROTOR_INPUT_NAMES)
 
 
+def _controller_jacobian(controller, operating_point, controller_state, what) -> np.ndarray:
+    """``[D, C]`` of a quadrotor controller linearised at the operating point:
+    its output's Jacobian over the 12-state input, then over its own state."""
+    context = controller.CreateDefaultContext()
+    context.SetContinuousState(controller_state)
+    controller.get_quadrotor_state_input_port().FixValue(context, operating_point.state)
+    controller.get_desired_state_input_port().FixValue(context, operating_point.desired_state)
+    linear = linearize(
+        controller,
+        context,
+        input_port_index=controller.get_quadrotor_state_input_port().get_index(),
+        output_port_index=controller.get_thrust_and_torques_output_port().get_index(),
+        what=what,
+        equilibrium_check_tolerance=1e3 * EQUILIBRIUM_TOLERANCE,
+    )
+    return np.hstack([linear.D(), linear.C()]) if len(controller_state) else linear.D()
+
+
 def cascade_controller_jacobian(
     scenario: Scenario, operating_point: QuadrotorOperatingPoint
 ) -> np.ndarray:
@@ -73,17 +91,7 @@ def cascade_controller_jacobian(
         mass_kg=scenario.quadrotor.mass_kg,
         horizontal_model=scenario.horizontal_model,
     )
-    context = controller.CreateDefaultContext()
-    controller.get_quadrotor_state_input_port().FixValue(context, operating_point.state)
-    controller.get_desired_state_input_port().FixValue(context, operating_point.desired_state)
-    linear = linearize(
-        controller,
-        context,
-        input_port_index=controller.get_quadrotor_state_input_port().get_index(),
-        output_port_index=controller.get_thrust_and_torques_output_port().get_index(),
-        what="the cascade controller",
-    )
-    return linear.D()
+    return _controller_jacobian(controller, operating_point, [], "the cascade controller")
 
 
 def quadrotor_controller_jacobian(
@@ -103,19 +111,8 @@ def quadrotor_controller_jacobian(
         mass_kg=scenario.quadrotor.mass_kg,
         horizontal_model=scenario.horizontal_model,
     )
-    context = controller.CreateDefaultContext()
-    context.SetContinuousState(operating_point.full_state()[len(operating_point.state) :])
-    controller.get_quadrotor_state_input_port().FixValue(context, operating_point.state)
-    controller.get_desired_state_input_port().FixValue(context, operating_point.desired_state)
-    linear = linearize(
-        controller,
-        context,
-        input_port_index=controller.get_quadrotor_state_input_port().get_index(),
-        output_port_index=controller.get_thrust_and_torques_output_port().get_index(),
-        what="the integral controller",
-        equilibrium_check_tolerance=1e3 * EQUILIBRIUM_TOLERANCE,
-    )
-    return np.hstack([linear.D(), linear.C()])
+    state = operating_point.full_state()[len(operating_point.state) :]
+    return _controller_jacobian(controller, operating_point, state, "the integral controller")
 
 
 def linearize_quadrotor_closed_loop(diagram: Diagram, context: Context, state) -> LinearModel:
