@@ -587,3 +587,30 @@ def test_a_folder_with_another_sweeps_spec_or_part_is_refused(tmp_path):
         (mine / part.name).write_bytes(part.read_bytes())
     with pytest.raises(ScenarioError, match="holds rows of another sweep"):
         run_sweep(spec, serial=True, output_dir=tmp_path / "mine", resume=True)
+
+
+def test_a_sweep_is_extended_with_more_samples_and_never_shrunk(tmp_path):
+    import dataclasses
+
+    from recovery_drake.scenario.sweep_spec import LoadSweepSpec
+    from recovery_drake.sweep.engine import load_sweep, run_sweep
+
+    spec = dataclasses.replace(LoadSweepSpec(filename="paper_start_box"), samples=2)
+    folder = tmp_path / "box"
+    first = run_sweep(spec, serial=True, output_dir=folder)
+    calls = []
+    more = dataclasses.replace(spec, samples=4)
+    extended = run_sweep(
+        more, serial=True, output_dir=folder, resume=True, progress=lambda *a: calls.append(a)
+    )
+    # Only the new samples ran: the progress starts at the two already there.
+    assert calls[0][0] == 2 and calls[-1][0] == 4
+    assert list(extended["index"]) == [0, 1, 2, 3]
+    fresh = run_sweep(more, serial=True)
+    for column in ("outcome", "capture_time_s", "sweep_id"):
+        assert list(extended[column]) == list(fresh[column])
+        assert list(extended[column][:2]) == list(first[column])
+    assert "samples: 4" in (folder / "spec.yaml").read_text()
+    with pytest.raises(ScenarioError, match="resume it with at least 4"):
+        run_sweep(spec, serial=True, output_dir=folder, resume=True)
+    assert len(load_sweep(folder)) == 4

@@ -11,6 +11,7 @@ future per index).  ``--resume`` reads the rows already there and runs the rest.
 """
 
 import contextlib
+import dataclasses
 import functools
 import hashlib
 import itertools
@@ -167,19 +168,52 @@ def _write_text(path: Path, text: str) -> None:
         raise OutputError(f"{path}: cannot be written ({error.strerror or error})") from None
 
 
-def _record_spec(folder: Path, spec_text: str, base_text: str, rows_exist: bool) -> None:
+def identity_text(spec: SweepSpec) -> str:
+    """The spec's YAML without what does not change a sample: without a grid,
+    sample i is drawn from (seed, i) alone, so the sample count is left out and
+    a sweep may be extended with more samples (``--resume``)."""
+    if any(parameter.distribution == "grid" for parameter in spec.parameters):
+        return spec_yaml_text(spec)
+    return spec_yaml_text(dataclasses.replace(spec, samples=0))
+
+
+def _recorded_spec(path: Path):
+    """The SweepSpec recorded in a folder, or None where it does not read as one."""
+    from pydrake.common.yaml import yaml_load_typed
+
+    try:
+        return yaml_load_typed(schema=SweepSpec, data=path.read_text(encoding="utf-8"))
+    except Exception:  # anything unreadable is another sweep's, or no sweep's
+        return None
+
+
+def _record_spec(folder: Path, spec: SweepSpec, base_text: str, rows_exist: bool) -> None:
     """Writes the sweep's spec and base scenario beside its rows, or, where either
-    is there already (or rows are), refuses a folder of another sweep."""
+    is there already (or rows are), refuses a folder of another sweep.  A folder
+    of the same sweep with fewer samples (and no grid) is extended: its spec is
+    rewritten with the new count; fewer samples than recorded are refused."""
     recorded = [folder / SPEC_FILE, folder / BASE_FILE]
+    spec_text = spec_yaml_text(spec)
     if rows_exist or any(p.exists() for p in recorded) or (folder / REPORT_FOLDER).exists():
-        same = all(p.is_file() for p in recorded) and [
-            p.read_text(encoding="utf-8", errors="replace") for p in recorded
-        ] == [spec_text, base_text]
+        old = _recorded_spec(recorded[0]) if recorded[0].is_file() else None
+        same = (
+            old is not None
+            and recorded[1].is_file()
+            and recorded[1].read_text(encoding="utf-8", errors="replace") == base_text
+            and identity_text(old) == identity_text(spec)
+        )
         if not same:
             raise ScenarioError(
                 f"{folder}: holds another sweep's spec, base scenario or results; "
                 "resume with the same spec, or choose another folder"
             )
+        if spec.samples < old.samples:
+            raise ScenarioError(
+                f"{folder}: holds a sweep of {old.samples} samples; resume it with at "
+                f"least {old.samples}"
+            )
+        if spec.samples > old.samples:
+            _write_text(folder / SPEC_FILE, spec_text)
         return
     _write_text(folder / SPEC_FILE, spec_text)
     _write_text(folder / BASE_FILE, base_text)
@@ -490,17 +524,19 @@ def _run_sweep(
     rows = []
     text, base_text = spec_yaml_text(spec), base_yaml_text(spec)
     workers = None if serial or client is not None else check_workers(workers)
-    # The sweep's identity: its spec and base; each row carries it, and tasks'
-    # keys on a shared cluster are unique to it.
-    digest = hashlib.sha256((text + base_text).encode()).hexdigest()[:16]
+    # The sweep's identity: its spec (its sample count aside, without a grid)
+    # and base; each row carries it, and tasks' keys on a shared cluster are
+    # unique to it.
+    digest = hashlib.sha256((identity_text(spec) + base_text).encode()).hexdigest()[:16]
     if output_dir is not None:
         folder = _prepare_folder(Path(output_dir))
-        existing = load_sweep(output_dir, samples=total, sweep_id=digest)
+        existing = load_sweep(output_dir, sweep_id=digest)
         if len(existing) and not resume:
             raise ScenarioError(
                 f"{output_dir}: holds rows of a sweep already; --resume to complete it"
             )
-        _record_spec(Path(output_dir), text, base_text, rows_exist=len(existing) > 0)
+        _record_spec(Path(output_dir), spec, base_text, rows_exist=len(existing) > 0)
+        existing = load_sweep(output_dir, samples=total, sweep_id=digest)
         done = set(int(i) for i in existing["index"])
         rows = existing.to_dict("records")
     todo = [i for i in range(total) if i not in done]
