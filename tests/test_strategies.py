@@ -232,3 +232,40 @@ def test_the_analysis_covers_the_integral_controller(tmp_path):
     assert document["integral_controller"]["K_xy"]["K_i"] == pytest.approx(
         derive_integral_gains(scenario.integral_controller).K_xy[0]
     )
+
+
+def test_the_forecast_transitions_are_the_exponential_of_the_affine_model():
+    import scipy.linalg
+
+    rng = np.random.default_rng(7)
+    A = rng.normal(size=(4, 4)) - 2.0 * np.eye(4)
+    c = rng.normal(size=4)
+    Phi, gamma, Gamma = forecast_transitions(A, c, 0.1, 6)
+    x0, x_h, d = rng.normal(size=4), rng.normal(size=4), rng.normal(size=4)
+    for k in range(6):
+        t = 0.1 * k
+        np.testing.assert_allclose(Phi[k], scipy.linalg.expm(A * t), atol=1e-12)
+        # x(t) of x' = A (x - x_h) + c + d, integrated by scipy.
+        from scipy.integrate import solve_ivp
+
+        solved = solve_ivp(
+            lambda _, x: A @ (x - x_h) + c + d, (0, max(t, 1e-12)), x0, rtol=1e-11, atol=1e-12
+        ).y[:, -1]
+        np.testing.assert_allclose(
+            x_h + Phi[k] @ (x0 - x_h) + gamma[k] + Gamma[k] @ d, solved, atol=1e-8
+        )
+
+
+def test_the_integral_is_fed_at_rest_near_the_target_and_starved_far_away_or_moving():
+    from recovery_drake.model.integral_law import integral_rate
+    from recovery_drake.model.intercept import hover_state
+
+    target = np.array([0.5, 0.5, 0.5, 0.0, 0.0, 0.0])
+    at_rest_off = hover_state([0.52, 0.5, 0.5])
+    rate = integral_rate(at_rest_off, target, 0.5, 0.3)
+    assert rate[0] == pytest.approx(-0.02, rel=2e-3)  # e = -0.02 m, at nearly the full rate
+    far = hover_state([3.5, 0.5, 0.5])
+    assert abs(integral_rate(far, target, 0.5, 0.3)[0]) < 0.1 * 3.0
+    moving = at_rest_off.copy()
+    moving[VELOCITY] = [1.0, 0.0, 0.0]
+    assert abs(integral_rate(moving, target, 0.5, 0.3)[0]) < 0.1 * 0.02
