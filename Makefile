@@ -6,7 +6,7 @@ BASE_STAMP := $(VENV)/.installed-base
 TEST_STAMP := $(VENV)/.installed-test
 DEPS := pyproject.toml constraints.txt
 
-.PHONY: demo test lint bench bench-sweep sweep-figures figures diagrams browser graphviz clean notebook-pages
+.PHONY: demo test lint bench bench-sweep sweep-figures compare-figures figures diagrams browser graphviz clean notebook-pages
 
 $(VENV)/bin/python:
 	$(PYTHON) -m venv $(VENV)
@@ -83,6 +83,20 @@ sweep-figures: $(BASE_STAMP)
 		cp results/sweeps/paper_start_box/report/$$name.png docs/sweep_paper_$$name.png && \
 		cp results/sweeps/realistic_disturbances/report/$$name.png \
 			docs/sweep_realistic_$$name.png || exit 1; \
+	done
+
+## compare-figures: the paper's strategy against the predictive one on 1000 samples of
+## realistic_disturbances (about 2 hours on 2 cores; --resume completes or extends it),
+## its table and figures copied into docs/
+COMPARE_SAMPLES ?= 1000
+compare-figures: $(BASE_STAMP)
+	$(VENV)/bin/recovery-drake compare --spec realistic_disturbances \
+		--strategies paper,predictive --samples $(COMPARE_SAMPLES) \
+		--output results/compare_realistic --resume
+	cp results/compare_realistic/comparison/table.md docs/compare_realistic_table.md
+	for name in success_rate capture_delay relative_speed peak_torques; do \
+		cp results/compare_realistic/comparison/$$name.png docs/compare_realistic_$$name.png \
+			|| exit 1; \
 	done
 
 ## diagrams: re-make every diagrams/*.svg (each script builds, simulates, draws)
