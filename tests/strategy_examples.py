@@ -39,3 +39,23 @@ def controller_without_target(scenario):
 
 
 NOT_CALLABLE = 3
+
+
+def raises(scenario, plant=None):
+    raise RuntimeError("the user's factory broke")
+
+
+def returns_a_number(scenario):
+    return 3
+
+
+class _WrongSize(LeafSystem):
+    def __init__(self):
+        LeafSystem.__init__(self)
+        self.DeclareVectorInputPort("quadrotor_state", 12)
+        self.DeclareVectorInputPort("desired_state", 3)
+        self.DeclareVectorOutputPort("thrust_and_torques", 4, lambda context, output: None)
+
+
+def wrong_port_size(scenario):
+    return _WrongSize()

@@ -147,3 +147,38 @@ def test_a_spec_may_name_its_strategy(tmp_path):
     assert table["outcome"].iloc[0] == "captured"
     with pytest.raises(ScenarioError, match="strategy must be one of"):
         LoadSweepSpec(data="base: paper\nsamples: 1\nstrategy: fast\n")
+
+
+def test_a_spec_may_not_vary_what_its_strategy_sets():
+    with pytest.raises(ScenarioError, match="which strategy 'paper' sets"):
+        LoadSweepSpec(
+            data="base: paper\nsamples: 2\nstrategy: paper\nparameters:\n"
+            "  - {path: arm_planner, distribution: choice, values: [predictive]}\n"
+        )
+    spec = LoadSweepSpec(
+        data="base: paper\nsamples: 2\nparameters:\n"
+        "  - {path: quadrotor_controller, distribution: choice, values: [integral]}\n"
+    )
+    with pytest.raises(ScenarioError, match="which strategy 'paper' sets"):
+        run_comparison(spec, ["paper"], output_dir="unused", serial=True)
+
+
+def test_a_comparison_file_in_the_way_is_refused_before_any_sample(tmp_path):
+    (tmp_path / "comparison").write_text("not a folder")
+    spec = LoadSweepSpec(filename=SPEC)
+    with pytest.raises(Exception, match="comparison"):
+        run_comparison(spec, ["paper"], output_dir=tmp_path, serial=True)
+    assert not (tmp_path / "paper").exists()
+
+
+def test_a_capture_before_the_scope_entry_counts_as_no_delay():
+    from recovery_drake.report.comparison import capture_delays, captured_before_entry
+
+    table = pandas.DataFrame(
+        {
+            "capture_time_s": [3.0, 2.5, np.nan, 4.0],
+            "scope_entry_time_s": [2.8, np.nan, np.nan, 4.2],
+        }
+    )
+    assert list(captured_before_entry(table)) == [False, True, False, True]
+    np.testing.assert_allclose(capture_delays(table), [0.2, 0.0, 0.0])

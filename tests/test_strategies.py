@@ -195,6 +195,23 @@ def test_a_users_own_system_given_to_the_factory(paper_scenario):
         ("predictive_planner: {planning_period_s: 0.0123}", "whole multiple"),
         ("predictive_planner: {speed_limit_fraction: 1.5}", "at most 1"),
         ("predictive_planner: {lead_s: -0.1}", "lead_s must be non-negative"),
+        ("predictive_planner: {lead_s: 1.0}", "at most half its converge_s"),
+        ("predictive_planner: {lead_s: 0.525}", "lead_s must be a whole multiple"),
+        (
+            "predictive_planner: {reference_period_s: 1.0e-9, planning_period_s: 1.0e-9}",
+            "reference_period_s must be at least",
+        ),
+        ("predictive_planner: {horizon_s: 1000.0}", "forecast steps"),
+        ("predictive_planner: {reach_margin_m: 5.0}", "below half the arm's reach"),
+        ("predictive_planner: {freeze_s: 3.0}", "below half its horizon_s"),
+        ("arm_planner: 'tests.strategy_examples:raises'", "failed: RuntimeError: the user's"),
+        ("quadrotor_controller: 'tests.strategy_examples:raises'", "failed: RuntimeError"),
+        ("quadrotor_controller: 'tests.strategy_examples:returns_a_number'", "not a Drake System"),
+        ("quadrotor_controller: 'sys:exit'", "failed: SystemExit"),
+        (
+            "quadrotor_controller: 'tests.strategy_examples:wrong_port_size'",
+            "input port desired_state of 3 values",
+        ),
     ],
 )
 def test_bad_strategies_are_refused_naming_the_field(data, message):
@@ -269,3 +286,31 @@ def test_the_integral_is_fed_at_rest_near_the_target_and_starved_far_away_or_mov
     moving = at_rest_off.copy()
     moving[VELOCITY] = [1.0, 0.0, 0.0]
     assert abs(integral_rate(moving, target, 0.5, 0.3)[0]) < 0.1 * 0.02
+
+
+def test_a_context_run_before_starts_afresh():
+    from recovery_drake import MakeSimulator
+
+    scenario = apply_strategy(_scenario("duration_s: 4.0"), "predictive")
+    diagram = MakeRecoveryDiagram(scenario)
+    first = MakeSimulator(diagram, scenario)
+    first.AdvanceTo(4.0)
+    state = diagram.GetOutputPort("quadrotor_state")
+    after_first = state.Eval(first.get_context()).copy()
+    context = first.get_mutable_context()
+    context.SetTime(0.0)
+    again = MakeSimulator(diagram, scenario, context=context)
+    again.AdvanceTo(4.0)
+    np.testing.assert_array_equal(state.Eval(again.get_context()), after_first)
+
+
+def test_the_analysis_says_when_a_closed_loop_is_unstable():
+    from recovery_drake.analysis.analyze import analyze
+    from recovery_drake.report.analysis_text import summary_text
+
+    heavy = "quadrotor_controller: integral\nintegral_controller: {Q_xy: [1.0e6, 1.0e6, 1.0e6]}"
+    analysis = analyze(_scenario(heavy), sweep_scales=[1.0])
+    assert np.max(analysis.quadrotor_closed_loop.eigenvalues().real) > 0
+    assert summary_text(analysis).startswith("UNSTABLE           quad closed loop")
+    calm = analyze(_scenario("quadrotor_controller: integral"), sweep_scales=[1.0])
+    assert "UNSTABLE" not in summary_text(calm)

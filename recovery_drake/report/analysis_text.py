@@ -91,7 +91,7 @@ def integral_design_text(analysis: StabilityAnalysis) -> str:
         )
         lines.append(
             f"  {axis:<12} Q = {list(Q)}: K_i {K[0]:.4g}, K_p {K[1]:.4g}, K_d {K[2]:.4g}; "
-            f"design poles {shown}"
+            f"design model's poles {shown}"
         )
     return "\n".join(lines)
 
@@ -180,10 +180,27 @@ def sweep_limits_text(sweep: GainSweep) -> str:
     return f"loses stability {' and '.join(found)}" if found else "stable over the range"
 
 
+def stability_text(analysis: StabilityAnalysis) -> list:
+    """A warning line for each closed loop that is unstable at the scenario's gains."""
+    lines = []
+    for name, model in (
+        ("quad closed loop", analysis.quadrotor_closed_loop),
+        ("arm closed loop", analysis.arm_closed_loop),
+    ):
+        largest = float(np.max(model.eigenvalues().real))
+        if largest >= 0:
+            lines.append(
+                f"UNSTABLE           {name}: an eigenvalue has real part {largest:.4g} 1/s "
+                "at the scenario's gains"
+            )
+    return lines
+
+
 def summary_text(analysis: StabilityAnalysis) -> str:
     """A readable summary of the analysis (what ``recovery-drake analyze`` prints)."""
     return "\n".join(
         [
+            *stability_text(analysis),
             operating_point_text(analysis),
             modes_text("quad closed loop", analysis.quadrotor_modes),
             modes_text("arm closed loop", analysis.arm_modes),

@@ -36,10 +36,24 @@ def _valid(table):
     return table[table["outcome"] != INVALID]
 
 
+def captured_before_entry(table) -> np.ndarray:
+    """Whether each sample was captured before its scope entry (or with none).
+
+    The predictive planner's tip can reach the quadrotor while it is still
+    just outside the reach; a sweep stopped at that capture has no entry time.
+    """
+    capture = table["capture_time_s"].to_numpy(dtype=float)
+    entry = table["scope_entry_time_s"].to_numpy(dtype=float)
+    return np.isfinite(capture) & ~(entry <= capture)
+
+
 def capture_delays(table) -> np.ndarray:
-    """Capture time minus scope entry time (s) of the samples captured."""
-    delay = (table["capture_time_s"] - table["scope_entry_time_s"]).to_numpy(dtype=float)
-    return delay[np.isfinite(delay)]
+    """Capture time minus scope entry time (s) of the samples captured; a
+    capture before the entry (captured_before_entry) counts as 0 s."""
+    capture = table["capture_time_s"].to_numpy(dtype=float)
+    entry = table["scope_entry_time_s"].to_numpy(dtype=float)
+    delay = np.where(captured_before_entry(table), 0.0, capture - entry)
+    return delay[np.isfinite(capture)]
 
 
 def _quantile(values, q):
@@ -63,6 +77,7 @@ def strategy_row(name: str, table) -> dict:
         "success_rate": successes / len(valid) if len(valid) else math.nan,
         "wilson_95_low": low,
         "wilson_95_high": high,
+        "captured_before_entry": int(captured_before_entry(valid).sum()),
         "capture_delay_median_s": _quantile(delays, 0.5),
         "capture_delay_p95_s": _quantile(delays, 0.95),
         "relative_speed_median_m_per_s": _quantile(speeds, 0.5),
@@ -108,7 +123,7 @@ def markdown_table(table) -> str:
     """The comparison table as Markdown: the figures a reader compares."""
     lines = [
         "| strategy | samples | recovered | success rate | Wilson 95 % | capture after entry "
-        "(median, p95) | relative speed (median, p95) | peak torques (N m) |",
+        "(median, p95; before it: 0 s) | relative speed (median, p95) | peak torques (N m) |",
         "| --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for _, row in table.iterrows():
@@ -117,7 +132,8 @@ def markdown_table(table) -> str:
             f"| {row['strategy']} | {row['valid_samples']} | {row['successes']} | "
             f"{100 * row['success_rate']:.1f} % | {100 * row['wilson_95_low']:.1f} to "
             f"{100 * row['wilson_95_high']:.1f} % | {row['capture_delay_median_s']:.2f} s, "
-            f"{row['capture_delay_p95_s']:.2f} s | {row['relative_speed_median_m_per_s']:.2f}, "
+            f"{row['capture_delay_p95_s']:.2f} s ({row['captured_before_entry']} before) | "
+            f"{row['relative_speed_median_m_per_s']:.2f}, "
             f"{row['relative_speed_p95_m_per_s']:.2f} m/s | {torques} |"
         )
     return "\n".join(lines) + "\n"

@@ -29,6 +29,12 @@ def check_strategy_name(name, where: str = "strategy") -> None:
         raise ScenarioError(f"{where} must be one of {list(STRATEGIES)}, got {name!r}")
 
 
+def strategy_fields(name: str) -> dict:
+    """The scenario fields a named strategy sets."""
+    check_strategy_name(name)
+    return dict(STRATEGIES[name])
+
+
 def apply_strategy(scenario: Scenario, name: str) -> Scenario:
     """The scenario with a named strategy's fields set (a new Scenario)."""
     check_strategy_name(name)

@@ -26,7 +26,11 @@ from recovery_drake.scenario.loading import (
     shipped_scenario_names,
 )
 from recovery_drake.scenario.schema import Scenario, ScenarioError
-from recovery_drake.scenario.strategies import apply_strategy, check_strategy_name
+from recovery_drake.scenario.strategies import (
+    apply_strategy,
+    check_strategy_name,
+    strategy_fields,
+)
 from recovery_drake.scenario.validation import (
     MAX_MAGNITUDE,
     check_yaml_types,
@@ -349,6 +353,16 @@ def check_sweep_spec(spec: SweepSpec, where: str = "sweep spec") -> None:
         raise ScenarioError(f"{where}: parameters must be a list, got {spec.parameters!r}")
     if spec.strategy:
         check_strategy_name(spec.strategy, f"{where}: strategy")
+        drawn = [
+            p.path
+            for p in spec.parameters
+            if isinstance(p, SweepParameter) and p.path in strategy_fields(spec.strategy)
+        ]
+        if drawn:
+            raise ScenarioError(
+                f"{where}: parameters vary {', '.join(drawn)}, which strategy "
+                f"{spec.strategy!r} sets: a sample would not run the strategy named"
+            )
     try:
         base = base_scenario(spec)
     except ScenarioError as error:

@@ -19,7 +19,12 @@ import yaml
 from pydrake.common.schema import Transform
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
-from recovery_drake.model.arm_kinematics import ELBOW_SIGN, JOINT_VELOCITY_REFERENCES, ArmKinematics
+from recovery_drake.model.arm_kinematics import (
+    ARM_LINK_LENGTHS_M,
+    ELBOW_SIGN,
+    JOINT_VELOCITY_REFERENCES,
+    ArmKinematics,
+)
 from recovery_drake.model.carrier import carrier_acceleration
 from recovery_drake.model.frames import GRAVITY_M_PER_S2
 from recovery_drake.model.quadrotor_dynamics import HORIZONTAL_SIGN
@@ -926,6 +931,10 @@ def _check_gusts(scenario, where: str, duration_s: float = None) -> None:
             )
 
 
+# The predictive planner's shortest reference period (s; a Python update each)
+# and its most forecast steps (each a 25 x 25 matrix exponential's blocks).
+MIN_REFERENCE_PERIOD_S = 1e-3
+MAX_FORECAST_STEPS = 2000
 # A user's own strategy: "package.module:factory" (systems/strategies.py).
 _FACTORY_PATH = re.compile(
     r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*:[A-Za-z_][A-Za-z0-9_]*$"
@@ -976,6 +985,41 @@ def _check_strategy(scenario: Scenario, where: str) -> None:
                 f"{where}: predictive_planner.{name} must be at most 1 (a fraction of the "
                 f"URDF's limit), got {getattr(planner, name):g}"
             )
+    if planner.reference_period_s < MIN_REFERENCE_PERIOD_S:
+        raise ScenarioError(
+            f"{where}: predictive_planner.reference_period_s must be at least "
+            f"{MIN_REFERENCE_PERIOD_S:g} s (a Python update each period), got "
+            f"{planner.reference_period_s:g}"
+        )
+    steps = (planner.horizon_s + planner.lead_s) / planner.planning_period_s
+    if steps > MAX_FORECAST_STEPS:
+        raise ScenarioError(
+            f"{where}: predictive_planner.horizon_s and lead_s make {steps:.0f} forecast steps "
+            f"of planning_period_s; at most {MAX_FORECAST_STEPS}"
+        )
+    if planner.lead_s > planner.converge_s / 2:
+        raise ScenarioError(
+            f"{where}: predictive_planner.lead_s must be at most half its converge_s (past "
+            f"it the tip runs back at the quadrotor), got {planner.lead_s:g} and "
+            f"{planner.converge_s:g}"
+        )
+    lead_steps = planner.lead_s / planner.planning_period_s
+    if abs(lead_steps - round(lead_steps)) > 1e-6:
+        raise ScenarioError(
+            f"{where}: predictive_planner.lead_s must be a whole multiple of its "
+            f"planning_period_s, got {planner.lead_s:g} and {planner.planning_period_s:g}"
+        )
+    reach = sum(ARM_LINK_LENGTHS_M[1:])
+    if planner.reach_margin_m >= reach / 2:
+        raise ScenarioError(
+            f"{where}: predictive_planner.reach_margin_m must be below half the arm's reach "
+            f"({reach / 2:g} m), got {planner.reach_margin_m:g}"
+        )
+    if planner.freeze_s >= planner.horizon_s / 2:
+        raise ScenarioError(
+            f"{where}: predictive_planner.freeze_s must be below half its horizon_s, got "
+            f"{planner.freeze_s:g} and {planner.horizon_s:g}"
+        )
     ratio = planner.planning_period_s / planner.reference_period_s
     if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
         raise ScenarioError(

@@ -22,6 +22,7 @@ from recovery_drake.report.comparison import (
     markdown_table,
     paired_counts,
 )
+from recovery_drake.report.output_set import check_only_outputs
 from recovery_drake.scenario.schema import ScenarioError
 from recovery_drake.scenario.strategies import check_strategy_name
 from recovery_drake.scenario.sweep_spec import SweepSpec, base_scenario, check_sweep_spec
@@ -106,6 +107,8 @@ def run_comparison(
     parse_strategies(",".join(strategies))
     output_dir = Path(output_dir)
     _check_folder(output_dir, strategies)
+    # DIR/comparison is replaced as a set at the end: refuse it now, not hours on.
+    check_only_outputs(output_dir / COMPARISON_FOLDER, COMPARISON_FILES)
     for name in strategies:
         check_sweep_spec(strategy_spec(spec, name), f"strategy {name}")
     with contextlib.ExitStack() as stack:

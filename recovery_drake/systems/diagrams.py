@@ -139,6 +139,7 @@ from recovery_drake.systems.strategies import (
     check_ports,
     forecast_model,
     import_factory,
+    make_strategy_system,
 )
 from recovery_drake.visualization.quadrotor_geometry import QuadrotorGeometry
 from recovery_drake.visualization.scene import RegisterSceneGeometry
@@ -361,12 +362,12 @@ def analysis_model_leaves_out(scenario: Scenario) -> list:
     return left_out
 
 
-def _strategy_system(override, scenario, *factory_arguments):
+def _strategy_system(override, field, scenario, *factory_arguments):
     """A strategy's system given to a factory: the System itself, or a factory's."""
     if isinstance(override, System):
         return override
     if callable(override):
-        return override(scenario, *factory_arguments)
+        return make_strategy_system(override, (scenario, *factory_arguments), field)
     raise TypeError(f"expected a System or a factory, got {type(override).__name__}")
 
 
@@ -375,7 +376,7 @@ def _add_quadrotor_controller(builder: DiagramBuilder, scenario: Scenario, overr
     field = "quadrotor_controller"
     if override is not None:
         name = QUADROTOR_CONTROLLER
-        controller = _strategy_system(override, scenario)
+        controller = _strategy_system(override, field, scenario)
     elif scenario.quadrotor_controller == "cascade":
         name = CASCADE_CONTROLLER
         controller = _system_class(scenario, CASCADE_CONTROLLER)(
@@ -393,7 +394,9 @@ def _add_quadrotor_controller(builder: DiagramBuilder, scenario: Scenario, overr
         )
     else:
         name = QUADROTOR_CONTROLLER
-        controller = import_factory(scenario.quadrotor_controller, field)(scenario)
+        controller = make_strategy_system(
+            import_factory(scenario.quadrotor_controller, field), (scenario,), field
+        )
     check_ports(controller, CONTROLLER_INPUTS, CONTROLLER_OUTPUTS, field)
     return builder.AddNamedSystem(name, controller)
 
@@ -406,7 +409,7 @@ def _add_arm_planner(builder: DiagramBuilder, scenario: Scenario, plant, overrid
     check_every_step = scenario.sensing.is_estimated()
     if override is not None:
         name = ARM_PLANNER
-        planner = _strategy_system(override, scenario, plant)
+        planner = _strategy_system(override, field, scenario, plant)
     elif scenario.arm_planner == "paper":
         name = IK_PLANNER
         planner = _system_class(scenario, IK_PLANNER)(
@@ -433,7 +436,9 @@ def _add_arm_planner(builder: DiagramBuilder, scenario: Scenario, plant, overrid
         )
     else:
         name = ARM_PLANNER
-        planner = import_factory(scenario.arm_planner, field)(scenario, plant)
+        planner = make_strategy_system(
+            import_factory(scenario.arm_planner, field), (scenario, plant), field
+        )
     check_ports(planner, PLANNER_INPUTS, PLANNER_OUTPUTS, field)
     return builder.AddNamedSystem(name, planner)
 
@@ -1053,6 +1058,12 @@ def SetInitialConditions(diagram: Diagram, context: Context, scenario: Scenario)
         context: that diagram's context (a root or a subsystem context).
         scenario: the scenario.
     """
+    # Every state back to its default first (the parameters are left as the
+    # context holds them): a context run before starts afresh, the integral
+    # controller's integrated error, the planners' plans and the latches too.
+    parameters = context.get_parameters().Clone()
+    diagram.SetDefaultContext(context)
+    context.get_mutable_parameters().SetFrom(parameters)
     quadrotor = diagram.GetSubsystemByName(QUADROTOR)
     diagram.GetMutableSubsystemContext(quadrotor, context).SetContinuousState(
         scenario.quadrotor_initial_state.to_vector()

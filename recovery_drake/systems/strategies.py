@@ -22,10 +22,18 @@ compare`` are scenario/strategies.py's STRATEGIES: the fields each sets.
 import importlib
 
 import numpy as np
+from pydrake.systems.framework import PortDataType, System
 
 from recovery_drake.model.aerodynamics import air_velocity_in_carrier_frame, rotor_drag_force
 from recovery_drake.model.intercept import closed_loop_model
 from recovery_drake.model.quadrotor_dynamics import HORIZONTAL_SIGN
+from recovery_drake.model.state import (
+    ARM_STATE_SIZE,
+    EVENT_STATE_SIZE,
+    QUADROTOR_INPUT_SIZE,
+    QUADROTOR_STATE_SIZE,
+    QUADROTOR_TARGET_SIZE,
+)
 from recovery_drake.scenario import ScenarioError
 from recovery_drake.scenario.validation import is_factory_path
 from recovery_drake.systems.aerodynamics import drag_parameter_vector
@@ -41,11 +49,14 @@ from recovery_drake.systems.names import (
 )
 from recovery_drake.systems.quadrotor import quadrotor_constant_vector
 
-# Ports a planner and a controller must have (by name).
-PLANNER_INPUTS = ("quadrotor_state", "arm_state")
-PLANNER_OUTPUTS = ("desired_state", "scope_entry")
-CONTROLLER_INPUTS = ("quadrotor_state", "desired_state")
-CONTROLLER_OUTPUTS = ("thrust_and_torques",)
+# Ports a planner and a controller must have, by name, with their sizes.
+PLANNER_INPUTS = {"quadrotor_state": QUADROTOR_STATE_SIZE, "arm_state": ARM_STATE_SIZE}
+PLANNER_OUTPUTS = {"desired_state": ARM_STATE_SIZE, "scope_entry": EVENT_STATE_SIZE}
+CONTROLLER_INPUTS = {
+    "quadrotor_state": QUADROTOR_STATE_SIZE,
+    "desired_state": QUADROTOR_TARGET_SIZE,
+}
+CONTROLLER_OUTPUTS = {"thrust_and_torques": QUADROTOR_INPUT_SIZE}
 
 
 def import_factory(path: str, field: str):
@@ -65,19 +76,43 @@ def import_factory(path: str, field: str):
     return factory
 
 
-def check_ports(system, inputs, outputs, field: str) -> None:
-    """Refuses a strategy's system without the ports it must have."""
-    for kind, names, has in (
-        ("input", inputs, system.HasInputPort),
-        ("output", outputs, system.HasOutputPort),
+def make_strategy_system(factory, arguments: tuple, field: str):
+    """``factory(*arguments)``, a System, or a one-line error naming the field."""
+    name = getattr(factory, "__qualname__", type(factory).__name__)
+    try:
+        system = factory(*arguments)
+    except (Exception, SystemExit) as error:  # the user's code: whatever it raises
+        message = " ".join(str(error).split())[:200]
+        raise ScenarioError(
+            f"{field}: the factory {name} failed: {type(error).__name__}: {message}"
+        ) from None
+    if not isinstance(system, System):
+        raise ScenarioError(
+            f"{field}: the factory {name} returned a {type(system).__name__}, not a Drake System"
+        )
+    return system
+
+
+def check_ports(system, inputs: dict, outputs: dict, field: str) -> None:
+    """Refuses a strategy's system without the ports it must have, of their sizes."""
+    shown = system.get_name() or type(system).__name__
+    for kind, ports, has, get in (
+        ("input", inputs, system.HasInputPort, system.GetInputPort),
+        ("output", outputs, system.HasOutputPort, system.GetOutputPort),
     ):
-        missing = [name for name in names if not has(name)]
+        missing = [name for name in ports if not has(name)]
         if missing:
             raise ScenarioError(
-                f"{field}: the system {system.get_name() or type(system).__name__!r} has no "
-                f"{kind} port {', '.join(missing)} (a strategy needs inputs "
-                f"{list(inputs)} and outputs {list(outputs)})"
+                f"{field}: the system {shown!r} has no {kind} port {', '.join(missing)} "
+                f"(a strategy needs inputs {list(inputs)} and outputs {list(outputs)})"
             )
+        for name, size in ports.items():
+            port = get(name)
+            if port.get_data_type() != PortDataType.kVectorValued or port.size() != size:
+                raise ScenarioError(
+                    f"{field}: the system {shown!r} has its {kind} port {name} of "
+                    f"{port.size()} values (or not a vector); it must be a vector of {size}"
+                )
 
 
 def controller_subsystem_name(scenario) -> str:
