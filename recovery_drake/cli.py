@@ -649,7 +649,25 @@ def _caused_by_interrupt(error: BaseException) -> bool:
     return False
 
 
+def _import_drake() -> None:
+    """Imports pydrake's compiled modules with the stop signals held back.
+
+    A Ctrl+C inside pydrake's own initialisation makes it log a critical
+    message and a C++ trace of some 40 lines to stderr before Python sees the
+    interrupt; held back, the signal lands once the import is done (at most a
+    second or two later) and the command stops with its one line.
+    """
+    signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
+    try:
+        import pydrake.multibody.plant  # noqa: F401
+        import pydrake.systems.analysis  # noqa: F401
+        import pydrake.systems.framework  # noqa: F401
+    finally:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
+
+
 def _main(argv) -> int:
+    _import_drake()
     from recovery_drake.analysis.linearize import AnalysisError
     from recovery_drake.report.files import OutputError
     from recovery_drake.scenario import ScenarioError
