@@ -208,7 +208,7 @@ def figure_capture_delays(tables, target_s: float = None):
         ax,
         tables,
         lambda t: capture_delays(_valid(t)),
-        "capture - scope entry (s)",
+        "capture - scope entry (s; a capture before the entry: 0)",
         "Capture after the quadrotor enters the reach",
         reference,
     )
