@@ -13,6 +13,7 @@ from recovery_drake.model.state import POSITION, VELOCITY
 from recovery_drake.report.summary import relative_speed_at_capture
 from recovery_drake.scenario import ScenarioError
 from recovery_drake.scenario.strategies import STRATEGIES, apply_strategy
+from recovery_drake.systems.diagrams import scenario_desired_state
 from recovery_drake.systems.integral_controller import derive_integral_gains
 from recovery_drake.systems.names import (
     ARM_PLANNER,
@@ -114,7 +115,7 @@ def test_the_compiled_integral_controller_is_the_python_one():
 
 
 def test_the_forecast_follows_the_quadrotors_path(paper_run, paper_scenario):
-    A, c, x_h = forecast_model(paper_scenario)
+    A, c, x_h = forecast_model(paper_scenario, scenario_desired_state(paper_scenario))
     transitions = forecast_transitions(A, c, 0.05, 31)
     k = int(np.searchsorted(paper_run.times, 1.5))
     states = forecast_states(transitions, x_h, paper_run.quadrotor_state[k])

@@ -425,7 +425,7 @@ def _add_arm_planner(builder: DiagramBuilder, scenario: Scenario, plant, overrid
         planner = InterceptPlanner(
             plant,
             X_NA,
-            forecast_model(scenario),
+            forecast_model(scenario, scenario_desired_state(scenario)),
             scenario.arm_gains.kp,
             parameters=scenario.predictive_planner,
             hold_positions=scenario.arm_initial_positions_rad,

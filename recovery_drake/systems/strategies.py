@@ -39,14 +39,6 @@ from recovery_drake.scenario.validation import is_factory_path
 from recovery_drake.systems.aerodynamics import drag_parameter_vector
 from recovery_drake.systems.cascade_controller import cascade_parameter_vector
 from recovery_drake.systems.integral_controller import integral_controller_vectors
-from recovery_drake.systems.names import (
-    ARM_PLANNER,
-    CASCADE_CONTROLLER,
-    IK_PLANNER,
-    INTEGRAL_CONTROLLER,
-    INTERCEPT_PLANNER,
-    QUADROTOR_CONTROLLER,
-)
 from recovery_drake.systems.quadrotor import quadrotor_constant_vector
 
 # Ports a planner and a controller must have, by name, with their sizes.
@@ -115,22 +107,11 @@ def check_ports(system, inputs: dict, outputs: dict, field: str) -> None:
                 )
 
 
-def controller_subsystem_name(scenario) -> str:
-    """The subsystem name of the scenario's quadrotor controller."""
-    return {"cascade": CASCADE_CONTROLLER, "integral": INTEGRAL_CONTROLLER}.get(
-        scenario.quadrotor_controller, QUADROTOR_CONTROLLER
-    )
-
-
-def planner_subsystem_name(scenario) -> str:
-    """The subsystem name of the scenario's arm planner."""
-    return {"paper": IK_PLANNER, "predictive": INTERCEPT_PLANNER}.get(
-        scenario.arm_planner, ARM_PLANNER
-    )
-
-
-def forecast_model(scenario):
+def forecast_model(scenario, target):
     """``(A, c, x_h)`` of the quadrotor's closed loop for the predictive planner.
+
+    ``target``: the quadrotor's target ``[p_d, v_d]`` in N (the diagrams'
+    scenario_desired_state).
 
     The scenario's controller's cascade law (the integral controller's derived
     PD gains; a user's controller is taken to act as the cascade), with its
@@ -150,7 +131,6 @@ def forecast_model(scenario):
     def external_force(x):
         return rotor_drag_force(x, v_air, drag) + wind
 
-    target = np.concatenate([scenario.rally_point_m, scenario.rally_velocity_m_per_s])
     A, c, x_h = closed_loop_model(
         target,
         parameters,
