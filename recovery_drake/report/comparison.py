@@ -200,17 +200,15 @@ def _box(ax, tables, values_of, ylabel, title, reference=None):
     ax.set_title(title, fontsize=10)
 
 
-def figure_capture_delays(tables, target_s: float = None):
+def figure_capture_delays(tables):
     """The capture's delay after the scope entry, per strategy (captured samples)."""
     figure, ax = plt.subplots(figsize=(1.6 + 1.4 * len(tables), 3.6))
-    reference = None if target_s is None else (target_s, f"{target_s:g} s")
     _box(
         ax,
         tables,
         lambda t: capture_delays(_valid(t)),
         "capture - scope entry (s; a capture before the entry: 0)",
         "Capture after the quadrotor enters the reach",
-        reference,
     )
     figure.tight_layout()
     return figure

@@ -5,7 +5,6 @@ replaces the output folder in one step once every file is complete, so the
 folder holds one run's whole set or the previous one, never a mix.
 """
 
-import contextlib
 import dataclasses
 import json
 import os
@@ -21,6 +20,7 @@ from recovery_drake.report.output_set import (  # noqa: F401 (OutputError re-exp
     OutputError,
     check_only_outputs,
     output_set,
+    replaced_whole,
     resolve_output_folder,
 )
 from recovery_drake.report.summary import summarize
@@ -257,14 +257,11 @@ def write_animation_html(html: str, path: Path) -> Path:
         OutputError: the file or its folder cannot be written.
     """
     path = check_animation_path(path)
-    staging = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        staging.write_text(html, encoding="utf-8")
-        os.replace(staging, path)
+        with replaced_whole(path) as staging:
+            staging.write_text(html, encoding="utf-8")
     except OSError as error:
-        with contextlib.suppress(OSError):
-            staging.unlink()
         raise OutputError(f"{path}: cannot write the animation: {error.strerror}") from None
     return path
 

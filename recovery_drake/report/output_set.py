@@ -69,6 +69,25 @@ def _remove(path: Path) -> None:
 
 
 @contextlib.contextmanager
+def replaced_whole(path: Path):
+    """Yields a hidden temporary path beside ``path`` to write one file into;
+    when the block ends it is flushed to disk and renamed onto ``path``, so a
+    reader sees the old file or the new one, never a part.  On any error the
+    temporary is removed and the error passes on (OSError for a full disk)."""
+    path = Path(path)
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        yield temporary
+        with open(temporary, "rb") as file:
+            os.fsync(file.fileno())
+        os.replace(temporary, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            temporary.unlink()
+        raise
+
+
+@contextlib.contextmanager
 def output_lock(output_dir):
     """Holds the output folder for this process; a second holder is refused.
 

@@ -440,8 +440,13 @@ def sample_values(spec: SweepSpec, index: int, base: Scenario = None) -> dict:
 def sample_scenario(spec: SweepSpec, index: int, base: Scenario = None) -> Scenario:
     """Sample ``index``'s scenario, validated (ScenarioError names the field)."""
     base = base_scenario(spec) if base is None else base
+    return scenario_with_values(base, sample_values(spec, index, base), index)
+
+
+def scenario_with_values(base: Scenario, values: dict, index: int) -> Scenario:
+    """``base`` with sample ``index``'s values (sample_values) set, validated."""
     scenario = base
-    for path, value in sample_values(spec, index, base).items():
+    for path, value in values.items():
         scenario = with_field(scenario, path, value)
     validate_scenario(scenario, where=f"sweep sample {index}")
     return scenario

@@ -23,6 +23,7 @@ import time
 from pathlib import Path
 
 from recovery_drake.report.sweep_figures import (
+    INVALID,
     SUCCESSES,
     SWEEP_FIGURES,
     sweep_figures,
@@ -34,8 +35,8 @@ from recovery_drake.scenario.sweep_spec import (
     base_scenario,
     check_sweep_spec,
     sample_count,
-    sample_scenario,
     sample_values,
+    scenario_with_values,
 )
 
 ROWS_FOLDER = "rows"
@@ -60,8 +61,6 @@ RESULT_COLUMNS = (
     # The sweep's identity (a digest of its spec and base scenario).
     "sweep_id",
 )
-# The outcome of a sample whose scenario the validation refused.
-INVALID = "invalid"
 
 
 def _number(value) -> float:
@@ -71,12 +70,9 @@ def _number(value) -> float:
 @functools.lru_cache(maxsize=4)
 def _prepared(spec_yaml: str, base_yaml: str) -> tuple:
     """The spec and its base scenario, read once per worker process and sweep."""
-    from pydrake.common.yaml import yaml_load_typed
-
     from recovery_drake.scenario.loading import LoadScenario
 
-    spec = yaml_load_typed(schema=SweepSpec, data=spec_yaml)
-    return spec, LoadScenario(data=base_yaml)
+    return spec_from_yaml_text(spec_yaml), LoadScenario(data=base_yaml)
 
 
 def run_sample(spec_yaml: str, base_yaml: str, index: int) -> dict:
@@ -94,9 +90,10 @@ def run_sample(spec_yaml: str, base_yaml: str, index: int) -> dict:
     start = time.perf_counter()
     spec, base = _prepared(spec_yaml, base_yaml)
     row = {"index": int(index)}
-    row.update({f"param:{k}": v for k, v in sample_values(spec, index, base).items()})
+    values = sample_values(spec, index, base)
+    row.update({f"param:{k}": v for k, v in values.items()})
     try:
-        scenario = sample_scenario(spec, index, base)
+        scenario = scenario_with_values(base, values, index)
     except ScenarioError as error:
         row.update(outcome=INVALID, reason=str(error))
         row.update({name: math.nan for name in RESULT_COLUMNS[3:]})
@@ -130,18 +127,14 @@ def _write_part(rows: list, folder: Path) -> Path:
     """
     import pandas
 
-    from recovery_drake.report.output_set import OutputError
+    from recovery_drake.report.output_set import OutputError, replaced_whole
 
     first = min(row["index"] for row in rows)
     path = folder / f"part-{first:09d}-{len(rows)}.parquet"
-    temporary = folder / f".{path.name}.{os.getpid()}.tmp"
     try:
-        pandas.DataFrame(rows).to_parquet(temporary, engine="pyarrow", index=False)
-        with open(temporary, "rb") as file:
-            os.fsync(file.fileno())
-        os.replace(temporary, path)
+        with replaced_whole(path) as temporary:
+            pandas.DataFrame(rows).to_parquet(temporary, engine="pyarrow", index=False)
     except OSError as error:
-        temporary.unlink(missing_ok=True)
         detail = error.strerror or " ".join(str(error).split()).split(" Detail: ")[-1]
         raise OutputError(
             f"{path}: cannot be written ({detail}); the rows written before are whole, "
@@ -157,14 +150,12 @@ BASE_FILE = "base_scenario.yaml"
 
 def _write_text(path: Path, text: str) -> None:
     """Writes a text file whole or not at all (write, then rename)."""
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        temporary.write_text(text, encoding="utf-8")
-        os.replace(temporary, path)
-    except OSError as error:
-        temporary.unlink(missing_ok=True)
-        from recovery_drake.report.output_set import OutputError
+    from recovery_drake.report.output_set import OutputError, replaced_whole
 
+    try:
+        with replaced_whole(path) as temporary:
+            temporary.write_text(text, encoding="utf-8")
+    except OSError as error:
         raise OutputError(f"{path}: cannot be written ({error.strerror or error})") from None
 
 
@@ -179,10 +170,8 @@ def identity_text(spec: SweepSpec) -> str:
 
 def _recorded_spec(path: Path):
     """The SweepSpec recorded in a folder, or None where it does not read as one."""
-    from pydrake.common.yaml import yaml_load_typed
-
     try:
-        return yaml_load_typed(schema=SweepSpec, data=path.read_text(encoding="utf-8"))
+        return spec_from_yaml_text(path.read_text(encoding="utf-8"))
     except Exception:  # anything unreadable is another sweep's, or no sweep's
         return None
 
@@ -341,6 +330,13 @@ def spec_yaml_text(spec: SweepSpec) -> str:
     from pydrake.common.yaml import yaml_dump_typed
 
     return yaml_dump_typed(spec)
+
+
+def spec_from_yaml_text(text: str) -> SweepSpec:
+    """The SweepSpec of spec_yaml_text's text (read as written, not checked again)."""
+    from pydrake.common.yaml import yaml_load_typed
+
+    return yaml_load_typed(schema=SweepSpec, data=text)
 
 
 def base_yaml_text(spec: SweepSpec) -> str:
