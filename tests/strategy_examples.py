@@ -59,3 +59,36 @@ class _WrongSize(LeafSystem):
 
 def wrong_port_size(scenario):
     return _WrongSize()
+
+
+class _FailsToCompute(_HoverThrust):
+    def _calc(self, context, output):
+        raise RuntimeError("the user's controller broke")
+
+
+def controller_that_raises(scenario):
+    """Builds, but its output raises in the first calculation of a run."""
+    return _FailsToCompute(scenario)
+
+
+class _NeverEnters(LeafSystem):
+    """Holds the arm where it starts and says "not entered" with a time of 0
+    beside the flag (what a user may well write for "not yet")."""
+
+    def __init__(self, scenario, plant):
+        LeafSystem.__init__(self)
+        self._hold = np.concatenate([scenario.arm_initial_positions_rad, np.zeros(3)])
+        self.DeclareVectorInputPort("quadrotor_state", 12)
+        self.DeclareVectorInputPort("arm_state", 6)
+        self.DeclareVectorOutputPort("desired_state", 6, self._desired)
+        self.DeclareVectorOutputPort("scope_entry", 2, self._entry)
+
+    def _desired(self, context, output):
+        output.SetFromVector(self._hold)
+
+    def _entry(self, context, output):
+        output.SetFromVector([0.0, 0.0])
+
+
+def planner_that_never_enters(scenario, plant):
+    return _NeverEnters(scenario, plant)

@@ -102,6 +102,23 @@ def test_a_killed_writers_leftovers_are_removed(tmp_path):
     assert code == 0 and not stale.exists() and _is_one_run(out)
 
 
+def test_a_killed_page_writers_temporary_does_not_block_the_folder(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / ".anim.html.12345.tmp").write_text("<html>half")  # replaced_whole's, killed
+    (out / ".notes.txt.12345.tmp").write_text("not ours")
+    code, _, stderr = run(
+        "simulate", "--duration", "0.2", "--output", str(out), "--animation", str(out / "a.html")
+    )
+    assert code == 2 and ".notes.txt.12345.tmp" in stderr and ".anim.html" not in stderr
+    (out / ".notes.txt.12345.tmp").unlink()
+    code, _, stderr = run(
+        "simulate", "--duration", "0.2", "--output", str(out), "--animation", str(out / "a.html")
+    )
+    assert code == 0, stderr
+    assert sorted(p.name for p in out.iterdir()) == sorted([*RUN_FILE_NAMES, "a.html"])
+
+
 def test_a_second_run_into_the_same_folder_is_refused(tmp_path):
     out = tmp_path / "out"
     first = subprocess.Popen(  # 200 s simulated: several seconds of wall time

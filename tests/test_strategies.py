@@ -169,6 +169,22 @@ def test_a_users_own_planner_and_controller_by_name():
     assert MakeRecoveryDiagram(controller).HasSubsystemNamed(QUADROTOR_CONTROLLER)
 
 
+def test_a_users_scope_entry_flag_is_read_not_only_its_time():
+    held = run_scenario(
+        _scenario("arm_planner: tests.strategy_examples:planner_that_never_enters\nduration_s: 1.0")
+    )
+    assert held.outcome == "missed"
+    assert np.isnan(held.scope_entry_time_s)
+
+
+def test_a_users_strategy_that_fails_at_once_is_one_line_naming_it():
+    field = "quadrotor_controller 'tests.strategy_examples:controller_that_raises'"
+    with pytest.raises(ScenarioError, match=f"^{field}: the run failed at once: .*broke"):
+        run_scenario(
+            _scenario("quadrotor_controller: tests.strategy_examples:controller_that_raises")
+        )
+
+
 def test_a_users_own_system_given_to_the_factory(paper_scenario):
     from tests.strategy_examples import hover_controller
 
@@ -198,6 +214,12 @@ def test_a_users_own_system_given_to_the_factory(paper_scenario):
         ("predictive_planner: {lead_s: -0.1}", "lead_s must be non-negative"),
         ("predictive_planner: {lead_s: 1.0}", "at most half its converge_s"),
         ("predictive_planner: {lead_s: 0.525}", "lead_s must be a whole multiple"),
+        ("predictive_planner: {lead_s: 0.5000001}", "got 0.5000001 and 0.05"),
+        (
+            "predictive_planner: {planning_period_s: 1000.0, reference_period_s: 1000.0,"
+            " horizon_s: 1000.0, lead_s: 0.0}",
+            "planning_period_s must be at most 1 s",
+        ),
         (
             "predictive_planner: {reference_period_s: 1.0e-9, planning_period_s: 1.0e-9}",
             "reference_period_s must be at least",

@@ -346,6 +346,23 @@ def test_a_row_stopped_at_the_capture_has_the_whole_runs_event_figures():
     assert full["max_abs_joint_torque_2_Nm"] == whole["max_abs_joint_torque_Nm"][1]
 
 
+def test_a_sample_whose_strategy_fails_at_once_is_a_diverged_row(tmp_path):
+    from recovery_drake.sweep.engine import (
+        RESULT_COLUMNS,
+        base_yaml_text,
+        run_sample,
+        spec_yaml_text,
+    )
+
+    base = tmp_path / "base.yaml"
+    base.write_text("quadrotor_controller: tests.strategy_examples:controller_that_raises\n")
+    spec = LoadSweepSpec(data=START_BOX.replace("base: paper", f"base: {base}"))
+    row = run_sample(spec_yaml_text(spec), base_yaml_text(spec), 0)
+    assert row["outcome"] == "diverged"
+    assert "controller_that_raises" in row["reason"] and "broke" in row["reason"]
+    assert all(math.isnan(row[name]) for name in RESULT_COLUMNS[3:-2])
+
+
 def test_resume_refuses_a_folder_of_another_sweep_and_a_held_folder(tmp_path):
     from recovery_drake.report.output_set import OutputError, output_lock
 

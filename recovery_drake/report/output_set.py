@@ -68,6 +68,10 @@ def _remove(path: Path) -> None:
         shutil.rmtree(path, ignore_errors=True)
 
 
+# replaced_whole's temporary of a file NAME: ".NAME.<pid>.tmp".
+_REPLACED_TEMPORARY = re.compile(r"\.(.+)\.\d+\.tmp")
+
+
 @contextlib.contextmanager
 def replaced_whole(path: Path):
     """Yields a hidden temporary path beside ``path`` to write one file into;
@@ -81,6 +85,11 @@ def replaced_whole(path: Path):
         with open(temporary, "rb") as file:
             os.fsync(file.fileno())
         os.replace(temporary, path)
+        folder = os.open(path.parent, os.O_RDONLY)
+        try:
+            os.fsync(folder)  # the rename itself, on disk
+        finally:
+            os.close(folder)
     except BaseException:
         with contextlib.suppress(OSError):
             temporary.unlink()
@@ -161,11 +170,14 @@ def check_only_outputs(output_dir: Path, names, patterns=()) -> None:
     if not output_dir.is_dir():
         return
     allowed = set(names)
-    foreign = sorted(
-        p.name
-        for p in output_dir.iterdir()
-        if p.name not in allowed and not any(p.match(pattern) for pattern in patterns)
-    )
+
+    def ours(name):
+        # A set's file, or what a killed replaced_whole left of one.
+        leftover = _REPLACED_TEMPORARY.fullmatch(name)
+        name = leftover.group(1) if leftover else name
+        return name in allowed or any(Path(name).match(pattern) for pattern in patterns)
+
+    foreign = sorted(p.name for p in output_dir.iterdir() if not ours(p.name))
     if foreign:
         shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
         raise OutputError(

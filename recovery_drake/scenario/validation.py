@@ -935,6 +935,11 @@ def _check_gusts(scenario, where: str, duration_s: float = None) -> None:
 # and its most forecast steps (each a 25 x 25 matrix exponential's blocks).
 MIN_REFERENCE_PERIOD_S = 1e-3
 MAX_FORECAST_STEPS = 2000
+# Its longest planning period (s): a plan at least once a second (the quadrotor
+# crosses the reach in about that; a longer one leaves the arm still for it).
+MAX_PLANNING_PERIOD_S = 1.0
+# How near a whole multiple of a period a time must be (s).
+MULTIPLE_TOLERANCE_S = 1e-9
 # A user's own strategy: "package.module:factory" (systems/strategies.py).
 _FACTORY_PATH = re.compile(
     r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*:[A-Za-z_][A-Za-z0-9_]*$"
@@ -1003,11 +1008,16 @@ def _check_strategy(scenario: Scenario, where: str) -> None:
             f"it the tip runs back at the quadrotor), got {planner.lead_s:g} and "
             f"{planner.converge_s:g}"
         )
-    lead_steps = planner.lead_s / planner.planning_period_s
-    if abs(lead_steps - round(lead_steps)) > 1e-6:
+    if planner.planning_period_s > MAX_PLANNING_PERIOD_S:
+        raise ScenarioError(
+            f"{where}: predictive_planner.planning_period_s must be at most "
+            f"{MAX_PLANNING_PERIOD_S:g} s (a plan at least once a second), got "
+            f"{planner.planning_period_s:g}"
+        )
+    if not _whole_multiple(planner.lead_s, planner.planning_period_s):
         raise ScenarioError(
             f"{where}: predictive_planner.lead_s must be a whole multiple of its "
-            f"planning_period_s, got {planner.lead_s:g} and {planner.planning_period_s:g}"
+            f"planning_period_s, got {planner.lead_s!r} and {planner.planning_period_s!r}"
         )
     reach = sum(ARM_LINK_LENGTHS_M[1:])
     if planner.reach_margin_m >= reach / 2:
@@ -1020,18 +1030,24 @@ def _check_strategy(scenario: Scenario, where: str) -> None:
             f"{where}: predictive_planner.freeze_s must be below half its horizon_s, got "
             f"{planner.freeze_s:g} and {planner.horizon_s:g}"
         )
-    ratio = planner.planning_period_s / planner.reference_period_s
-    if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+    if planner.planning_period_s < planner.reference_period_s or not _whole_multiple(
+        planner.planning_period_s, planner.reference_period_s
+    ):
         raise ScenarioError(
             f"{where}: predictive_planner.planning_period_s must be a whole multiple of its "
-            f"reference_period_s, got {planner.planning_period_s:g} and "
-            f"{planner.reference_period_s:g}"
+            f"reference_period_s, got {planner.planning_period_s!r} and "
+            f"{planner.reference_period_s!r}"
         )
     if planner.horizon_s < planner.planning_period_s:
         raise ScenarioError(
             f"{where}: predictive_planner.horizon_s must be at least its planning_period_s, "
             f"got {planner.horizon_s:g} < {planner.planning_period_s:g}"
         )
+
+
+def _whole_multiple(value: float, period: float) -> bool:
+    """Whether ``value`` is a whole number of ``period`` within MULTIPLE_TOLERANCE_S."""
+    return abs(value - round(value / period) * period) <= MULTIPLE_TOLERANCE_S
 
 
 def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:

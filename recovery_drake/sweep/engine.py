@@ -99,7 +99,13 @@ def run_sample(spec_yaml: str, base_yaml: str, index: int) -> dict:
         row.update({name: math.nan for name in RESULT_COLUMNS[3:]})
         row["wall_time_s"] = time.perf_counter() - start
         return row
-    result = run_scenario(scenario, stop_at_capture=spec.stop_at_capture)
+    try:
+        result = run_scenario(scenario, stop_at_capture=spec.stop_at_capture)
+    except ScenarioError as error:  # failed before its first sample (a user's strategy)
+        row.update(outcome="diverged", reason=str(error))
+        row.update({name: math.nan for name in RESULT_COLUMNS[3:]})
+        row["wall_time_s"] = time.perf_counter() - start
+        return row
     summary = summarize(result)
     torques = summary["max_abs_joint_torque_Nm"]
     row.update(
@@ -429,6 +435,14 @@ def _finished_rows(client, text, base_text, todo, digest):
             if isinstance(error, ScenarioError):
                 raise
             first = " ".join(str(error).split())[:160] or type(error).__name__
+            if future.status == "error" and type(error).__name__ != "KilledWorker":
+                # The sample's own code raised on a live worker: running it
+                # again fails again, so say which sample and why.
+                sample = str(future.key).rsplit("-", 1)[-1]
+                raise SweepInterrupted(
+                    f"sample {sample} failed on its worker ({type(error).__name__}: {first}); "
+                    "the rows written so far are whole"
+                ) from None
             raise SweepInterrupted(
                 f"the Dask cluster stopped answering mid-sweep ({type(error).__name__}: {first}); "
                 "the rows written so far are whole, and --resume completes the sweep"

@@ -204,6 +204,16 @@ def _grasp_lost_time(recovery: Diagram, recovery_context) -> float:
     return float(lost.time) if lost.fired > 0.5 else math.nan
 
 
+def _strategy_fields(scenario: Scenario) -> str:
+    """``"field 'module:factory': "`` for each strategy given as a factory path."""
+    named = [
+        f"{field} {getattr(scenario, field)!r}"
+        for field in ("arm_planner", "quadrotor_controller")
+        if ":" in getattr(scenario, field)
+    ]
+    return "".join(f"{n}: " for n in named)
+
+
 def run_scenario(
     scenario: Scenario,
     duration_s: float = None,
@@ -304,6 +314,10 @@ def run_scenario(
                 )
             visualizer.PublishRecording()
     log = logger.FindLog(context)
+    if stopped is not None and log.num_samples() == 0:
+        # A system failed in its first calculation (a user's strategy that
+        # raises, or returns NaN): there is no run to summarize.
+        raise ScenarioError(f"{_strategy_fields(scenario)}the run failed at once: {stopped}")
     logged = _logged_blocks(log)
     recovery_context = recovery.GetMyContextFromRoot(context)
     entry_time, capture_time = event_times(recovery, recovery_context)

@@ -409,8 +409,12 @@ def event_times(recovery_diagram: Diagram, context: Context) -> tuple:
         context: the recovery diagram's own context (``GetMyContextFromRoot``).
 
     Returns:
-        The two times (s), each NaN if it has not happened.
+        The two times (s), each NaN if it has not happened: its ``fired`` flag
+        is 0 (a user's planner may leave any time beside a 0 flag).
     """
-    entry = EventState(recovery_diagram.GetOutputPort("scope_entry").Eval(context))
-    capture = EventState(recovery_diagram.GetOutputPort("capture").Eval(context))
-    return float(entry.time), float(capture.time)
+
+    def time_of(name):
+        event = EventState(recovery_diagram.GetOutputPort(name).Eval(context))
+        return float(event.time) if event.fired > 0.5 else math.nan
+
+    return time_of("scope_entry"), time_of("capture")
