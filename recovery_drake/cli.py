@@ -554,6 +554,11 @@ def main(argv=None) -> int:
     Returns:
         The exit status: 0, EXIT_USAGE, EXIT_INTERRUPTED or EXIT_BROKEN_PIPE.
     """
+    import matplotlib
+
+    # The commands write figures to files: no window, whatever the desktop.
+    # (The library leaves the backend to its caller: Jupyter's inline one.)
+    matplotlib.use("Agg")
     saved = {number: signal.getsignal(number) for number in _STOP_SIGNALS}
     try:
         return _run(argv)

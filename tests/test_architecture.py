@@ -164,3 +164,20 @@ def test_architecture_document_names_every_layer():
         assert layer in text, layer
     for folder in (p.name for p in PACKAGE.iterdir() if p.is_dir() and p.name in LAYERS):
         assert f"{folder}/" in text, folder
+
+
+def test_importing_the_package_leaves_matplotlibs_backend_to_its_caller():
+    """A library that picks a backend on import takes Jupyter's inline figures away."""
+    import subprocess
+    import sys
+
+    code = (
+        "import matplotlib; matplotlib.use('svg'); import recovery_drake; "
+        "import recovery_drake.report.figures, recovery_drake.report.comparison, "
+        "recovery_drake.report.sweep_figures, recovery_drake.report.analysis_figures; "
+        "print(matplotlib.get_backend())"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=300
+    )
+    assert done.stdout.split()[-1] == "svg"

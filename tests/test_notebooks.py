@@ -93,6 +93,24 @@ def test_notebook_runs(path, kernel_name):
         assert not errors, f"{path.name}: cell {index}: {errors[0].ename}: {errors[0].evalue}"
     probe = "".join(output.get("text", "") for output in notebook.cells[-1].outputs).split()
     assert probe == [sys.executable, "1"], probe
+    # Each cell that draws shows its figure (the library leaves Jupyter's backend alone).
+    for index in _drawing_cells(notebook):
+        outputs = notebook.cells[index].outputs
+        assert any("image/png" in output.get("data", {}) for output in outputs), (
+            f"{path.name}: cell {index} draws a figure but shows none"
+        )
+
+
+# A cell that makes a figure: pyplot's, or one of the report's figure functions.
+_DRAWS = re.compile(r"\bplt\.(subplots|figure)\(|\bfigure\w*\(")
+
+
+def _drawing_cells(notebook) -> list:
+    return [
+        index
+        for index, cell in enumerate(notebook.cells)
+        if cell.cell_type == "code" and _DRAWS.search(cell.source)
+    ]
 
 
 # ---- the static pages (docs/notebooks/) ---------------------------------------
@@ -117,8 +135,10 @@ def test_notebook_page_is_self_contained_and_small(path):
     html = page.read_text(encoding="utf-8")
     size = page.stat().st_size
     assert size < PAGE_SIZE_LIMIT_BYTES, f"{page.name} is {size / 1e6:.1f} MB"
-    # The executed outputs are there, figures inline.
-    assert "data:image/png;base64," in html
+    # The executed outputs are there, a figure inline for each cell that draws.
+    images = len(re.findall(r'<img[^>]+src="data:image/png;base64,', html))
+    drawing = len(_drawing_cells(nbformat.read(path, as_version=4)))
+    assert images >= max(1, drawing), f"{page.name}: {images} figures for {drawing} cells"
     assert '<div class="jp-RenderedText jp-OutputArea-output' in html
     # Nothing is fetched: no script, stylesheet or image from elsewhere.  (The
     # animation's own page is escaped inside its iframe's srcdoc attribute.)

@@ -107,6 +107,10 @@ def stale_pages(notebooks: list, output_directory: Path = PAGE_DIRECTORY) -> lis
     return stale
 
 
+# matplotlib's backend in the kernel: each figure a cell draws is its output.
+INLINE_BACKEND = "module://matplotlib_inline.backend_inline"
+
+
 def write_kernelspec(root: Path, kernel_name: str = KERNEL_NAME, *, short_runs: bool = False):
     """A kernelspec under root that starts ipykernel with this interpreter.
 
@@ -124,8 +128,12 @@ def write_kernelspec(root: Path, kernel_name: str = KERNEL_NAME, *, short_runs: 
                 "argv": [sys.executable, "-m", "ipykernel_launcher", "-f", "{connection_file}"],
                 "display_name": f"recovery_drake ({kernel_name})",
                 "language": "python",
-                # No window for matplotlib.
-                "env": {"RECOVERY_DRAKE_NOTEBOOK_TEST": str(int(short_runs)), "MPLBACKEND": "Agg"},
+                # Figures as the cells' outputs (Jupyter's inline backend), never
+                # a window, whatever MPLBACKEND the caller runs with.
+                "env": {
+                    "RECOVERY_DRAKE_NOTEBOOK_TEST": str(int(short_runs)),
+                    "MPLBACKEND": INLINE_BACKEND,
+                },
             }
         )
     )

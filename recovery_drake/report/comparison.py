@@ -11,13 +11,10 @@ the exact McNemar test on them (the comparison of two rates on paired samples).
 
 import math
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from recovery_drake.report.sweep_figures import (  # noqa: E402
+from recovery_drake.report.sweep_figures import (
     INVALID,
     SUCCESSES,
     wilson_interval,

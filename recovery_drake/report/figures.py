@@ -4,21 +4,18 @@ run."""
 
 import math
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from recovery_drake.model import frames  # noqa: E402
-from recovery_drake.model.actuators import mixing_matrix  # noqa: E402
-from recovery_drake.model.state import (  # noqa: E402
+from recovery_drake.model import frames
+from recovery_drake.model.actuators import mixing_matrix
+from recovery_drake.model.state import (
     ARM_JOINT_COUNT,
     EULER_ANGLES,
     JOINT_ANGLES,
     POSITION,
 )
-from recovery_drake.systems.simulation import RunResult  # noqa: E402
+from recovery_drake.systems.simulation import RunResult
 
 _AXES = ("x (north)", "y (east)", "z (down)")
 

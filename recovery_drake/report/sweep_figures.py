@@ -9,11 +9,8 @@
 
 import math
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
 # Outcomes that count as a recovery, and each outcome's colour.
 SUCCESSES = ("captured", "held")
