@@ -96,13 +96,19 @@ def test_notebook_runs(path, kernel_name):
     # Each cell that draws shows its figure (the library leaves Jupyter's backend alone).
     for index in _drawing_cells(notebook):
         outputs = notebook.cells[index].outputs
-        assert any("image/png" in output.get("data", {}) for output in outputs), (
+        assert any(_shows_figure(output) for output in outputs), (
             f"{path.name}: cell {index} draws a figure but shows none"
         )
 
 
 # A cell that makes a figure: pyplot's, or one of the report's figure functions.
 _DRAWS = re.compile(r"\bplt\.(subplots|figure)\(|\bfigure\w*\(")
+
+
+def _shows_figure(output) -> bool:
+    """A PNG output, or HTML with one inline (a figure beside the paper's words)."""
+    data = output.get("data", {})
+    return "image/png" in data or "data:image/png;base64," in data.get("text/html", "")
 
 
 def _drawing_cells(notebook) -> list:
