@@ -131,9 +131,10 @@ def test_bad_strategies_are_one_line_and_exit_2(tmp_path, strategies, message):
 
 def test_a_folder_holding_another_strategys_rows_is_refused(tmp_path):
     (tmp_path / "integral").mkdir()
+    (tmp_path / ".integral.lock").write_text("")  # output_lock's, beside it
     (tmp_path / "notes.txt").write_text("mine")
     spec = LoadSweepSpec(filename=SPEC)
-    with pytest.raises(ScenarioError, match="holds integral, notes.txt"):
+    with pytest.raises(ScenarioError, match="holds integral, notes.txt, not part"):
         run_comparison(spec, ["paper", "predictive"], output_dir=tmp_path, serial=True)
     assert (tmp_path / "notes.txt").read_text() == "mine"
     assert not (tmp_path / "paper").exists()

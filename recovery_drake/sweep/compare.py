@@ -63,7 +63,9 @@ def _check_folder(output_dir: Path, strategies: list) -> None:
         if p.name not in allowed and not p.name.startswith(hidden)
     )
     if foreign:
-        shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
+        # A foreign sweep's folder is named, not its hidden lock beside it.
+        visible = [name for name in foreign if not name.startswith(".")] or foreign
+        shown = ", ".join(visible[:3]) + (", ..." if len(visible) > 3 else "")
         raise ScenarioError(
             f"{output_dir}: holds {shown}, not part of a comparison of "
             f"{', '.join(strategies)}: use another --output, or remove them"
