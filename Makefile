@@ -86,7 +86,7 @@ sweep-figures: $(BASE_STAMP)
 	done
 
 ## compare-figures: the paper's strategy against the predictive one on 1000 samples of
-## realistic_disturbances (about 3 hours on 2 cores; --resume completes or extends it),
+## realistic_disturbances (2.7 hours measured on 2 cores; --resume completes or extends it),
 ## its table and figures copied into docs/
 COMPARE_SAMPLES ?= 1000
 compare-figures: $(BASE_STAMP)

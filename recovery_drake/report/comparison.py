@@ -157,7 +157,6 @@ def figure_success_rates(table):
         fmt="none",
         ecolor="k",
         capsize=4,
-        label="Wilson 95 %",
     )
     for xi, rate, n in zip(x, rates, table["valid_samples"], strict=True):
         ax.annotate(f"{rate:.1f} %\nn={n}", (xi, 2), ha="center", fontsize=8, color="k")
@@ -165,7 +164,7 @@ def figure_success_rates(table):
     ax.set_ylim(0, 104)
     ax.set_ylabel("recovered (%)")
     ax.set_title("Success rate on the same samples")
-    ax.legend(loc="lower right", fontsize=8)
+    ax.set_xlabel("error bars: Wilson 95 % interval", fontsize=8)
     figure.tight_layout()
     return figure
 
@@ -204,8 +203,8 @@ def figure_capture_delays(tables):
         ax,
         tables,
         lambda t: capture_delays(_valid(t)),
-        "capture - scope entry (s; a capture before the entry: 0)",
-        "Capture after the quadrotor enters the reach",
+        "capture - scope entry (s)",
+        "Capture after the quadrotor enters the reach\n(a capture before the entry: 0 s)",
     )
     figure.tight_layout()
     return figure
