@@ -557,8 +557,10 @@ def main(argv=None) -> int:
     import matplotlib
 
     # The commands write figures to files: no window, whatever the desktop.
-    # (The library leaves the backend to its caller: Jupyter's inline one.)
-    matplotlib.use("Agg")
+    # (The library leaves the backend to its caller: a caller that drew
+    # already, Jupyter's inline backend, keeps its own.)
+    if "matplotlib.pyplot" not in sys.modules:
+        matplotlib.use("Agg")
     saved = {number: signal.getsignal(number) for number in _STOP_SIGNALS}
     try:
         return _run(argv)

@@ -102,7 +102,7 @@ def test_notebook_runs(path, kernel_name):
 
 
 # A cell that makes a figure: pyplot's, or one of the report's figure functions.
-_DRAWS = re.compile(r"\bplt\.(subplots|figure)\(|\bfigure\w*\(")
+_DRAWS = re.compile(r"\bplt\.(subplots|figure)\(|(\b|_)figures?\w*\(")
 
 
 def _shows_figure(output) -> bool:

@@ -85,7 +85,7 @@ def run_sample(spec_yaml: str, base_yaml: str, index: int) -> dict:
         index: the sample's index.
     """
     from recovery_drake.report.summary import summarize
-    from recovery_drake.systems.simulation import run_scenario
+    from recovery_drake.systems.simulation import RunFailedAtOnce, run_scenario
 
     start = time.perf_counter()
     spec, base = _prepared(spec_yaml, base_yaml)
@@ -101,7 +101,7 @@ def run_sample(spec_yaml: str, base_yaml: str, index: int) -> dict:
         return row
     try:
         result = run_scenario(scenario, stop_at_capture=spec.stop_at_capture)
-    except ScenarioError as error:  # failed before its first sample (a user's strategy)
+    except RunFailedAtOnce as error:  # before its first sample (a user's strategy)
         row.update(outcome="diverged", reason=str(error))
         row.update({name: math.nan for name in RESULT_COLUMNS[3:]})
         row["wall_time_s"] = time.perf_counter() - start

@@ -204,6 +204,11 @@ def _grasp_lost_time(recovery: Diagram, recovery_context) -> float:
     return float(lost.time) if lost.fired > 0.5 else math.nan
 
 
+class RunFailedAtOnce(ScenarioError):
+    """A system failed in the run's first calculation, before anything was logged
+    (a user's strategy that raises or returns NaN): one line, naming the field."""
+
+
 def _strategy_fields(scenario: Scenario) -> str:
     """``"field 'module:factory': "`` for each strategy given as a factory path."""
     named = [
@@ -317,7 +322,7 @@ def run_scenario(
     if stopped is not None and log.num_samples() == 0:
         # A system failed in its first calculation (a user's strategy that
         # raises, or returns NaN): there is no run to summarize.
-        raise ScenarioError(f"{_strategy_fields(scenario)}the run failed at once: {stopped}")
+        raise RunFailedAtOnce(f"{_strategy_fields(scenario)}the run failed at once: {stopped}")
     logged = _logged_blocks(log)
     recovery_context = recovery.GetMyContextFromRoot(context)
     entry_time, capture_time = event_times(recovery, recovery_context)
