@@ -554,13 +554,6 @@ def main(argv=None) -> int:
     Returns:
         The exit status: 0, EXIT_USAGE, EXIT_INTERRUPTED or EXIT_BROKEN_PIPE.
     """
-    import matplotlib
-
-    # The commands write figures to files: no window, whatever the desktop.
-    # (The library leaves the backend to its caller: a caller that drew
-    # already, Jupyter's inline backend, keeps its own.)
-    if "matplotlib.pyplot" not in sys.modules:
-        matplotlib.use("Agg")
     saved = {number: signal.getsignal(number) for number in _STOP_SIGNALS}
     try:
         return _run(argv)
@@ -675,6 +668,14 @@ def _import_drake() -> None:
 
 def _main(argv) -> int:
     _import_drake()
+    # After pydrake (imported with the stop signals held back): the commands
+    # write figures to files, so no window, whatever the desktop.  The library
+    # leaves the backend to its caller: one that drew already (Jupyter's
+    # inline backend) keeps its own.
+    import matplotlib
+
+    if "matplotlib.pyplot" not in sys.modules:
+        matplotlib.use("Agg")
     from recovery_drake.analysis.linearize import AnalysisError
     from recovery_drake.report.files import OutputError
     from recovery_drake.scenario import ScenarioError
