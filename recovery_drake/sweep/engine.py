@@ -92,20 +92,21 @@ def run_sample(spec_yaml: str, base_yaml: str, index: int) -> dict:
     row = {"index": int(index)}
     values = sample_values(spec, index, base)
     row.update({f"param:{k}": v for k, v in values.items()})
+
+    def without_run(outcome, error):
+        row.update(outcome=outcome, reason=str(error))
+        row.update({name: math.nan for name in RESULT_COLUMNS[3:]})
+        row["wall_time_s"] = time.perf_counter() - start
+        return row
+
     try:
         scenario = scenario_with_values(base, values, index)
     except ScenarioError as error:
-        row.update(outcome=INVALID, reason=str(error))
-        row.update({name: math.nan for name in RESULT_COLUMNS[3:]})
-        row["wall_time_s"] = time.perf_counter() - start
-        return row
+        return without_run(INVALID, error)
     try:
         result = run_scenario(scenario, stop_at_capture=spec.stop_at_capture)
     except RunFailedAtOnce as error:  # before its first sample (a user's strategy)
-        row.update(outcome="diverged", reason=str(error))
-        row.update({name: math.nan for name in RESULT_COLUMNS[3:]})
-        row["wall_time_s"] = time.perf_counter() - start
-        return row
+        return without_run("diverged", error)
     summary = summarize(result)
     torques = summary["max_abs_joint_torque_Nm"]
     row.update(
