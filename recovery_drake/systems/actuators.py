@@ -6,6 +6,8 @@ primitives (Saturation, LinearSystem) and an allocation SymbolicVectorSystem, C+
 systems/compiled.py.
 """
 
+import sys
+
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import BasicVector_, Diagram, DiagramBuilder, LeafSystem_
@@ -131,7 +133,7 @@ def joint_motor_limits(plant: MultibodyPlant):
     return np.array(efforts), np.array(speeds)
 
 
-@TemplateSystem.define("JointMotorLimits_")
+@TemplateSystem.define("JointMotorLimits_", scope=sys.modules[__name__])
 def JointMotorLimits_(T):
     class Impl(LeafSystem_[T]):
         """The joint torques the arm's motors can apply: the torque-speed curve.

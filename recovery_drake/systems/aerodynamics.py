@@ -1,6 +1,8 @@
 """The air's systems: the rotor drag, the gusts (model/aerodynamics.py) and the
 Dryden turbulence (model/turbulence.py)."""
 
+import sys
+
 import numpy as np
 from pydrake.common import RandomDistribution
 from pydrake.systems.framework import BasicVector_, LeafSystem_
@@ -40,7 +42,7 @@ def drag_parameter_vector(air: AirParameters, mass_kg: float) -> np.ndarray:
     return np.array(values[:], dtype=float)
 
 
-@TemplateSystem.define("AerodynamicDrag_")
+@TemplateSystem.define("AerodynamicDrag_", scope=sys.modules[__name__])
 def AerodynamicDrag_(T):
     class Impl(LeafSystem_[T]):
         """The rotor drag on the quadrotor, from its velocity relative to the air.
@@ -123,7 +125,7 @@ def gust_table(air: AirParameters) -> np.ndarray:
 GUST_ROW_SIZE = len(GustRow.get_fields())
 
 
-@TemplateSystem.define("WindGusts_")
+@TemplateSystem.define("WindGusts_", scope=sys.modules[__name__])
 def WindGusts_(T):
     class Impl(LeafSystem_[T]):
         """The air velocity of the scenario's discrete gusts, a function of time.

@@ -1,5 +1,7 @@
 """Capture detection, assumption (8): the tip comes within a radius of the CoM."""
 
+import sys
+
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import (
     LeafSystem_,
@@ -23,7 +25,7 @@ from recovery_drake.scenario import Scenario
 from recovery_drake.systems.event_latch import EventLatch
 
 
-@TemplateSystem.define("CaptureMonitor_")
+@TemplateSystem.define("CaptureMonitor_", scope=sys.modules[__name__])
 def CaptureMonitor_(T):
     class Impl(LeafSystem_[T]):
         """Finds the first instant the arm tip is within the capture radius.

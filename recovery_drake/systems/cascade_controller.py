@@ -1,5 +1,7 @@
 """The quadrotor's cascade controller, eqs (13)-(15) (model/cascade_law.py)."""
 
+import sys
+
 import numpy as np
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
@@ -45,7 +47,7 @@ def set_assumed_mass(vector, mass_kg) -> None:
     vector.SetAtIndex(CascadeParameters.get_fields().index("mass"), mass_kg)
 
 
-@TemplateSystem.define("CascadeController_")
+@TemplateSystem.define("CascadeController_", scope=sys.modules[__name__])
 def CascadeController_(T):
     class Impl(LeafSystem_[T]):
         """Cascade position/attitude controller of section 3, eqs (13)-(15).

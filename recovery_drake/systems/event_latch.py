@@ -8,6 +8,7 @@ witness function that isolates the crossing, an initialization event for a run
 that starts already inside, and retires the witness once it has fired.
 """
 
+import sys
 from collections.abc import Callable
 
 import numpy as np
@@ -125,7 +126,7 @@ class EventLatch:
         return EventStatus.Succeeded()
 
 
-@TemplateSystem.define("EventLatchSystem_")
+@TemplateSystem.define("EventLatchSystem_", scope=sys.modules[__name__])
 def EventLatchSystem_(T):
     class Impl(LeafSystem_[T]):
         """An EventLatch on its own: fires when its input falls to zero or below.

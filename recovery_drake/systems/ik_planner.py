@@ -1,5 +1,7 @@
 """The arm's planner: analytic IK of the quadrotor's centre of mass (Appendix 3)."""
 
+import sys
+
 import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.symbolic import Expression
@@ -22,7 +24,7 @@ from recovery_drake.model.state import (
 from recovery_drake.systems.event_latch import EventLatch
 
 
-@TemplateSystem.define("IkPlanner_")
+@TemplateSystem.define("IkPlanner_", scope=sys.modules[__name__])
 def IkPlanner_(T):
     class Impl(LeafSystem_[T]):
         """Desired joint state that puts the arm tip on the quadrotor's CoM.

@@ -8,6 +8,7 @@ paper's K_tau.  ``recovery-drake analyze`` reports the closed loop's
 eigenvalues and margins with these gains (analysis/analyze.py).
 """
 
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -98,7 +99,7 @@ def integral_controller_vectors(
     return cascade_parameter_vector(cascade, mass_kg), np.array(integral[:], float)
 
 
-@TemplateSystem.define("IntegralController_")
+@TemplateSystem.define("IntegralController_", scope=sys.modules[__name__])
 def IntegralController_(T):
     class Impl(LeafSystem_[T]):
         """The cascade law (eqs 13-15) with integral action on the position error.

@@ -1,11 +1,13 @@
 """An input that reads as zero while nothing is connected to it."""
 
+import sys
+
 import numpy as np
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 
-@TemplateSystem.define("ZeroIfUnconnected_")
+@TemplateSystem.define("ZeroIfUnconnected_", scope=sys.modules[__name__])
 def ZeroIfUnconnected_(T):
     class Impl(LeafSystem_[T]):
         """Passes its input through, or zeros when the input has no value.

@@ -11,6 +11,7 @@ OutcomeState [code, time, reason]: code 1 captured (time: the capture time),
 """
 
 import math
+import sys
 
 import numpy as np
 from pydrake.systems.framework import BasicVector_, LeafSystem_
@@ -39,7 +40,7 @@ def outcome_name(code: float) -> str:
     return names.get(float(code), "missed")
 
 
-@TemplateSystem.define("OutcomeMonitor_")
+@TemplateSystem.define("OutcomeMonitor_", scope=sys.modules[__name__])
 def OutcomeMonitor_(T):
     class Impl(LeafSystem_[T]):
         """The outcome of the run so far, from the capture event and the state.

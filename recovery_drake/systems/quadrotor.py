@@ -1,5 +1,7 @@
 """The quadrotor plant: a LeafSystem with the paper's 12-state (eq 10)."""
 
+import sys
+
 import numpy as np
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
@@ -26,7 +28,7 @@ def quadrotor_constant_vector(parameters: QuadrotorParameters) -> np.ndarray:
     return np.array(constants[:], dtype=float)
 
 
-@TemplateSystem.define("Quadrotor_")
+@TemplateSystem.define("Quadrotor_", scope=sys.modules[__name__])
 def Quadrotor_(T):
     class Impl(LeafSystem_[T]):
         """Rigid quadrotor of Jiang et al. 2019, Appendix 1, in the NED frame N.
