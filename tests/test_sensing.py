@@ -324,8 +324,10 @@ def test_the_filters_covariance_converges_to_the_riccati_solution():
 
     from recovery_drake.model.estimation import (
         H_POSITION,
+        axes_of,
         predict,
         process_noise,
+        state_of,
         transition,
         update_position,
     )
@@ -334,11 +336,11 @@ def test_the_filters_covariance_converges_to_the_riccati_solution():
     R = np.diag([0.3, 0.3, 0.5]) ** 2
     F, _ = transition(dt)
     expected = DiscreteAlgebraicRiccatiEquation(F.T, H_POSITION.T, process_noise(dt, q_a, q_b), R)
-    x, P = np.zeros(9), np.eye(9)
+    X, P = axes_of(np.zeros(9), np.eye(9))
     for _ in range(2000):
-        x, P = predict(x, P, np.zeros(3), dt, q_a, q_b)
-        prior = P
-        x, P = update_position(x, P, np.zeros(3), R)
+        X, P = predict(X, P, np.zeros(3), dt, q_a, q_b)
+        _, prior = state_of(X, P)
+        X, P = update_position(X, P, np.zeros(3), np.diag(R))
     np.testing.assert_allclose(prior, expected, rtol=1e-7, atol=1e-12)
 
 

@@ -31,6 +31,7 @@ Rotor speed:
     can be added later.
 """
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -93,10 +94,9 @@ def quadrotor_state_derivative(
     p_dot = ((Iyy - Izz) * q * r - q * Omega * Jr + tau_x) / Ixx
     q_dot = ((Izz - Ixx) * p * r + p * Omega * Jr + tau_y) / Iyy
     r_dot = ((Ixx - Iyy) * p * q - Omega_dot * Jr + tau_z) / Izz
-    # Appendix 1, rows 10-12 (rows 7-9 are the velocities).
-    a_x = horizontal_sign * (c_phi * s_theta * c_psi + s_phi * s_psi) * F / mass
-    a_y = horizontal_sign * (c_phi * s_theta * s_psi - s_phi * c_psi) * F / mass
-    a_z = gravity - c_phi * c_theta * F / mass
+    a_x, a_y, a_z = _thrust_acceleration(
+        s_phi, c_phi, s_theta, c_theta, s_psi, c_psi, F, mass, gravity, horizontal_sign
+    )
     return np.array(
         [
             phi_dot,
@@ -113,6 +113,39 @@ def quadrotor_state_derivative(
             a_z + f.z / mass,
         ]
     )
+
+
+def _thrust_acceleration(s_phi, c_phi, s_theta, c_theta, s_psi, c_psi, F, mass, gravity, sign):
+    """Appendix 1, rows 10-12 without the external force (rows 7-9 are the velocities)."""
+    a_x = sign * (c_phi * s_theta * c_psi + s_phi * s_psi) * F / mass
+    a_y = sign * (c_phi * s_theta * s_psi - s_phi * c_psi) * F / mass
+    a_z = gravity - c_phi * c_theta * F / mass
+    return a_x, a_y, a_z
+
+
+def translational_acceleration(euler_angles, F, f_N_external, constants, horizontal_sign):
+    """Rows 10-12 of Appendix 1 alone, on floats: the acceleration in N (m/s^2).
+
+    What the estimator's a_u needs at every step (systems/estimator.py),
+    without the other nine rows.  Args as quadrotor_state_derivative_of's:
+    the attitude [phi, theta, psi], the thrust F, the external force in N and
+    the QuadrotorConstants vector.
+    """
+    phi, theta, psi = (float(angle) for angle in euler_angles)
+    c = QuadrotorConstants(constants)
+    acceleration = _thrust_acceleration(
+        math.sin(phi),
+        math.cos(phi),
+        math.sin(theta),
+        math.cos(theta),
+        math.sin(psi),
+        math.cos(psi),
+        float(F),
+        float(c.mass),
+        float(c.gravity),
+        horizontal_sign,
+    )
+    return np.array(acceleration) + np.asarray(f_N_external, dtype=float) / float(c.mass)
 
 
 def quadrotor_state_derivative_of(x, u, f_N_external, constants, horizontal_sign: float):

@@ -48,6 +48,9 @@ from recovery_drake.scenario.schema import (
 # far beyond the paper's scales, they keep float arithmetic meaningful.
 MAX_MAGNITUDE = 1e6
 MIN_POSITIVE = 1e-9
+# Positive fields whose floor is not MIN_POSITIVE: a tight reference run
+# (benchmarks/accuracy.py) asks runge_kutta5 for 1e-10.
+_POSITIVE_FLOORS = {"simulator_config.accuracy": 1e-12}
 # A step or log period below this would take hours for a paper run (s).
 MIN_STEP_S = 1e-6
 # The logged samples one run keeps in memory (25 doubles each: 200 MB at 1e6).
@@ -1126,9 +1129,10 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
         value = _get(scenario, name)
         if not value > 0:
             raise ScenarioError(f"{where}: {name} must be positive, got {value}")
-        if value < MIN_POSITIVE:
+        floor = _POSITIVE_FLOORS.get(name, MIN_POSITIVE)
+        if value < floor:
             raise ScenarioError(
-                f"{where}: {name} = {value:g} is below the {MIN_POSITIVE:g} this model is meant for"
+                f"{where}: {name} = {value:g} is below the {floor:g} this model is meant for"
             )
     for name in _NON_NEGATIVE_GAINS:
         if min(_get(scenario, name)) < 0:

@@ -51,9 +51,16 @@ sensing:
 # spring-damper that breaks past 40 N; held 0.5 s, the quadrotor idles and the
 # arm stows it.
 grasp: {model: spring_damper}
-# The integrator: the paper's runge_kutta3 at 1e-5 needs ~2 ms steps here
-# (the rotors' 30 ms lag after every 200 Hz command change), 18000 steps; a
-# fifth-order method meets the same accuracy at the 5 ms between the inertial
-# samples, 3400 steps (the events bound them).
+# The integrator: a fixed step on the sensors' grid.  The paper's runge_kutta3
+# at 1e-5 needs ~2 ms steps here (the rotors' 30 ms lag after every 200 Hz
+# command change), 18000 steps; the inertial unit's 200 Hz samples end a step
+# every 5 ms anyway, so third-order steps of exactly 5 ms (3 evaluations each)
+# meet the events: the 200, 100 and 10 Hz samples fall on the grid, the 30 Hz
+# camera's shorten the step they fall in.  Against runge_kutta5 at 1e-10 it
+# gives the same outcome on every sample of the shipped sweeps, with entry and
+# capture within 2 ms (benchmarks/accuracy.py, README "Speed").  The witness
+# functions still isolate the entry and the capture to `accuracy`.
 simulator_config:
-  integration_scheme: runge_kutta5
+  integration_scheme: runge_kutta3
+  max_step_size: 0.005
+  use_error_control: false

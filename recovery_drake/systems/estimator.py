@@ -1,9 +1,9 @@
 """The translational Kalman filter as a discrete Drake system (model/estimation.py).
 
 Its inputs are the sensors' delayed, tagged measurements (systems/sensors.py:
-each ``[value, sample time, valid]``) and the cascade controller's thrust
-command; its output, the quadrotor state the controllers act on: the inertial
-sensor's latest attitude and rates with the filter's position and velocity.
+each ``[value, sample time, valid]``) and the thrust applied; its output, the
+quadrotor state the controllers act on: the inertial sensor's latest
+attitude and rates with the filter's position and velocity.
 
 Delays.  A measurement arrives ``latency`` after it was taken; the filter keeps
 a short history of its states, the thrust's accelerations and the
@@ -13,28 +13,41 @@ it there, and re-runs the steps since, with every measurement in time order
 Kirubarajan 2001, section 8.5).  So the estimate at a step is exactly the
 Kalman filter's with every measurement applied at the time it was taken.
 
-The output depends only on the discrete state, so Drake caches it between the
-filter's steps, and the controllers pay nothing for it on the integrator's
-hot path.  Double only: the diagrams with sensors hold RandomSources anyway.
+Speed.  The history is fixed-size numeric discrete state (``FilterHistory``:
+the step times, the axes' states and covariances, the accelerations and the
+measurement table, each a fixed-size block with a count), updated in place
+by one periodic discrete update: no abstract state, nothing deep-copied.  The
+three axes of N run side by side (model/estimation.py), so a step is a few
+3 x 3 products per interval instead of 9 x 9 ones.  Its only loop is over the
+intervals a late measurement makes it re-run (about ten a satellite fix at
+0.1 s latency).  It matches the 9-state filter it replaced, kept as the test
+oracle tests/oracles/kalman_reference.py, to rounding.
+
+The outputs depend only on their own discrete state groups, so Drake caches
+them between the filter's steps, and the controllers pay nothing for them on
+the integrator's hot path.  Double only: the diagrams with sensors hold
+RandomSources anyway.
 """
 
+import math
+
 import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import EventStatus, LeafSystem
 
 from recovery_drake.model.estimation import (
+    AXIS_STATE_SIZE,
     ESTIMATE_SIZE,
     POSITION_ROWS,
     VELOCITY_ROWS,
+    axes_of,
     predict,
     update_position,
 )
-from recovery_drake.model.quadrotor_dynamics import quadrotor_state_derivative_of
+from recovery_drake.model.quadrotor_dynamics import translational_acceleration
 from recovery_drake.model.state import (
     BODY_RATES,
     EULER_ANGLES,
     POSITION,
-    QUADROTOR_STATE_SIZE,
     VELOCITY,
 )
 
@@ -42,28 +55,53 @@ from recovery_drake.model.state import (
 HISTORY_S = 0.5
 # The output "estimate": the filter's state and its standard deviations.
 ESTIMATE_OUTPUT_SIZE = 2 * ESTIMATE_SIZE
-
-
 # The sensors the filter applies, by their index in the measurement table.
 SENSORS = ("satellite", "vision")
+# A measurement table row: [sample time, z (3), sensor index].
+_MEASUREMENT_SIZE = 5
+_AXES = 3
 
 
-def _history(x0, P0) -> dict:
-    """The filter's history in the Context (arrays: Drake copies the state often).
+class FilterHistory:
+    """Named views into the filter's history vector (one discrete state group).
 
-    ``t`` (n), ``x`` (n, 9), ``P`` (n, 9, 9): the state at each step, after
-    the measurements taken before it; ``a`` (n, 3): the thrust's acceleration
-    held from that step on; ``measurements`` (m, 5): [time, z (3), sensor]
-    in time order; ``last`` (2): each sensor's newest sample time applied.
+    ``counts`` [steps, measurements]; ``last`` (2): each sensor's newest sample
+    time applied; ``t`` (n): the step times; ``X`` (n, 3, 3) and ``P``
+    (n, 3, 3, 3): the axes' states and covariances at each step, after the
+    measurements taken before it; ``a`` (n, 3): the thrust's acceleration held
+    from that step on; ``measurements`` (m, 5) in time order.  The views share
+    the vector's memory: writing them writes the state.
     """
-    return {
-        "t": np.zeros(1),
-        "x": np.array([x0], dtype=float),
-        "P": np.array([P0], dtype=float),
-        "a": np.zeros((1, 3)),
-        "measurements": np.zeros((0, 5)),
-        "last": np.full(len(SENSORS), -np.inf),
-    }
+
+    def __init__(self, steps: int, measurements: int):
+        self.steps, self.measurements = steps, measurements
+        blocks = (
+            ("counts", (2,)),
+            ("last", (len(SENSORS),)),
+            ("t", (steps,)),
+            ("X", (steps, _AXES, AXIS_STATE_SIZE)),
+            ("P", (steps, _AXES, AXIS_STATE_SIZE, AXIS_STATE_SIZE)),
+            ("a", (steps, _AXES)),
+            ("table", (measurements, _MEASUREMENT_SIZE)),
+        )
+        self._blocks, start = [], 0
+        for name, shape in blocks:
+            length = math.prod(shape)
+            self._blocks.append((name, slice(start, start + length), shape))
+            start += length
+        self.size = start
+
+    def views(self, vector: np.ndarray) -> dict:
+        return {name: vector[span].reshape(shape) for name, span, shape in self._blocks}
+
+    def initial(self, X0, P0) -> np.ndarray:
+        """The vector of a filter at t = 0 with state X0, P0 (axes), nothing measured."""
+        vector = np.zeros(self.size)
+        h = self.views(vector)
+        h["counts"][:] = (1, 0)
+        h["last"][:] = -np.inf
+        h["X"][0], h["P"][0] = X0, P0
+        return vector
 
 
 class TranslationalEstimator(LeafSystem):
@@ -92,7 +130,8 @@ class TranslationalEstimator(LeafSystem):
 
     Args:
         rate_hz: the filter's step rate.
-        satellite_covariance, vision_covariance: R of each (3 x 3).
+        satellite_covariance, vision_covariance: R of each (3 x 3, diagonal:
+            a sensor's errors along the axes of N are independent).
         acceleration_noise, bias_noise: q_a and q_b (model/estimation.py).
         initial_state: the 12-state the filter's first estimate is drawn about.
         initial_sigma: [position, velocity, bias] standard deviations of it.
@@ -119,33 +158,43 @@ class TranslationalEstimator(LeafSystem):
         super().__init__()
         self._history_s = float(history_s)
         self._dt = 1.0 / rate_hz
-        self._R = {
-            "satellite": np.asarray(satellite_covariance, float),
-            "vision": np.asarray(vision_covariance, float),
-        }
+        self._r = []
+        for name, covariance in (
+            ("satellite_covariance", satellite_covariance),
+            ("vision_covariance", vision_covariance),
+        ):
+            R = np.asarray(covariance, dtype=float)
+            if R.shape != (3, 3) or np.any(R != np.diag(np.diag(R))):
+                raise ValueError(f"{name} must be a diagonal 3 x 3 matrix, got {R.tolist()}")
+            self._r.append(np.diag(R).copy())
         self._q = (float(acceleration_noise), float(bias_noise))
         self._initial_state = np.asarray(initial_state, dtype=float)
         sigma_p, sigma_v, sigma_b = (float(v) for v in initial_sigma)
         self._P0 = np.diag([sigma_p**2] * 3 + [sigma_v**2] * 3 + [sigma_b**2] * 3)
         self._constants = np.asarray(quadrotor_constants, dtype=float)
         self._sign = float(horizontal_sign)
+        # The history holds the steps back to now - history_s and one before,
+        # the current one, and a step of rounding; each step adds at most one
+        # measurement of each sensor.
+        steps = int(math.ceil(self._history_s / self._dt)) + 3
+        self._history = FilterHistory(steps, len(SENSORS) * (steps + 1))
         self._ports = {
             name: self.DeclareVectorInputPort(name, size)
             for name, size in (("satellite", 5), ("vision", 5), ("inertial", 8))
         }
         self._thrust_port = self.DeclareVectorInputPort("thrust_and_torques", 4)
         self._force_port = self.DeclareVectorInputPort("known_external_force", 3)
-        x0 = np.zeros(ESTIMATE_SIZE)
-        x0[POSITION_ROWS] = self._initial_state[POSITION]
-        x0[VELOCITY_ROWS] = self._initial_state[VELOCITY]
+        x0 = self._first_estimate(np.zeros(ESTIMATE_SIZE))
         self._output_index = self.DeclareDiscreteState(self._initial_state)
         self._estimate_index = self.DeclareDiscreteState(
             np.concatenate([x0, np.sqrt(np.diag(self._P0))])
         )
-        self._filter_index = self.DeclareAbstractState(AbstractValue.Make(_history(x0, self._P0)))
+        self._filter_index = self.DeclareDiscreteState(
+            self._history.initial(*axes_of(x0, self._P0))
+        )
         self.DeclareStateOutputPort("estimated_quadrotor_state", self._output_index)
         self.DeclareStateOutputPort("estimate", self._estimate_index)
-        self.DeclarePeriodicUnrestrictedUpdateEvent(self._dt, 0.0, self._step)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._step)
 
     def get_input_port_of(self, sensor: str):
         return self._ports[sensor]
@@ -162,14 +211,22 @@ class TranslationalEstimator(LeafSystem):
     def get_estimate_output_port(self):
         return self.get_output_port(1)
 
-    def set_initial_estimate(self, context, rng: np.random.Generator) -> None:
-        """Draws the first estimate from N(true initial state, P0) (a seeded stream)."""
+    def history_capacity(self) -> tuple:
+        """(steps, measurements) the fixed-size history holds."""
+        return self._history.steps, self._history.measurements
+
+    def _first_estimate(self, deviation) -> np.ndarray:
         x0 = np.zeros(ESTIMATE_SIZE)
         x0[POSITION_ROWS] = self._initial_state[POSITION]
         x0[VELOCITY_ROWS] = self._initial_state[VELOCITY]
-        x0 = x0 + np.linalg.cholesky(self._P0) @ rng.standard_normal(ESTIMATE_SIZE)
-        state = context.get_mutable_abstract_state(int(self._filter_index))
-        state.set_value(_history(x0, self._P0))
+        return x0 + deviation
+
+    def set_initial_estimate(self, context, rng: np.random.Generator) -> None:
+        """Draws the first estimate from N(true initial state, P0) (a seeded stream)."""
+        x0 = self._first_estimate(np.linalg.cholesky(self._P0) @ rng.standard_normal(ESTIMATE_SIZE))
+        context.SetDiscreteState(
+            int(self._filter_index), self._history.initial(*axes_of(x0, self._P0))
+        )
         output = self._initial_state.copy()
         output[POSITION] = x0[POSITION_ROWS]
         output[VELOCITY] = x0[VELOCITY_ROWS]
@@ -178,91 +235,88 @@ class TranslationalEstimator(LeafSystem):
             int(self._estimate_index), np.concatenate([x0, np.sqrt(np.diag(self._P0))])
         )
 
-    def _thrust_acceleration(self, attitude_rates, thrust_and_torques, force, x):
-        """a_u: Appendix 1's rows 10-12 at the measured attitude, with the known force."""
-        state = np.zeros(QUADROTOR_STATE_SIZE)
-        state[EULER_ANGLES] = attitude_rates[0:3]
-        state[BODY_RATES] = attitude_rates[3:6]
-        state[POSITION] = x[POSITION_ROWS]
-        state[VELOCITY] = x[VELOCITY_ROWS]
-        derivative = quadrotor_state_derivative_of(
-            state, thrust_and_torques, force, self._constants, self._sign
-        )
-        return np.asarray(derivative, dtype=float)[VELOCITY]
-
-    def _run(self, history, i, until, measurements):
-        """The state at ``until`` from step i, applying the measurements taken in
-        [t_i, until) in time order."""
-        x, P, t = history["x"][i], history["P"][i], history["t"][i]
-        a_u = history["a"][i]
+    def _run(self, h, i, until, m):
+        """The axes' state at ``until`` from step i, applying the measurements
+        taken in [t_i, until) in time order (the first m rows of the table)."""
+        X, P, t, a_u = h["X"][i], h["P"][i], h["t"][i], h["a"][i]
         q_a, q_b = self._q
-        for time, z0, z1, z2, sensor in measurements:
-            if time < t or time >= until:
-                continue
-            x, P = predict(x, P, a_u, time - t, q_a, q_b)
-            x, P = update_position(x, P, (z0, z1, z2), self._R[SENSORS[int(sensor)]])
+        times = h["table"][:m, 0]
+        first = int(np.searchsorted(times, t, side="left"))
+        stop = int(np.searchsorted(times, until, side="left"))
+        for row in h["table"][first:stop]:
+            time = row[0]
+            X, P = predict(X, P, a_u, time - t, q_a, q_b)
+            X, P = update_position(X, P, row[1:4], self._r[int(row[4])])
             t = time
-        return predict(x, P, a_u, until - t, q_a, q_b)
+        return predict(X, P, a_u, until - t, q_a, q_b)
 
-    def _step(self, context, state):
+    def _step(self, context, discrete_state):
         now = context.get_time()
-        old = context.get_abstract_state(int(self._filter_index)).get_value()
-        history = {key: value.copy() for key, value in old.items()}
+        h = self._history.views(
+            discrete_state.get_mutable_vector(self._filter_index).get_mutable_value()
+        )
+        n, m = (int(count) for count in h["counts"])
         inertial = self._ports["inertial"].Eval(context)
         output = self._initial_state.copy()
         if inertial[7] == 1.0:
             output[EULER_ANGLES] = inertial[0:3]
             output[BODY_RATES] = inertial[3:6]
-        # New measurements go into the table; the earliest step at or before
-        # one of them is where the filter re-runs from.
-        earliest = len(history["t"])
+        # New measurements go into the table in time order (after any of the
+        # same time); the earliest step at or before one of them is where the
+        # filter re-runs from.
+        earliest = n
+        table = h["table"]
         for index, sensor in enumerate(SENSORS):
             value = self._ports[sensor].Eval(context)
             sample_time = float(value[3])
-            if value[4] != 1.0 or sample_time <= history["last"][index]:
+            if value[4] != 1.0 or sample_time <= h["last"][index]:
                 continue
-            history["last"][index] = sample_time
-            row = np.array([[sample_time, *value[0:3], index]])
-            table = np.vstack([history["measurements"], row])
-            history["measurements"] = table[np.argsort(table[:, 0], kind="stable")]
-            step = max(0, int(np.searchsorted(history["t"], sample_time, side="right")) - 1)
+            h["last"][index] = sample_time
+            row = int(np.searchsorted(table[:m, 0], sample_time, side="right"))
+            table[row + 1 : m + 1] = table[row:m].copy()
+            table[row] = (sample_time, value[0], value[1], value[2], index)
+            m += 1
+            step = max(0, int(np.searchsorted(h["t"][:n], sample_time, side="right")) - 1)
             earliest = min(earliest, step)
-        measurements = history["measurements"]
-        for i in range(earliest, len(history["t"]) - 1):
-            history["x"][i + 1], history["P"][i + 1] = self._run(
-                history, i, history["t"][i + 1], measurements
-            )
-        last = len(history["t"]) - 1
-        x, P = (
-            self._run(history, last, now, measurements)
-            if now > history["t"][last]
-            else (
-                history["x"][last],
-                history["P"][last],
-            )
-        )
+        for i in range(earliest, n - 1):
+            h["X"][i + 1], h["P"][i + 1] = self._run(h, i, h["t"][i + 1], m)
+        last = n - 1
+        advanced = now > h["t"][last]
+        X, P = self._run(h, last, now, m) if advanced else (h["X"][last], h["P"][last])
         force = (
             self._force_port.Eval(context) if self._force_port.HasValue(context) else np.zeros(3)
         )
-        a_u = self._thrust_acceleration(output[0:6], self._thrust_port.Eval(context), force, x)
-        if now > history["t"][last]:
-            history["t"] = np.append(history["t"], now)
-            history["x"] = np.vstack([history["x"], [x]])
-            history["P"] = np.concatenate([history["P"], [P]])
-            history["a"] = np.vstack([history["a"], [a_u]])
+        a_u = translational_acceleration(
+            output[EULER_ANGLES],
+            self._thrust_port.Eval(context)[0],
+            force,
+            self._constants,
+            self._sign,
+        )
+        if advanced:
+            if n == self._history.steps:
+                raise RuntimeError(
+                    f"the estimator's history of {n} steps is full at t = {now:g} s "
+                    f"(history_s = {self._history_s:g} s)"
+                )
+            h["t"][n], h["X"][n], h["P"][n], h["a"][n] = now, X, P, a_u
+            n += 1
         else:
-            history["a"][last] = a_u
+            h["a"][last] = a_u
         # Keep what the longest latency can reach back to.
-        keep = int(np.searchsorted(history["t"], now - self._history_s, side="right")) - 1
+        keep = int(np.searchsorted(h["t"][:n], now - self._history_s, side="right")) - 1
         if keep > 0:
-            for key in ("t", "x", "P", "a"):
-                history[key] = history[key][keep:]
-            table = history["measurements"]
-            history["measurements"] = table[table[:, 0] >= history["t"][0]]
+            for key in ("t", "X", "P", "a"):
+                h[key][: n - keep] = h[key][keep:n].copy()
+            n -= keep
+            dropped = int(np.searchsorted(table[:m, 0], h["t"][0], side="left"))
+            table[: m - dropped] = table[dropped:m].copy()
+            m -= dropped
+        h["counts"][:] = (n, m)
+        x = X.T.reshape(ESTIMATE_SIZE)
+        sigma = np.sqrt(np.maximum(np.diagonal(P, axis1=1, axis2=2).T.reshape(ESTIMATE_SIZE), 0.0))
         output[POSITION] = x[POSITION_ROWS]
         output[VELOCITY] = x[VELOCITY_ROWS]
-        state.get_mutable_abstract_state(int(self._filter_index)).set_value(history)
-        state.get_mutable_discrete_state(int(self._output_index)).SetFromVector(output)
-        state.get_mutable_discrete_state(int(self._estimate_index)).SetFromVector(
-            np.concatenate([x, np.sqrt(np.maximum(np.diag(P), 0.0))])
-        )
+        discrete_state.set_value(self._output_index, output)
+        discrete_state.set_value(self._estimate_index, np.concatenate([x, sigma]))
+        return EventStatus.Succeeded()
