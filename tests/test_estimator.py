@@ -136,3 +136,24 @@ def test_the_history_is_fixed_size_numeric_state():
     assert context.num_abstract_states() == 0
     steps, measurements = estimator.history_capacity()
     assert steps == 53 and measurements == 2 * 54
+
+
+def test_a_run_with_the_fast_filter_is_the_run_with_the_reference_filter(monkeypatch):
+    """In the recovery diagram, through the entry (a latch on the estimate), the
+    capture and the hold (the gripper's force known to the filter): the same
+    run to rounding, the same event times."""
+    import recovery_drake.systems.diagrams as diagrams
+    from recovery_drake import LoadScenario, run_scenario
+
+    scenario = LoadScenario(
+        scenario_name="paper",
+        data="sensing: {model: estimated}\ngrasp: {model: spring_damper}\n",
+    )
+    fast = run_scenario(scenario, 6.0)
+    monkeypatch.setattr(diagrams, "TranslationalEstimator", ReferenceEstimator)
+    reference = run_scenario(scenario, 6.0)
+    assert fast.outcome == reference.outcome == "held"
+    assert fast.scope_entry_time_s == reference.scope_entry_time_s
+    assert fast.capture_time_s == pytest.approx(reference.capture_time_s, abs=1e-12)
+    for key in ("quadrotor_state", "arm_state", "estimate"):
+        np.testing.assert_allclose(fast.signals[key], reference.signals[key], atol=1e-9)

@@ -16,7 +16,7 @@ Kalman filter's with every measurement applied at the time it was taken.
 Speed.  The history is fixed-size numeric discrete state (``FilterHistory``:
 the step times, the axes' states and covariances, the accelerations and the
 measurement table, each a fixed-size block with a count), updated in place
-by one periodic discrete update: no abstract state, nothing deep-copied.  The
+by one periodic unrestricted update: no abstract state, nothing deep-copied.  The
 three axes of N run side by side (model/estimation.py), so a step is a few
 3 x 3 products per interval instead of 9 x 9 ones.  Its only loop is over the
 intervals a late measurement makes it re-run (about ten a satellite fix at
@@ -194,7 +194,10 @@ class TranslationalEstimator(LeafSystem):
         )
         self.DeclareStateOutputPort("estimated_quadrotor_state", self._output_index)
         self.DeclareStateOutputPort("estimate", self._estimate_index)
-        self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._step)
+        # An unrestricted update: the Simulator handles it before the step's
+        # discrete updates, so the scope-entry latch that checks every step
+        # (systems/event_latch.py) sees this step's estimate.
+        self.DeclarePeriodicUnrestrictedUpdateEvent(self._dt, 0.0, self._step)
 
     def get_input_port_of(self, sensor: str):
         return self._ports[sensor]
@@ -250,10 +253,10 @@ class TranslationalEstimator(LeafSystem):
             t = time
         return predict(X, P, a_u, until - t, q_a, q_b)
 
-    def _step(self, context, discrete_state):
+    def _step(self, context, state):
         now = context.get_time()
         h = self._history.views(
-            discrete_state.get_mutable_vector(self._filter_index).get_mutable_value()
+            state.get_mutable_discrete_state(self._filter_index).get_mutable_value()
         )
         n, m = (int(count) for count in h["counts"])
         inertial = self._ports["inertial"].Eval(context)
@@ -317,6 +320,6 @@ class TranslationalEstimator(LeafSystem):
         sigma = np.sqrt(np.maximum(np.diagonal(P, axis1=1, axis2=2).T.reshape(ESTIMATE_SIZE), 0.0))
         output[POSITION] = x[POSITION_ROWS]
         output[VELOCITY] = x[VELOCITY_ROWS]
-        discrete_state.set_value(self._output_index, output)
-        discrete_state.set_value(self._estimate_index, np.concatenate([x, sigma]))
+        state.get_mutable_discrete_state(self._output_index).set_value(output)
+        state.get_mutable_discrete_state(self._estimate_index).set_value(np.concatenate([x, sigma]))
         return EventStatus.Succeeded()
