@@ -75,6 +75,14 @@ def _prepared(spec_yaml: str, base_yaml: str) -> tuple:
     return spec_from_yaml_text(spec_yaml), LoadScenario(data=base_yaml)
 
 
+@functools.lru_cache(maxsize=1)
+def _diagram_cache():
+    """This process's DiagramCache: a worker reuses one diagram per structure."""
+    from recovery_drake.systems.simulation import DiagramCache
+
+    return DiagramCache()
+
+
 def run_sample(spec_yaml: str, base_yaml: str, index: int) -> dict:
     """One sample's row: its parameters, its outcome and the run's figures.
 
@@ -104,7 +112,9 @@ def run_sample(spec_yaml: str, base_yaml: str, index: int) -> dict:
     except ScenarioError as error:
         return without_run(INVALID, error)
     try:
-        result = run_scenario(scenario, stop_at_capture=spec.stop_at_capture)
+        result = run_scenario(
+            scenario, stop_at_capture=spec.stop_at_capture, diagram_cache=_diagram_cache()
+        )
     except RunFailedAtOnce as error:  # before its first sample (a user's strategy)
         return without_run("diverged", error)
     summary = summarize(result)

@@ -4,6 +4,8 @@
 with a logger, returning the logged trajectories and the event times.
 """
 
+import collections
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -34,6 +36,7 @@ from recovery_drake.model.state import (
 from recovery_drake.scenario import (
     Scenario,
     ScenarioError,
+    scenario_to_yaml,
     validate_scenario,
 )
 from recovery_drake.systems.diagrams import (
@@ -45,6 +48,7 @@ from recovery_drake.systems.divergence import DIVERGENCE_REASONS, SimulationDive
 from recovery_drake.systems.names import GRASP, RECOVERY_DIAGRAM, SIMULATION_DIAGRAM
 from recovery_drake.systems.outcome import DIVERGED, outcome_name
 from recovery_drake.systems.simulator import (
+    SIMULATION_FIELDS,
     MakeSimulator,
     advance,
     check_duration,
@@ -181,6 +185,52 @@ def MakeSimulationDiagram(
     return diagram, logger
 
 
+class DiagramCache:
+    """Simulation diagrams kept for reuse, by the structure of their scenario.
+
+    Two scenarios that differ only in SIMULATION_FIELDS (the initial state,
+    the random seed, the integrator, the duration ...) run on one diagram,
+    each in a fresh Context: MakeSimulator applies those fields to the
+    Context.  A sweep keeps one per worker process (sweep/engine.py): in
+    pydrake 1.51 a diagram that holds a Python LeafSystem is never freed, so
+    building one per sample grew a worker by megabytes a sample; reused, it
+    grows by the Context alone.  The ``size`` most recently used structures
+    are kept.
+    """
+
+    def __init__(self, size: int = 4):
+        if not (isinstance(size, int) and size >= 1):
+            raise ValueError(f"size must be a whole number of at least 1, got {size!r}")
+        self._size = size
+        self._entries = collections.OrderedDict()
+        self.builds = 0
+
+    @staticmethod
+    def structure(scenario: Scenario) -> str:
+        """The scenario's YAML with its SIMULATION_FIELDS at their defaults."""
+        defaults = Scenario()
+        fixed = dataclasses.replace(
+            scenario, **{name: getattr(defaults, name) for name in SIMULATION_FIELDS}
+        )
+        return scenario_to_yaml(fixed)
+
+    def get(self, scenario: Scenario):
+        """(diagram, logger) of MakeSimulationDiagram for this scenario's structure."""
+        key = self.structure(scenario)
+        entry = self._entries.get(key)
+        if entry is None:
+            entry = MakeSimulationDiagram(scenario)
+            self.builds += 1
+            self._entries[key] = entry
+            while len(self._entries) > self._size:
+                self._entries.popitem(last=False)
+        self._entries.move_to_end(key)
+        return entry
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+
 def _logged_blocks(log) -> dict:
     """The logger's rows split into LOGGED_OUTPUTS by name, (N, size) each."""
     blocks = np.split(log.data(), np.cumsum([size(v) for v in LOGGED_OUTPUTS.values()])[:-1])
@@ -228,6 +278,7 @@ def run_scenario(
     max_wall_time_s: float = None,
     progress: bool = False,
     stop_at_capture: bool = False,
+    diagram_cache: DiagramCache = None,
 ) -> RunResult:
     """Simulates a scenario with its SimulatorConfig and logs it.
 
@@ -246,6 +297,8 @@ def run_scenario(
             stderr is a terminal.
         stop_at_capture: end the run once captured, when the scenario has no
             gripper (MakeSimulator); its log up to there is the whole run's.
+        diagram_cache: take the diagram from this DiagramCache (built there
+            once per structure) instead of building one; not with meshcat.
 
     Raises:
         ScenarioError: the scenario is invalid, or the duration is shorter than
@@ -268,7 +321,16 @@ def run_scenario(
             raise ScenarioError(
                 f"realtime_rate must be a non-negative finite number or None, got {realtime_rate!r}"
             )
-    diagram, logger = MakeSimulationDiagram(scenario, meshcat=meshcat)
+    if diagram_cache is not None and not isinstance(diagram_cache, DiagramCache):
+        raise ScenarioError(f"diagram_cache must be a DiagramCache or None, got {diagram_cache!r}")
+    if diagram_cache is not None and meshcat is not None:
+        raise ScenarioError(
+            "diagram_cache and meshcat cannot be combined: a drawn run builds its own"
+        )
+    if diagram_cache is not None:
+        diagram, logger = diagram_cache.get(scenario)
+    else:
+        diagram, logger = MakeSimulationDiagram(scenario, meshcat=meshcat)
     recovery = diagram.GetSubsystemByName(RECOVERY_DIAGRAM)
     simulator = MakeSimulator(
         diagram, scenario, recovery_diagram=recovery, stop_at_capture=stop_at_capture

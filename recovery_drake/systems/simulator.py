@@ -54,8 +54,8 @@ def MakeSimulator(
         diagram: MakeRecoveryDiagram(scenario), or a diagram that holds one
             recovery diagram among its direct subsystems (any name).
         scenario: the scenario the diagram was built from; only its initial
-            state, simulator_config, duration, log period and settle tolerance
-            may differ from that one.
+            state, simulator_config, duration, log period, settle tolerance
+            and random seed (SIMULATION_FIELDS) may differ from that one.
         recovery_diagram: the recovery diagram inside ``diagram`` (found when
             None).
         context: a context of ``diagram`` to simulate (default: a new one).
@@ -81,7 +81,7 @@ def MakeSimulator(
         recovery_diagram = _find_recovery_diagram(diagram)
     built_from = getattr(recovery_diagram, BUILT_FROM_ATTRIBUTE, None)
     if built_from is not None:
-        differences = scenario_differences(built_from, scenario, ignore=_SIMULATION_FIELDS)
+        differences = scenario_differences(built_from, scenario, ignore=SIMULATION_FIELDS)
         if differences:
             raise ScenarioError(
                 "the scenario differs from the one the diagram was built from in "
@@ -131,7 +131,7 @@ _DIVERGENCE_MONITORS = weakref.WeakKeyDictionary()
 
 
 # Scenario fields that MakeSimulator applies itself (the rest live in the diagram).
-_SIMULATION_FIELDS = (
+SIMULATION_FIELDS = (
     "quadrotor_initial_state",
     "arm_initial_positions_rad",
     "arm_initial_velocities_rad_per_s",
@@ -139,6 +139,8 @@ _SIMULATION_FIELDS = (
     "duration_s",
     "log_period_s",
     "settle_tolerance_m",
+    # Drawn into the context's random sources (SetInitialConditions).
+    "random_seed",
 )
 
 

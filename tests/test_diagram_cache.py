@@ -1,0 +1,58 @@
+"""DiagramCache: one diagram per structure, reused for runs that differ only in
+what MakeSimulator sets in the Context (the initial state, the seed ...)."""
+
+import numpy as np
+import pytest
+
+from recovery_drake import LoadScenario, ScenarioError, run_scenario
+from recovery_drake.systems.simulation import DiagramCache
+
+PAPER = LoadScenario(scenario_name="paper")
+
+
+def _started_at(x: float, seed: int = 1):
+    return LoadScenario(
+        scenario_name="paper",
+        data=f"quadrotor_initial_state: {{position_m: [{x}, 2.0, 3.0]}}\nrandom_seed: {seed}\n",
+    )
+
+
+def test_a_reused_diagram_runs_bit_for_bit_as_a_new_one():
+    cache = DiagramCache()
+    first = run_scenario(_started_at(2.2), 7.0, diagram_cache=cache)
+    second = run_scenario(_started_at(2.9, seed=5), 7.0, diagram_cache=cache)
+    assert cache.builds == 1 and first.diagram is second.diagram
+    alone = run_scenario(_started_at(2.9, seed=5), 7.0)
+    assert alone.diagram is not second.diagram
+    np.testing.assert_array_equal(second.quadrotor_state, alone.quadrotor_state)
+    np.testing.assert_array_equal(second.arm_state, alone.arm_state)
+    assert second.outcome == alone.outcome == "captured"
+    assert second.capture_time_s == alone.capture_time_s
+    assert first.quadrotor_state[0, 6] == 2.2 and second.quadrotor_state[0, 6] == 2.9
+
+
+def test_a_different_structure_builds_its_own_and_the_oldest_goes():
+    cache = DiagramCache(size=2)
+    run_scenario(PAPER, 1.0, diagram_cache=cache)
+    run_scenario(
+        LoadScenario(scenario_name="paper", data="wind_force_N: [0.1, 0, 0]\n"),
+        1.0,
+        diagram_cache=cache,
+    )
+    assert cache.builds == 2 and len(cache) == 2
+    run_scenario(
+        LoadScenario(scenario_name="paper", data="capture_radius_m: 0.04\n"),
+        1.0,
+        diagram_cache=cache,
+    )
+    assert cache.builds == 3 and len(cache) == 2
+    # The paper's structure was the oldest: it is built again.
+    run_scenario(PAPER, 1.0, diagram_cache=cache)
+    assert cache.builds == 4
+
+
+def test_bad_uses_are_one_line_errors():
+    with pytest.raises(ValueError, match="size must be a whole number of at least 1"):
+        DiagramCache(size=0)
+    with pytest.raises(ScenarioError, match="diagram_cache must be a DiagramCache"):
+        run_scenario(PAPER, 1.0, diagram_cache={})
