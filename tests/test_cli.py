@@ -55,9 +55,11 @@ def simulated(tmp_path_factory):
 def test_simulate_writes_every_output(simulated):
     out, stdout, stderr = simulated
     names = {p.name for p in out.iterdir()}
-    figures = {"fig4_positions.png", "fig5_angles.png", "fig6_disturbances.png"}
-    figures |= {"fig7_estimate.png", "fig8_grasp.png"}
+    figures = {"fig4_positions.png", "fig5_angles.png"}
     assert {"trajectory.csv", "summary.json"} | figures <= names
+    # The paper has no disturbance, no estimate and no gripper: Fig. 6 to 8
+    # would hold zeros and the truth, and are not drawn.
+    assert not {"fig6_disturbances.png", "fig7_estimate.png", "fig8_grasp.png"} & names
     assert "diagram.dot" in names
     if shutil.which("dot"):
         assert (out / "diagram.svg").read_text().lstrip().startswith("<?xml")
@@ -630,3 +632,22 @@ def test_the_realistic_scenario_runs_from_the_command_line(tmp_path):
     after = t > t[np.argmax(seen)] + 0.3
     assert seen.any() and np.abs(estimate - truth)[after].max() < 0.03
     assert (out / "fig8_grasp.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize(
+    "data, extra",
+    [
+        ("{}", set()),
+        ("sensing: {model: estimated}", {"fig7_estimate.png"}),
+        ("grasp: {model: spring_damper}", {"fig8_grasp.png"}),
+        ("wind_force_N: [0.5, 0.0, 0.0]", {"fig6_disturbances.png"}),
+        ("arm_motor_model: torque_speed", {"fig6_disturbances.png"}),
+    ],
+)
+def test_a_run_draws_the_figures_it_has_content_for(data, extra):
+    from recovery_drake import LoadScenario
+
+    scenario = LoadScenario(scenario_name="paper", data=data)
+    assert set(files.drawn_figures(scenario)) == {"fig4_positions.png", "fig5_angles.png"} | extra
+    realistic = LoadScenario(scenario_name="realistic")
+    assert len(files.drawn_figures(realistic)) == 5

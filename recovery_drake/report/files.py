@@ -65,6 +65,32 @@ RUN_FILE_NAMES = (
 RUN_FILE_PATTERNS = ("*.html",)
 
 
+def drawn_figures(scenario) -> tuple:
+    """The figures write_run draws for a scenario: those it has content for.
+
+    Fig. 4 and 5 always; Fig. 6 with a model of the air, a wind force, a
+    carrier manoeuvre or an actuator limit beyond the plant's effort limit
+    (rotors ``limited``, joints ``torque_speed``); Fig. 7 with estimated
+    sensing; Fig. 8 with a gripper.  Without them those figures hold zeros
+    and the truth (the paper scenario), so they are not drawn.
+    """
+    names = ["fig4_positions.png", "fig5_angles.png"]
+    disturbed = (
+        scenario.air.has_drag()
+        or any(value != 0.0 for value in scenario.wind_force_N)
+        or bool(scenario.carrier_manoeuvres)
+        or scenario.rotors.is_limited()
+        or scenario.arm_motor_model != "effort_limit"
+    )
+    if disturbed:
+        names.append("fig6_disturbances.png")
+    if scenario.sensing.model != "exact":
+        names.append("fig7_estimate.png")
+    if scenario.grasp.is_on():
+        names.append("fig8_grasp.png")
+    return tuple(names)
+
+
 def write_trajectory_csv(result: RunResult, path: Path) -> None:
     """trajectory.csv: TRAJECTORY_COLUMNS, one row per log sample."""
     np.savetxt(
@@ -267,7 +293,7 @@ def write_animation_html(html: str, path: Path) -> Path:
 
 
 def write_run(result: RunResult, output_dir: Path, *, animation: tuple | None = None) -> WrittenRun:
-    """Writes trajectory.csv, summary.json, both figures and the diagram.
+    """Writes trajectory.csv, summary.json, the figures (drawn_figures) and the diagram.
 
     As one set (report/output_set.py): the folder then holds this run's files
     and nothing of an older one.
@@ -299,14 +325,15 @@ def write_run(result: RunResult, output_dir: Path, *, animation: tuple | None = 
             (staging / animation[0]).write_text(animation[1], encoding="utf-8")
         write_trajectory_csv(result, staging / "trajectory.csv")
         write_summary_json(summary, staging / "summary.json")
-        for name, make in (
-            ("fig4_positions.png", figure4_positions),
-            ("fig5_angles.png", figure5_angles),
-            ("fig6_disturbances.png", lambda run: figure6_disturbances(run, summary["limits"])),
-            ("fig7_estimate.png", figure7_estimate),
-            ("fig8_grasp.png", figure8_grasp),
-        ):
-            figure = make(result)
+        makers = {
+            "fig4_positions.png": figure4_positions,
+            "fig5_angles.png": figure5_angles,
+            "fig6_disturbances.png": lambda run: figure6_disturbances(run, summary["limits"]),
+            "fig7_estimate.png": figure7_estimate,
+            "fig8_grasp.png": figure8_grasp,
+        }
+        for name in drawn_figures(result.scenario):
+            figure = makers[name](result)
             figure.savefig(staging / name, dpi=120)
             plt.close(figure)
         diagram_files = write_diagram_files(
