@@ -6,7 +6,7 @@ BASE_STAMP := $(VENV)/.installed-base
 TEST_STAMP := $(VENV)/.installed-test
 DEPS := pyproject.toml constraints.txt
 
-.PHONY: demo test lint bench bench-sweep sweep-figures compare-figures figures diagrams browser graphviz clean notebook-pages
+.PHONY: demo test lint bench bench-accuracy bench-sweep sweep-figures compare-figures figures diagrams browser graphviz clean notebook-pages
 
 $(VENV)/bin/python:
 	$(PYTHON) -m venv $(VENV)
@@ -48,11 +48,19 @@ lint: $(TEST_STAMP)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
 
-## bench: time the paper scenario (both backends) against an independent scipy
-## integration, then the speed alternatives that were tried
+## bench: the speed issue's before and after in one process (the package at the
+## commit before it, from git, beside today's), then the paper scenario (both
+## backends) against an independent scipy integration, then the speed
+## alternatives that were tried
 bench: $(TEST_STAMP)
+	$(PY) -m benchmarks.before_after
 	$(PY) -m benchmarks.bench_paper
 	$(PY) -m benchmarks.speed_alternatives
+
+## bench-accuracy: 200 samples of each shipped sweep spec with the shipped
+## integrator and a tight runge_kutta5 reference (about an hour on 2 cores)
+bench-accuracy: $(TEST_STAMP)
+	$(PY) -m benchmarks.accuracy
 
 ## bench-sweep: 1000 samples of the paper start box, serial against a local Dask cluster
 bench-sweep: $(TEST_STAMP)
