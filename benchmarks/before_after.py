@@ -99,9 +99,10 @@ def report(name, figures):
             f"{label:<26} {form.format(before[key]):>12} {form.format(after[key]):>12} "
             f"{ratio:>13.2f}"
         )
-    for label, key in (("real-time factor", None),):
-        values = [f["duration"] / f["wall"] for f in (before, after)]
-        print(f"{label:<26} {values[0]:>12.2f} {values[1]:>12.2f} {values[1] / values[0]:>13.2f}")
+    rates = [f["duration"] / f["wall"] for f in (before, after)]
+    print(
+        f"{'real-time factor':<26} {rates[0]:>12.2f} {rates[1]:>12.2f} {rates[1] / rates[0]:>13.2f}"
+    )
     print(f"{'scope entry (s)':<26} {before['entry']:>12.4f} {after['entry']:>12.4f}")
     print(f"{'capture (s)':<26} {before['capture']:>12.4f} {after['capture']:>12.4f}")
 
