@@ -78,6 +78,27 @@ def test_a_gust_within_the_grasps_limit_does_not_break_it_and_one_above_does():
     assert gap[-1] > 0.05  # blown off the tip
 
 
+def test_a_run_stopped_when_decided_stops_held_and_stowed_after_the_last_gust():
+    """stop_at_capture with a gripper: held, it ends once stowed and past the
+    gust (the later of capture + 0.5 s + 3 s and the gust's end at 8 s), with
+    the whole run's outcome and events; a grasp that breaks runs on."""
+    from recovery_drake.systems.simulator import prescribed_end_s
+
+    scenario = _gusted(4.0)
+    assert prescribed_end_s(scenario) == pytest.approx(8.0)
+    whole = run_scenario(scenario, 10.0)
+    stopped = run_scenario(scenario, 10.0, stop_at_capture=True)
+    assert stopped.outcome == whole.outcome == "held"
+    assert stopped.capture_time_s == whole.capture_time_s
+    assert stopped.scope_entry_time_s == whole.scope_entry_time_s
+    decided = max(whole.capture_time_s + 3.5, 8.0)
+    assert decided <= stopped.duration_s < decided + 0.02
+    samples = len(stopped.times)
+    np.testing.assert_array_equal(stopped.quadrotor_state, whole.quadrotor_state[:samples])
+    lost = run_scenario(_gusted(30.0), 10.0, stop_at_capture=True)
+    assert lost.outcome == "lost" and lost.duration_s == 10.0
+
+
 def test_the_paper_diagram_holds_no_gripper(paper_scenario):
     assert not MakeRecoveryDiagram(paper_scenario).HasSubsystemNamed(GRASP)
 

@@ -295,8 +295,9 @@ def run_scenario(
             this long in wall-clock time (None: no limit).
         progress: a progress bar on stderr once the run has taken 2 s, when
             stderr is a terminal.
-        stop_at_capture: end the run once captured, when the scenario has no
-            gripper (MakeSimulator); its log up to there is the whole run's.
+        stop_at_capture: end the run once its outcome is decided
+            (MakeSimulator): captured, or with a gripper held and stowed; its
+            log up to there is the whole run's.
         diagram_cache: take the diagram from this DiagramCache (built there
             once per structure) instead of building one; not with meshcat.
 

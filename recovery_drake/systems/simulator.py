@@ -59,12 +59,13 @@ def MakeSimulator(
         recovery_diagram: the recovery diagram inside ``diagram`` (found when
             None).
         context: a context of ``diagram`` to simulate (default: a new one).
-        stop_at_capture: end the run (AdvanceTo returns) at the step after the
-            capture, when the scenario has no gripper (``grasp.model: none``):
-            its outcome is known there.  The steps up to the capture are those
-            of the whole run, so the entry and capture times and what was
-            logged until then are unchanged.  With a gripper the run goes on,
-            since its grasp may still break.
+        stop_at_capture: end the run (AdvanceTo returns) at the step where its
+            outcome is decided: without a gripper (``grasp.model: none``) the
+            capture; with one, held and stowed (the stow over, no prescribed
+            gust or manoeuvre left, the grasp unbroken; a grasp that breaks
+            first runs on).  The steps up to there are those of the whole
+            run, so the event times and what was logged until then are
+            unchanged.
 
     Returns:
         The Simulator, not yet initialized.
@@ -98,31 +99,72 @@ def MakeSimulator(
     )
     monitor = DivergenceMonitor(diagram, recovery_diagram, scenario)
     _DIVERGENCE_MONITORS[simulator] = monitor
-    if stop_at_capture and not recovery_diagram.HasSubsystemNamed(GRASP):
-        simulator.set_monitor(_StopAtCapture(monitor, diagram, recovery_diagram))
+    if stop_at_capture:
+        simulator.set_monitor(_StopAtCapture(monitor, diagram, recovery_diagram, scenario))
     else:
         simulator.set_monitor(monitor)
     return simulator
 
 
+def prescribed_end_s(scenario: Scenario) -> float:
+    """When the scenario's last prescribed disturbance ends (s; 0 without one).
+
+    A gust lasts its length flown at the carrier's airspeed (model/
+    aerodynamics.py), a manoeuvre its duration (model/carrier.py).
+    """
+    ends = [m.start_s + m.duration_s for m in scenario.carrier_manoeuvres]
+    if scenario.air.has_drag() and scenario.air.gusts:
+        airspeed = scenario.air.airspeed()
+        ends += [g.start_s + g.length_m / airspeed for g in scenario.air.gusts]
+    return max(ends, default=0.0)
+
+
 class _StopAtCapture:
     """A Simulator monitor: the divergence monitor's checks, then the run's
-    termination once the recovery diagram's capture latch has fired."""
+    termination once its outcome is decided.
 
-    def __init__(self, divergence: DivergenceMonitor, diagram: Diagram, recovery: Diagram):
+    Without a gripper that is the capture.  With one, it is the quadrotor
+    held and stowed: the grasp has not broken, the stow is over (capture +
+    confirmation_s + stow_s, the arm at its stow pose, the quadrotor idling)
+    and so is every prescribed disturbance (the gusts, the carrier's
+    manoeuvres), which could still have pulled it loose.
+    """
+
+    def __init__(
+        self, divergence: DivergenceMonitor, diagram: Diagram, recovery: Diagram, scenario
+    ):
         self._divergence = divergence
         self._diagram = diagram
         self._recovery = recovery
         self._capture = recovery.GetOutputPort("capture")
+        self._grasp = None
+        if recovery.HasSubsystemNamed(GRASP):
+            self._grasp = recovery.GetSubsystemByName(GRASP)
+            grasp = scenario.grasp
+            self._stowed_after_s = grasp.confirmation_s + grasp.stow_s
+            self._quiet_from_s = prescribed_end_s(scenario)
 
     def __call__(self, root_context):
         status = self._divergence(root_context)
         if status.severity() != EventStatus.Severity.kSucceeded:
             return status
-        latch = self._capture.Eval(self._recovery.GetMyContextFromRoot(root_context))
-        if EventState(latch).fired > 0.5:
+        recovery_context = self._recovery.GetMyContextFromRoot(root_context)
+        latch = EventState(self._capture.Eval(recovery_context))
+        if latch.fired < 0.5:
+            return status
+        if self._grasp is None:
             return EventStatus.ReachedTermination(self._diagram, "captured")
-        return status
+        now = root_context.get_time()
+        if now < latch.time + self._stowed_after_s or now < self._quiet_from_s:
+            return status
+        lost = EventState(
+            self._grasp.get_grasp_lost_output_port().Eval(
+                self._grasp.GetMyContextFromRoot(root_context)
+            )
+        )
+        if lost.fired > 0.5:
+            return status
+        return EventStatus.ReachedTermination(self._diagram, "held and stowed")
 
 
 # Each MakeSimulator Simulator's DivergenceMonitor (Simulator.get_monitor()
