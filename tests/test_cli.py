@@ -443,7 +443,8 @@ def test_ctrl_c_at_any_moment_is_one_line_and_all_or_nothing(tmp_path, delay_s):
     assert code == EXIT_INTERRUPTED, stderr
     assert len(stderr.splitlines()) == 1 and stderr.startswith("recovery-drake: interrupted")
     written = {p.name for p in out.iterdir()} if out.exists() else set()
-    assert written in (set(), set(files.RUN_FILE_NAMES)), written
+    paper_files = files.run_file_names(LoadScenario(scenario_name="paper"))
+    assert written in (set(), set(paper_files)), written
     assert ("results were written" in stderr) == (written != set())
 
 
@@ -645,8 +646,6 @@ def test_the_realistic_scenario_runs_from_the_command_line(tmp_path):
     ],
 )
 def test_a_run_draws_the_figures_it_has_content_for(data, extra):
-    from recovery_drake import LoadScenario
-
     scenario = LoadScenario(scenario_name="paper", data=data)
     assert set(files.drawn_figures(scenario)) == {"fig4_positions.png", "fig5_angles.png"} | extra
     realistic = LoadScenario(scenario_name="realistic")

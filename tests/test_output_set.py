@@ -15,8 +15,12 @@ import time
 import numpy as np
 import pytest
 
-from recovery_drake.report.files import RUN_FILE_NAMES
+from recovery_drake.report.files import run_file_names
+from recovery_drake.scenario import LoadScenario
 from tests.cli_process import command, run
+
+# What a paper run writes (Fig. 4 and 5; the paper has nothing for Fig. 6 to 8).
+PAPER_FILES = run_file_names(LoadScenario(scenario_name="paper"))
 
 
 def _set_of(folder):
@@ -30,7 +34,7 @@ def _is_one_run(folder) -> bool:
     """Every file of the folder comes from one run: the summary's duration
     matches the trajectory's rows (100 a second, plus t = 0)."""
     duration, rows = _set_of(folder)
-    return {p.name for p in folder.iterdir()} == set(RUN_FILE_NAMES) and rows == round(
+    return {p.name for p in folder.iterdir()} == set(PAPER_FILES) and rows == round(
         100 * duration
     ) + 1
 
@@ -116,7 +120,7 @@ def test_a_killed_page_writers_temporary_does_not_block_the_folder(tmp_path):
         "simulate", "--duration", "0.2", "--output", str(out), "--animation", str(out / "a.html")
     )
     assert code == 0, stderr
-    assert sorted(p.name for p in out.iterdir()) == sorted([*RUN_FILE_NAMES, "a.html"])
+    assert sorted(p.name for p in out.iterdir()) == sorted([*PAPER_FILES, "a.html"])
 
 
 def test_a_second_run_into_the_same_folder_is_refused(tmp_path):

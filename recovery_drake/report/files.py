@@ -91,6 +91,17 @@ def drawn_figures(scenario) -> tuple:
     return tuple(names)
 
 
+def run_file_names(scenario) -> tuple:
+    """The files write_run writes for a scenario (diagram.svg where dot is installed)."""
+    return (
+        "trajectory.csv",
+        "summary.json",
+        *drawn_figures(scenario),
+        "diagram.dot",
+        "diagram.svg",
+    )
+
+
 def write_trajectory_csv(result: RunResult, path: Path) -> None:
     """trajectory.csv: TRAJECTORY_COLUMNS, one row per log sample."""
     np.savetxt(
