@@ -326,3 +326,35 @@ def test_a_nan_state_is_named_by_either_backend(paper_scenario, backend):
     state.SetContinuousState(x)
     with pytest.raises(SimulationDiverged, match=r"^quadrotor z = nan at t = 1\.0000 s$"):
         advance(simulator, 1.5)
+
+
+# Every model on (the realistic scenario: drag, gust, turbulence, carrier climb,
+# rotor and joint-motor limits, estimated sensing, the gripper), five ways.
+_EVERY_MODEL = {
+    "realistic": "",
+    "seed 2, standard satellite grade": "random_seed: 2\nsensing: {satellite: {grade: standard}}\n",
+    "integral controller": "random_seed: 3\nquadrotor_controller: integral\n",
+    "moderate turbulence, jacobian rates": (
+        "random_seed: 4\nair: {turbulence: {intensity: moderate}}\n"
+        "joint_velocity_reference: jacobian\n"
+    ),
+    "latent satellite, noisy camera": (
+        "random_seed: 5\nsensing: {satellite: {latency_s: 0.3}, vision: {sigma_m: 0.02}}\n"
+    ),
+}
+
+
+@pytest.mark.parametrize("name", sorted(_EVERY_MODEL))
+def test_with_every_model_on_the_compiled_run_equals_the_python_run(name):
+    """At the realistic scenario's fixed step the two builds take the same
+    steps: their runs agree to 1e-9 until the outcome is decided."""
+    scenario = LoadScenario(scenario_name="realistic", data=_EVERY_MODEL[name] or None)
+    python, compiled = [
+        run_scenario(dataclasses.replace(scenario, systems=backend), stop_at_capture=True)
+        for backend in ("python", "compiled")
+    ]
+    assert python.outcome == compiled.outcome
+    assert python.duration_s == compiled.duration_s
+    _assert_runs_agree(python, compiled)
+    for signal in ("estimate", "applied_thrust_and_torques", "grasp_force", "air_velocity"):
+        assert np.abs(python.signals[signal] - compiled.signals[signal]).max() < TOLERANCE, signal
