@@ -56,3 +56,41 @@ def test_bad_uses_are_one_line_errors():
         DiagramCache(size=0)
     with pytest.raises(ScenarioError, match="diagram_cache must be a DiagramCache"):
         run_scenario(PAPER, 1.0, diagram_cache={})
+
+
+def test_the_filter_and_the_outcome_take_each_runs_own_start():
+    """With estimated sensing the filter's first estimate is drawn about the
+    run's own start, and the outcome's flown-away distance is the run's own:
+    a reused diagram gives what a new one gives."""
+    cache = DiagramCache()
+    sensing = "sensing: {model: estimated}\n"
+    starts = ("[2.657, 2.0, 3.0]", "[-1.5, 1.0, 2.0]")
+    for position in starts:
+        scenario = LoadScenario(
+            scenario_name="paper",
+            data=sensing + f"quadrotor_initial_state: {{position_m: {position}}}\n",
+        )
+        reused = run_scenario(scenario, 4.0, diagram_cache=cache)
+        alone = run_scenario(scenario, 4.0)
+        np.testing.assert_array_equal(reused.signals["estimate"], alone.signals["estimate"])
+        np.testing.assert_array_equal(reused.quadrotor_state, alone.quadrotor_state)
+    assert cache.builds == 1
+    # The first estimate is within a few sigma (1 m) of the second start.
+    assert np.linalg.norm(reused.signals["estimate"][0, 0:3] - [-1.5, 1.0, 2.0]) < 4.0
+
+
+def test_a_diagram_runs_only_its_own_arm_start():
+    """The planner holds the arm's initial pose until the entry: a different
+    one is a different diagram, and MakeSimulator refuses it in one line."""
+    from recovery_drake import MakeRecoveryDiagram, MakeSimulator
+
+    other = LoadScenario(scenario_name="paper", data="arm_initial_positions_rad: [0.2, 0, 0]\n")
+    with pytest.raises(
+        ScenarioError,
+        match="differs from the one the diagram was built from in arm_initial_positions_rad",
+    ):
+        MakeSimulator(MakeRecoveryDiagram(PAPER), other)
+    cache = DiagramCache()
+    run_scenario(PAPER, 1.0, diagram_cache=cache)
+    run_scenario(other, 1.0, diagram_cache=cache)
+    assert cache.builds == 2

@@ -1101,4 +1101,10 @@ def SetInitialConditions(diagram: Diagram, context: Context, scenario: Scenario)
         estimator.set_initial_estimate(
             diagram.GetMutableSubsystemContext(estimator, context),
             numpy_generator(scenario.random_seed, ESTIMATOR_INITIAL_STREAM),
+            scenario.quadrotor_initial_state.to_vector(),
+        )
+    if diagram.HasSubsystemNamed(OUTCOME_MONITOR):
+        outcome = diagram.GetSubsystemByName(OUTCOME_MONITOR)
+        outcome.set_max_distance(
+            diagram.GetMutableSubsystemContext(outcome, context), flew_away_distance(scenario)
         )

@@ -48,6 +48,7 @@ from recovery_drake.model.state import (
     BODY_RATES,
     EULER_ANGLES,
     POSITION,
+    QUADROTOR_STATE_SIZE,
     VELOCITY,
 )
 
@@ -76,6 +77,9 @@ class FilterHistory:
     def __init__(self, steps: int, measurements: int):
         self.steps, self.measurements = steps, measurements
         blocks = (
+            # The 12-state the run starts from: the attitude and rates the
+            # output holds until the inertial unit's first sample.
+            ("initial", (QUADROTOR_STATE_SIZE,)),
             ("counts", (2,)),
             ("last", (len(SENSORS),)),
             ("t", (steps,)),
@@ -94,10 +98,12 @@ class FilterHistory:
     def views(self, vector: np.ndarray) -> dict:
         return {name: vector[span].reshape(shape) for name, span, shape in self._blocks}
 
-    def initial(self, X0, P0) -> np.ndarray:
-        """The vector of a filter at t = 0 with state X0, P0 (axes), nothing measured."""
+    def initial(self, x0_quadrotor, X0, P0) -> np.ndarray:
+        """The vector of a filter at t = 0 with state X0, P0 (axes), nothing
+        measured, for a run that starts from the 12-state x0_quadrotor."""
         vector = np.zeros(self.size)
         h = self.views(vector)
+        h["initial"][:] = x0_quadrotor
         h["counts"][:] = (1, 0)
         h["last"][:] = -np.inf
         h["X"][0], h["P"][0] = X0, P0
@@ -184,13 +190,13 @@ class TranslationalEstimator(LeafSystem):
         }
         self._thrust_port = self.DeclareVectorInputPort("thrust_and_torques", 4)
         self._force_port = self.DeclareVectorInputPort("known_external_force", 3)
-        x0 = self._first_estimate(np.zeros(ESTIMATE_SIZE))
+        x0 = self._first_estimate(self._initial_state, np.zeros(ESTIMATE_SIZE))
         self._output_index = self.DeclareDiscreteState(self._initial_state)
         self._estimate_index = self.DeclareDiscreteState(
             np.concatenate([x0, np.sqrt(np.diag(self._P0))])
         )
         self._filter_index = self.DeclareDiscreteState(
-            self._history.initial(*axes_of(x0, self._P0))
+            self._history.initial(self._initial_state, *axes_of(x0, self._P0))
         )
         self.DeclareStateOutputPort("estimated_quadrotor_state", self._output_index)
         self.DeclareStateOutputPort("estimate", self._estimate_index)
@@ -218,19 +224,32 @@ class TranslationalEstimator(LeafSystem):
         """(steps, measurements) the fixed-size history holds."""
         return self._history.steps, self._history.measurements
 
-    def _first_estimate(self, deviation) -> np.ndarray:
+    def _first_estimate(self, initial_state, deviation) -> np.ndarray:
         x0 = np.zeros(ESTIMATE_SIZE)
-        x0[POSITION_ROWS] = self._initial_state[POSITION]
-        x0[VELOCITY_ROWS] = self._initial_state[VELOCITY]
+        x0[POSITION_ROWS] = initial_state[POSITION]
+        x0[VELOCITY_ROWS] = initial_state[VELOCITY]
         return x0 + deviation
 
-    def set_initial_estimate(self, context, rng: np.random.Generator) -> None:
-        """Draws the first estimate from N(true initial state, P0) (a seeded stream)."""
-        x0 = self._first_estimate(np.linalg.cholesky(self._P0) @ rng.standard_normal(ESTIMATE_SIZE))
-        context.SetDiscreteState(
-            int(self._filter_index), self._history.initial(*axes_of(x0, self._P0))
+    def set_initial_estimate(self, context, rng: np.random.Generator, initial_state=None) -> None:
+        """Draws the first estimate from N(true initial state, P0) (a seeded stream).
+
+        Args:
+            context: this system's context.
+            rng: the estimator's seeded stream.
+            initial_state: the 12-state this run starts from (default: the
+                one this system was built with), so one diagram runs many starts.
+        """
+        if initial_state is None:
+            initial_state = self._initial_state
+        initial_state = np.asarray(initial_state, dtype=float)
+        x0 = self._first_estimate(
+            initial_state, np.linalg.cholesky(self._P0) @ rng.standard_normal(ESTIMATE_SIZE)
         )
-        output = self._initial_state.copy()
+        context.SetDiscreteState(
+            int(self._filter_index),
+            self._history.initial(initial_state, *axes_of(x0, self._P0)),
+        )
+        output = initial_state.copy()
         output[POSITION] = x0[POSITION_ROWS]
         output[VELOCITY] = x0[VELOCITY_ROWS]
         context.SetDiscreteState(int(self._output_index), output)
@@ -260,7 +279,7 @@ class TranslationalEstimator(LeafSystem):
         )
         n, m = (int(count) for count in h["counts"])
         inertial = self._ports["inertial"].Eval(context)
-        output = self._initial_state.copy()
+        output = h["initial"].copy()
         if inertial[7] == 1.0:
             output[EULER_ANGLES] = inertial[0:3]
             output[BODY_RATES] = inertial[3:6]

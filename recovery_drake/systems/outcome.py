@@ -71,6 +71,11 @@ def OutcomeMonitor_(T):
             self._grasp = bool(grasp)
             self._rally_point = [float(v) for v in rally_point]
             self._max_distance = float(max_distance_m)
+            # The flown-away distance depends on the run's start: a numeric
+            # parameter, so one diagram runs many starts (SetInitialConditions).
+            self._max_distance_index = self.DeclareNumericParameter(
+                BasicVector_[T]([self._max_distance])
+            )
             self._quadrotor_port = self.DeclareVectorInputPort(
                 "quadrotor_state", QUADROTOR_STATE_SIZE
             )
@@ -118,6 +123,12 @@ def OutcomeMonitor_(T):
         def get_outcome_output_port(self):
             return self._outcome_port
 
+        def set_max_distance(self, context, max_distance_m: float) -> None:
+            """Sets the flown-away distance from the rally point (m) in a context."""
+            context.get_mutable_numeric_parameter(self._max_distance_index).SetAtIndex(
+                0, float(max_distance_m)
+            )
+
         def _calc(self, context, output):
             if T is not float:
                 raise RuntimeError("the outcome port is computed in double only")
@@ -137,7 +148,7 @@ def OutcomeMonitor_(T):
                     self._quadrotor_port.Eval(context),
                     self._arm_port.Eval(context),
                     self._rally_point,
-                    self._max_distance,
+                    float(context.get_numeric_parameter(self._max_distance_index).GetAtIndex(0)),
                 )
                 if found is not None:
                     outcome.code, outcome.time = DIVERGED, context.get_time()

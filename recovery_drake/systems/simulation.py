@@ -207,11 +207,11 @@ class DiagramCache:
 
     @staticmethod
     def structure(scenario: Scenario) -> str:
-        """The scenario's YAML with its SIMULATION_FIELDS at their defaults."""
+        """The scenario's YAML with its SIMULATION_FIELDS at their defaults, but
+        for log_period_s, which the logger of the simulation diagram holds."""
         defaults = Scenario()
-        fixed = dataclasses.replace(
-            scenario, **{name: getattr(defaults, name) for name in SIMULATION_FIELDS}
-        )
+        applied = [name for name in SIMULATION_FIELDS if name != "log_period_s"]
+        fixed = dataclasses.replace(scenario, **{name: getattr(defaults, name) for name in applied})
         return scenario_to_yaml(fixed)
 
     def get(self, scenario: Scenario):

@@ -53,9 +53,10 @@ def MakeSimulator(
     Args:
         diagram: MakeRecoveryDiagram(scenario), or a diagram that holds one
             recovery diagram among its direct subsystems (any name).
-        scenario: the scenario the diagram was built from; only its initial
-            state, simulator_config, duration, log period, settle tolerance
-            and random seed (SIMULATION_FIELDS) may differ from that one.
+        scenario: the scenario the diagram was built from; only its
+            quadrotor's initial state, the arm's initial velocities,
+            simulator_config, duration, log period, settle tolerance and
+            random seed (SIMULATION_FIELDS) may differ from that one.
         recovery_diagram: the recovery diagram inside ``diagram`` (found when
             None).
         context: a context of ``diagram`` to simulate (default: a new one).
@@ -175,7 +176,8 @@ _DIVERGENCE_MONITORS = weakref.WeakKeyDictionary()
 # Scenario fields that MakeSimulator applies itself (the rest live in the diagram).
 SIMULATION_FIELDS = (
     "quadrotor_initial_state",
-    "arm_initial_positions_rad",
+    # Not arm_initial_positions_rad: the planners hold that pose until the
+    # entry (built in), so a diagram runs only its own.
     "arm_initial_velocities_rad_per_s",
     "simulator_config",
     "duration_s",

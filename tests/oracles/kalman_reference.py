@@ -189,8 +189,13 @@ class ReferenceEstimator(LeafSystem):
     def get_estimate_output_port(self):
         return self.get_output_port(1)
 
-    def set_initial_estimate(self, context, rng: np.random.Generator) -> None:
-        """Draws the first estimate from N(true initial state, P0) (a seeded stream)."""
+    def set_initial_estimate(self, context, rng: np.random.Generator, initial_state=None) -> None:
+        """Draws the first estimate from N(true initial state, P0) (a seeded stream).
+
+        The reference runs only the start it was built with (``initial_state``,
+        passed by SetInitialConditions, must be that one)."""
+        if initial_state is not None and not np.array_equal(initial_state, self._initial_state):
+            raise ValueError("the reference filter runs only the start it was built with")
         x0 = np.zeros(ESTIMATE_SIZE)
         x0[POSITION_ROWS] = self._initial_state[POSITION]
         x0[VELOCITY_ROWS] = self._initial_state[VELOCITY]
