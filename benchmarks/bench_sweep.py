@@ -14,6 +14,13 @@ tilted up to 1 rad, at any heading):
 
 Both are measured in this process, one after the other, so their ratio holds
 on a noisy machine better than either figure.
+
+4. then ``--realistic-samples`` samples of ``realistic_disturbances`` on the
+   same cluster: wall time, samples per second, the time 1000 would take, and
+   each worker's resident memory before and after, per sample (each of these
+   samples has its own wind, turbulence, camera noise and satellite latency,
+   so each builds its own diagram: in pydrake 1.51 one that holds a Python
+   system is never freed).
 """
 
 import argparse
@@ -35,6 +42,7 @@ def main(argv=None) -> None:
     parser.add_argument("--samples", type=int, default=1000)
     parser.add_argument("--serial-samples", type=int, default=200)
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--realistic-samples", type=int, default=200)
     args = parser.parse_args(argv)
 
     from distributed import Client, LocalCluster
@@ -61,6 +69,7 @@ def main(argv=None) -> None:
         started = time.perf_counter()
         table = run_sweep(spec, client)
         finished = time.perf_counter()
+        realistic = _realistic_sweep(client, args.realistic_samples)
     cluster_start = started - start
     cluster_rate = total / (finished - started)
     overall_rate = total / (finished - start)
@@ -95,6 +104,40 @@ def main(argv=None) -> None:
         f"outcomes {summary['outcomes']}"
     )
     print(f"{total} samples would meet the 60 s target at {total / 60:.1f} runs/s")
+    if realistic is not None:
+        count, wall, growth, outcomes = realistic
+        print(
+            f"\nrealistic_disturbances, {count} samples on {args.workers} workers: {wall:.1f} s, "
+            f"{count / wall:.2f} samples/s, 1000 would take {1000 / count * wall / 60:.1f} min"
+        )
+        print(f"  outcomes {outcomes}")
+        for worker, (before, after) in sorted(growth.items()):
+            print(
+                f"  worker {worker}: resident {before / 1e6:.0f} MB -> {after / 1e6:.0f} MB, "
+                f"{(after - before) / 1e6 / (count / args.workers):.2f} MB a sample"
+            )
+
+
+def _resident_bytes() -> int:
+    import psutil
+
+    return psutil.Process().memory_info().rss
+
+
+def _realistic_sweep(client, samples: int):
+    """(samples, wall s, {worker: (rss before, rss after)}, outcomes) or None."""
+    if samples <= 0:
+        return None
+    spec = LoadSweepSpec(filename="realistic_disturbances")
+    spec.samples = samples
+    # Each worker warmed up (imports, first diagram) on the paper sweep above.
+    before = client.run(_resident_bytes)
+    start = time.perf_counter()
+    table = run_sweep(spec, client)
+    wall = time.perf_counter() - start
+    after = client.run(_resident_bytes)
+    growth = {worker: (before[worker], after[worker]) for worker in before}
+    return samples, wall, growth, table["outcome"].value_counts().to_dict()
 
 
 if __name__ == "__main__":

@@ -84,8 +84,10 @@ def _build_parser() -> argparse.ArgumentParser:
         help="simulate a scenario and write its trajectory, summary, figures and diagram",
         description=(
             "Simulate a scenario and write trajectory.csv (sampled every log_period_s), "
-            "summary.json, fig4_positions.png, fig5_angles.png, fig6_disturbances.png, "
-            "fig7_estimate.png, fig8_grasp.png, diagram.dot and, where "
+            "summary.json, fig4_positions.png, fig5_angles.png, the figures the scenario "
+            "has content for (fig6_disturbances.png: the air, the carrier and the "
+            "limits; fig7_estimate.png: estimated sensing; fig8_grasp.png: a gripper), "
+            "diagram.dot and, where "
             "Graphviz is installed, diagram.svg into the output folder; --meshcat draws the "
             "run live in a browser, --animation writes it as a page that plays offline."
         ),

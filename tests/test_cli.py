@@ -650,3 +650,12 @@ def test_a_run_draws_the_figures_it_has_content_for(data, extra):
     assert set(files.drawn_figures(scenario)) == {"fig4_positions.png", "fig5_angles.png"} | extra
     realistic = LoadScenario(scenario_name="realistic")
     assert len(files.drawn_figures(realistic)) == 5
+
+
+def test_a_run_with_an_active_limit_draws_fig6():
+    """Fig. 6 shades the intervals a limit was active in: a run whose tilt guard
+    (eq 13b) acted draws it, though its scenario has no disturbance model."""
+    scenario = LoadScenario(scenario_name="paper")
+    limits = {"thrust_guard": {"active_s": 0.78}, "joint_effort": {"active_s": 0.0}}
+    assert "fig6_disturbances.png" in files.drawn_figures(scenario, limits)
+    assert "fig6_disturbances.png" not in files.drawn_figures(scenario, {"thrust_guard": {}})

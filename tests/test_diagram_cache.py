@@ -94,3 +94,16 @@ def test_a_diagram_runs_only_its_own_arm_start():
     run_scenario(PAPER, 1.0, diagram_cache=cache)
     run_scenario(other, 1.0, diagram_cache=cache)
     assert cache.builds == 2
+
+
+def test_a_users_strategy_is_built_for_every_run():
+    """A user's factory gets the whole scenario (its start too) and may build
+    it in: its diagrams are never reused."""
+    cache = DiagramCache()
+    scenario = LoadScenario(
+        scenario_name="paper",
+        data="quadrotor_controller: tests.strategy_examples:hover_controller\n",
+    )
+    first = run_scenario(scenario, 1.0, diagram_cache=cache)
+    second = run_scenario(scenario, 1.0, diagram_cache=cache)
+    assert cache.builds == 2 and len(cache) == 0 and first.diagram is not second.diagram

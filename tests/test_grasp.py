@@ -99,6 +99,28 @@ def test_a_run_stopped_when_decided_stops_held_and_stowed_after_the_last_gust():
     assert lost.outcome == "lost" and lost.duration_s == 10.0
 
 
+def test_a_held_run_waits_for_the_thrust_ramp_and_never_stops_in_turbulence():
+    """The stop waits for the longer of the stow and the thrust's ramp to idle
+    (until then the gripper's load still grows); turbulence can pull the
+    quadrotor loose at any time, so with it a held run goes on to the end."""
+    ramp = LoadScenario(
+        scenario_name="paper",
+        data="grasp: {model: spring_damper, thrust_ramp_s: 5.0}\n",
+    )
+    stopped = run_scenario(ramp, 12.0, stop_at_capture=True)
+    assert stopped.outcome == "held"
+    decided = stopped.capture_time_s + 0.5 + 5.0
+    assert decided <= stopped.duration_s < decided + 0.02
+    turbulent = LoadScenario(
+        scenario_name="paper",
+        data="grasp: {model: spring_damper}\n"
+        "air: {carrier_velocity_m_per_s: [1.0, 0, 0], rotor_drag_per_s: [0.4, 0.4, 0.1], "
+        "turbulence: {intensity: light, altitude_m: 30.0}}\n",
+    )
+    whole = run_scenario(turbulent, 10.0, stop_at_capture=True)
+    assert whole.outcome == "held" and whole.duration_s == 10.0
+
+
 def test_the_paper_diagram_holds_no_gripper(paper_scenario):
     assert not MakeRecoveryDiagram(paper_scenario).HasSubsystemNamed(GRASP)
 

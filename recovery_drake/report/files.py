@@ -65,18 +65,21 @@ RUN_FILE_NAMES = (
 RUN_FILE_PATTERNS = ("*.html",)
 
 
-def drawn_figures(scenario) -> tuple:
-    """The figures write_run draws for a scenario: those it has content for.
+def drawn_figures(scenario, limits: dict = None) -> tuple:
+    """The figures write_run draws for a run: those it has content for.
 
     Fig. 4 and 5 always; Fig. 6 with a model of the air, a wind force, a
     carrier manoeuvre or an actuator limit beyond the plant's effort limit
-    (rotors ``limited``, joints ``torque_speed``); Fig. 7 with estimated
-    sensing; Fig. 8 with a gripper.  Without them those figures hold zeros
-    and the truth (the paper scenario), so they are not drawn.
+    (rotors ``limited``, joints ``torque_speed``), or when any limit was
+    active (``limits``: summary.json's, e.g. eq 13b's tilt guard); Fig. 7 with
+    estimated sensing; Fig. 8 with a gripper.  Without them those figures hold
+    zeros and the truth (the paper scenario), so they are not drawn.
     """
     names = ["fig4_positions.png", "fig5_angles.png"]
+    limited = any((entry or {}).get("active_s") for entry in (limits or {}).values())
     disturbed = (
-        scenario.air.has_drag()
+        limited
+        or scenario.air.has_drag()
         or any(value != 0.0 for value in scenario.wind_force_N)
         or bool(scenario.carrier_manoeuvres)
         or scenario.rotors.is_limited()
@@ -91,12 +94,12 @@ def drawn_figures(scenario) -> tuple:
     return tuple(names)
 
 
-def run_file_names(scenario) -> tuple:
-    """The files write_run writes for a scenario (diagram.svg where dot is installed)."""
+def run_file_names(scenario, limits: dict = None) -> tuple:
+    """The files write_run writes for a run (diagram.svg where dot is installed)."""
     return (
         "trajectory.csv",
         "summary.json",
-        *drawn_figures(scenario),
+        *drawn_figures(scenario, limits),
         "diagram.dot",
         "diagram.svg",
     )
@@ -343,7 +346,7 @@ def write_run(result: RunResult, output_dir: Path, *, animation: tuple | None = 
             "fig7_estimate.png": figure7_estimate,
             "fig8_grasp.png": figure8_grasp,
         }
-        for name in drawn_figures(result.scenario):
+        for name in drawn_figures(result.scenario, summary["limits"]):
             figure = makers[name](result)
             figure.savefig(staging / name, dpi=120)
             plt.close(figure)

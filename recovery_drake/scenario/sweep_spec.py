@@ -68,8 +68,9 @@ class SweepSpec:
     parameters: typing.List[SweepParameter] = dataclasses.field(default_factory=list)
     # End each sample's run once its outcome is decided: without a gripper
     # at its capture; with one once held and stowed, with no prescribed gust
-    # or manoeuvre left (its closest approach and joint torques are then those
-    # until there); false runs every sample for the scenario's duration.
+    # or manoeuvre left and no turbulence (its closest approach and joint
+    # torques are then those until there); false runs every sample for the
+    # scenario's duration.
     stop_at_capture: bool = True
     # A named strategy (scenario/strategies.py) applied to the base scenario,
     # or "" for the base's own planner and controller.

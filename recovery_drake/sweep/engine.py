@@ -19,6 +19,7 @@ import logging
 import math
 import os
 import re
+import threading
 import time
 from pathlib import Path
 
@@ -75,12 +76,20 @@ def _prepared(spec_yaml: str, base_yaml: str) -> tuple:
     return spec_from_yaml_text(spec_yaml), LoadScenario(data=base_yaml)
 
 
-@functools.lru_cache(maxsize=1)
+_THREAD = threading.local()
+
+
 def _diagram_cache():
-    """This process's DiagramCache: a worker reuses one diagram per structure."""
+    """This thread's DiagramCache: a worker reuses one diagram per structure.
+
+    One per thread: a worker of an external cluster may run samples in several
+    threads, and a diagram's Python systems keep caches of their own.
+    """
     from recovery_drake.systems.simulation import DiagramCache
 
-    return DiagramCache()
+    if not hasattr(_THREAD, "diagram_cache"):
+        _THREAD.diagram_cache = DiagramCache()
+    return _THREAD.diagram_cache
 
 
 def run_sample(spec_yaml: str, base_yaml: str, index: int) -> dict:

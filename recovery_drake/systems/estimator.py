@@ -293,6 +293,12 @@ class TranslationalEstimator(LeafSystem):
             sample_time = float(value[3])
             if value[4] != 1.0 or sample_time <= h["last"][index]:
                 continue
+            if m == self._history.measurements:
+                raise RuntimeError(
+                    f"the estimator's table of {m} measurements is full at t = {now:g} s: "
+                    f"the {sensor} samples come faster than one a step or ahead of the clock "
+                    f"(sample time {sample_time:g} s)"
+                )
             h["last"][index] = sample_time
             row = int(np.searchsorted(table[:m, 0], sample_time, side="right"))
             table[row + 1 : m + 1] = table[row:m].copy()

@@ -39,6 +39,7 @@ from recovery_drake.scenario import (
     scenario_to_yaml,
     validate_scenario,
 )
+from recovery_drake.scenario.validation import is_factory_path
 from recovery_drake.systems.diagrams import (
     OPTIONAL_OUTPUTS,
     QUERY_OBJECT_OUTPUT,
@@ -185,6 +186,11 @@ def MakeSimulationDiagram(
     return diagram, logger
 
 
+def is_user_strategy(scenario: Scenario) -> bool:
+    """Whether the scenario's planner or controller is a user's ``module:factory``."""
+    return is_factory_path(scenario.arm_planner) or is_factory_path(scenario.quadrotor_controller)
+
+
 class DiagramCache:
     """Simulation diagrams kept for reuse, by the structure of their scenario.
 
@@ -215,7 +221,15 @@ class DiagramCache:
         return scenario_to_yaml(fixed)
 
     def get(self, scenario: Scenario):
-        """(diagram, logger) of MakeSimulationDiagram for this scenario's structure."""
+        """(diagram, logger) of MakeSimulationDiagram for this scenario's structure.
+
+        A user's strategy (``arm_planner`` or ``quadrotor_controller`` as
+        ``module:factory``) gets the whole scenario, its start and seed
+        included, and may build them in: its diagrams are built every time.
+        """
+        if is_user_strategy(scenario):
+            self.builds += 1
+            return MakeSimulationDiagram(scenario)
         key = self.structure(scenario)
         entry = self._entries.get(key)
         if entry is None:
@@ -296,8 +310,8 @@ def run_scenario(
         progress: a progress bar on stderr once the run has taken 2 s, when
             stderr is a terminal.
         stop_at_capture: end the run once its outcome is decided
-            (MakeSimulator): captured, or with a gripper held and stowed; its
-            log up to there is the whole run's.
+            (MakeSimulator): captured, or with a gripper held and stowed
+            (without turbulence); its log up to there is the whole run's.
         diagram_cache: take the diagram from this DiagramCache (built there
             once per structure) instead of building one; not with meshcat.
 

@@ -62,9 +62,10 @@ def MakeSimulator(
         context: a context of ``diagram`` to simulate (default: a new one).
         stop_at_capture: end the run (AdvanceTo returns) at the step where its
             outcome is decided: without a gripper (``grasp.model: none``) the
-            capture; with one, held and stowed (the stow over, no prescribed
-            gust or manoeuvre left, the grasp unbroken; a grasp that breaks
-            first runs on).  The steps up to there are those of the whole
+            capture; with one, held and stowed (the stow and the thrust's
+            ramp over, no prescribed gust or manoeuvre left, the grasp
+            unbroken; a grasp that breaks first, or any run with turbulence,
+            runs on to the end).  The steps up to there are those of the whole
             run, so the event times and what was logged until then are
             unchanged.
 
@@ -125,10 +126,13 @@ class _StopAtCapture:
     termination once its outcome is decided.
 
     Without a gripper that is the capture.  With one, it is the quadrotor
-    held and stowed: the grasp has not broken, the stow is over (capture +
-    confirmation_s + stow_s, the arm at its stow pose, the quadrotor idling)
-    and so is every prescribed disturbance (the gusts, the carrier's
-    manoeuvres), which could still have pulled it loose.
+    held and stowed: the grasp has not broken, the stow and the thrust's ramp
+    to idle are over (capture + confirmation_s + the longer of stow_s and
+    thrust_ramp_s: the arm at its stow pose, the gripper carrying all it
+    will), and so is every prescribed disturbance (the gusts, the carrier's
+    manoeuvres), which could still have pulled it loose.  With turbulence,
+    which acts until the end and can pull it loose at any time, a held run
+    goes on to the end.
     """
 
     def __init__(
@@ -142,8 +146,9 @@ class _StopAtCapture:
         if recovery.HasSubsystemNamed(GRASP):
             self._grasp = recovery.GetSubsystemByName(GRASP)
             grasp = scenario.grasp
-            self._stowed_after_s = grasp.confirmation_s + grasp.stow_s
-            self._quiet_from_s = prescribed_end_s(scenario)
+            self._stowed_after_s = grasp.confirmation_s + max(grasp.stow_s, grasp.thrust_ramp_s)
+            turbulent = scenario.air.has_drag() and scenario.air.turbulence.is_on()
+            self._quiet_from_s = math.inf if turbulent else prescribed_end_s(scenario)
 
     def __call__(self, root_context):
         status = self._divergence(root_context)
