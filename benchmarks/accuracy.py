@@ -9,7 +9,8 @@ default) and steps of at most 5 ms, on a local Dask cluster.  It prints, per
 spec: the samples whose outcome differs (there should be none), and the
 largest differences in scope-entry and capture time among the samples where
 both have the event (the speed issue asks for 2 ms at most), with the sample
-that has it.  Exit status 1 if a target is missed.
+that has it, and the samples with an event more than 2 ms off; the rows go to
+``build/accuracy/<spec>.csv``.  Exit status 1 if a target is missed.
 
 A sample is run exactly as a sweep runs it (sweep/engine.py: its
 scenario_with_values scenario, stop_at_capture as the spec says).
@@ -17,11 +18,14 @@ scenario_with_values scenario, stop_at_capture as the spec says).
 
 import argparse
 import copy
+import csv
 import math
 import os
 import sys
 import time
+from pathlib import Path
 
+ROOT = Path(__file__).resolve().parent.parent
 OUTCOME_TARGET = 0
 EVENT_TARGET_S = 2e-3
 
@@ -97,6 +101,21 @@ def main(argv=None) -> int:
             outcomes = {}
             for row in rows:
                 outcomes[row["shipped_outcome"]] = outcomes.get(row["shipped_outcome"], 0) + 1
+            beyond = [
+                r["index"]
+                for r in rows
+                if any(
+                    abs(r[f"shipped_{key}_s"] - r[f"tight_{key}_s"]) > EVENT_TARGET_S
+                    for key in ("entry", "capture")
+                    if math.isfinite(r[f"shipped_{key}_s"]) and math.isfinite(r[f"tight_{key}_s"])
+                )
+            ]
+            table = ROOT / "build" / "accuracy" / f"{spec_name}.csv"
+            table.parent.mkdir(parents=True, exist_ok=True)
+            with table.open("w", newline="") as stream:
+                writer = csv.DictWriter(stream, fieldnames=list(rows[0]))
+                writer.writeheader()
+                writer.writerows(rows)
             shipped = sum(r["shipped_wall_s"] for r in rows)
             tight = sum(r["tight_wall_s"] for r in rows)
             print(f"\n{spec_name}: {len(rows)} samples ({wall:.0f} s on {args.workers} workers)")
@@ -104,7 +123,8 @@ def main(argv=None) -> int:
             print(f"  samples whose outcome differs from the tight run: {len(changed)} {changed}")
             print(f"  largest entry difference:   {entry * 1e3:.4f} ms (sample {entry_at})")
             print(f"  largest capture difference: {capture * 1e3:.4f} ms (sample {capture_at})")
-            print(f"  run time, shipped / tight: {shipped:.0f} s / {tight:.0f} s")
+            print(f"  samples with an event more than 2 ms off: {len(beyond)} {beyond}")
+            print(f"  run time, shipped / tight: {shipped:.0f} s / {tight:.0f} s; rows in {table}")
             if len(changed) > OUTCOME_TARGET or max(entry, capture) > EVENT_TARGET_S:
                 missed = True
                 print("  TARGET MISSED (same outcomes, events within 2 ms)")
