@@ -67,6 +67,12 @@ def rotor_drag_force(x: Sequence, v_air_N: Sequence, parameters: Sequence) -> np
     return np.array([-k.mass * sum(R_NB[i, j] * drag_B[j] for j in range(3)) for i in range(3)])
 
 
+def gust_build_up_s(length_m: float, airspeed_m_per_s: float) -> float:
+    """The time a discrete gust takes to build up: its length flown at the
+    carrier's airspeed (discrete_gust_speed holds V_m from then on)."""
+    return length_m / airspeed_m_per_s
+
+
 def discrete_gust_speed(t, start_s, length_m, amplitude_m_per_s, airspeed_m_per_s):
     """The 1-cosine discrete gust of MIL-F-8785C (section 3.7.3), any scalar type.
 

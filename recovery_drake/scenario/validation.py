@@ -19,6 +19,7 @@ import yaml
 from pydrake.common.schema import Transform
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
+from recovery_drake.model.aerodynamics import gust_build_up_s
 from recovery_drake.model.arm_kinematics import (
     ARM_LINK_LENGTHS_M,
     ELBOW_SIGN,
@@ -925,7 +926,7 @@ def _check_gusts(scenario, where: str, duration_s: float = None) -> None:
                 f"{where}: {name}: a gust is met by flying through it, and the carrier does not "
                 "move through the air (air.carrier_velocity_m_per_s equals air.mean_wind_m_per_s)"
             )
-        build_up_s = gust.length_m / airspeed
+        build_up_s = gust_build_up_s(gust.length_m, airspeed)
         if gust.start_s + build_up_s > run:
             raise ScenarioError(
                 f"{where}: {name}.length_m = {gust.length_m:g} m takes {build_up_s:.4g} s to fly "

@@ -66,12 +66,14 @@ _AXES = 3
 class FilterHistory:
     """Named views into the filter's history vector (one discrete state group).
 
-    ``counts`` [steps, measurements]; ``last`` (2): each sensor's newest sample
+    ``initial`` (12): the state the run starts from; ``counts`` [n, m]: the
+    steps and measurements held; ``last`` (2): each sensor's newest sample
     time applied; ``t`` (n): the step times; ``X`` (n, 3, 3) and ``P``
     (n, 3, 3, 3): the axes' states and covariances at each step, after the
     measurements taken before it; ``a`` (n, 3): the thrust's acceleration held
-    from that step on; ``measurements`` (m, 5) in time order.  The views share
-    the vector's memory: writing them writes the state.
+    from that step on; ``table`` (m, 5): the measurements [sample time, z (3),
+    sensor index] in time order.  Each block has a fixed capacity; the views
+    share the vector's memory: writing them writes the state.
     """
 
     def __init__(self, steps: int, measurements: int):

@@ -18,6 +18,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import Context, Diagram, EventStatus
 from tqdm import tqdm
 
+from recovery_drake.model.aerodynamics import gust_build_up_s
 from recovery_drake.model.state import EventState
 from recovery_drake.scenario import (
     MAX_LOG_SAMPLES,
@@ -109,15 +110,15 @@ def MakeSimulator(
 
 
 def prescribed_end_s(scenario: Scenario) -> float:
-    """When the scenario's last prescribed disturbance ends (s; 0 without one).
+    """When the scenario's last prescribed disturbance stops changing (s; 0 without one).
 
-    A gust lasts its length flown at the carrier's airspeed (model/
-    aerodynamics.py), a manoeuvre its duration (model/carrier.py).
+    A gust builds up over its length flown at the carrier's airspeed and then
+    holds (model/aerodynamics.py), a manoeuvre lasts its duration (model/carrier.py).
     """
     ends = [m.start_s + m.duration_s for m in scenario.carrier_manoeuvres]
     if scenario.air.has_drag() and scenario.air.gusts:
         airspeed = scenario.air.airspeed()
-        ends += [g.start_s + g.length_m / airspeed for g in scenario.air.gusts]
+        ends += [g.start_s + gust_build_up_s(g.length_m, airspeed) for g in scenario.air.gusts]
     return max(ends, default=0.0)
 
 
