@@ -25,10 +25,10 @@ demo: $(BASE_STAMP)
 	$(VENV)/bin/recovery-drake simulate --scenario paper --output results/paper \
 		--animation results/paper/animation.html
 
-## test: lint, then the whole test suite with warnings as errors
+## test: lint, then the whole test suite with warnings as errors, on every core
 # PYTHONWARNINGS is set for pytest alone: pip prints ResourceWarnings under it.
 test: $(TEST_STAMP) lint browser graphviz
-	MPLBACKEND=Agg PYTHONWARNINGS=error DRAKE_DEPRECATION_RUNTIME_SEVERITY=error $(PY) -m pytest
+	MPLBACKEND=Agg PYTHONWARNINGS=error DRAKE_DEPRECATION_RUNTIME_SEVERITY=error $(PY) -m pytest -n auto
 
 ## browser: Debian's chromium for the animation's screenshot test, where missing
 browser:

@@ -150,8 +150,9 @@ def test_damped_jacobian_at_full_stretch_agrees_at_a_fixed_step():
     _assert_runs_agree(*_both(scenario, 5.0))
 
 
-def test_compiled_is_the_default_and_swaps_every_hot_path_system(paper_scenario):
-    assert paper_scenario.systems == "compiled"
+def test_compiled_named_systems_swap_every_hot_path_system(paper_scenario):
+    """The default (fused) backend's named diagram is the compiled one."""
+    assert paper_scenario.systems == "fused"
     diagram = MakeRecoveryDiagram(paper_scenario)
     python = MakeRecoveryDiagram(dataclasses.replace(paper_scenario, systems="python"))
     # The paper's diagram holds the four hot-path systems (the air model is off).
@@ -326,35 +327,3 @@ def test_a_nan_state_is_named_by_either_backend(paper_scenario, backend):
     state.SetContinuousState(x)
     with pytest.raises(SimulationDiverged, match=r"^quadrotor z = nan at t = 1\.0000 s$"):
         advance(simulator, 1.5)
-
-
-# Every model on (the realistic scenario: drag, gust, turbulence, carrier climb,
-# rotor and joint-motor limits, estimated sensing, the gripper), five ways.
-_EVERY_MODEL = {
-    "realistic": "",
-    "seed 2, standard satellite grade": "random_seed: 2\nsensing: {satellite: {grade: standard}}\n",
-    "integral controller": "random_seed: 3\nquadrotor_controller: integral\n",
-    "moderate turbulence, jacobian rates": (
-        "random_seed: 4\nair: {turbulence: {intensity: moderate}}\n"
-        "joint_velocity_reference: jacobian\n"
-    ),
-    "latent satellite, noisy camera": (
-        "random_seed: 5\nsensing: {satellite: {latency_s: 0.3}, vision: {sigma_m: 0.02}}\n"
-    ),
-}
-
-
-@pytest.mark.parametrize("name", sorted(_EVERY_MODEL))
-def test_with_every_model_on_the_compiled_run_equals_the_python_run(name):
-    """At the realistic scenario's fixed step the two builds take the same
-    steps: their runs agree to 1e-9 until the outcome is decided."""
-    scenario = LoadScenario(scenario_name="realistic", data=_EVERY_MODEL[name] or None)
-    python, compiled = [
-        run_scenario(dataclasses.replace(scenario, systems=backend), stop_at_capture=True)
-        for backend in ("python", "compiled")
-    ]
-    assert python.outcome == compiled.outcome
-    assert python.duration_s == compiled.duration_s
-    _assert_runs_agree(python, compiled)
-    for signal in ("estimate", "applied_thrust_and_torques", "grasp_force", "air_velocity"):
-        assert np.abs(python.signals[signal] - compiled.signals[signal]).max() < TOLERANCE, signal

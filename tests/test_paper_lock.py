@@ -32,7 +32,7 @@ def test_the_reference_has_trajectory_csvs_first_columns(reference):
     assert reference["table"].shape == (1501, len(columns))
 
 
-@pytest.mark.parametrize("backend", ["compiled", "python"])
+@pytest.mark.parametrize("backend", ["fused", "compiled", "python"])
 def test_the_paper_run_keeps_its_trajectory(paper_scenario, paper_run, reference, backend):
     run = (
         paper_run

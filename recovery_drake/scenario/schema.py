@@ -376,7 +376,7 @@ def _default_simulator_config() -> SimulatorConfig:
 
 
 # The choices of Scenario.systems.
-SYSTEMS_BACKENDS = ("compiled", "python")
+SYSTEMS_BACKENDS = ("fused", "compiled", "python")
 
 
 @dataclass
@@ -440,10 +440,13 @@ class Scenario:
     # Sampling period of trajectory.csv.
     log_period_s: float = 0.01
     simulator_config: SimulatorConfig = field(default_factory=_default_simulator_config)
-    # The implementation of the hot-path systems (SYSTEMS_BACKENDS): "compiled"
-    # (Drake SymbolicVectorSystems, systems/compiled.py) or "python" (the
-    # readable TemplateSystems).  Both integrate the same equations.
-    systems: str = "compiled"
+    # The implementation of the hot-path systems (SYSTEMS_BACKENDS): "fused"
+    # (runs build the fused diagram, systems/fused.py: the same equations in
+    # a few SymbolicVectorSystems; MakeRecoveryDiagram and the analysis build
+    # the compiled named systems), "compiled" (one Drake SymbolicVectorSystem
+    # per named system, systems/compiled.py) or "python" (the readable
+    # TemplateSystems).  All integrate the same equations.
+    systems: str = "fused"
 
     def __reduce__(self):
         # Drake's Transform and SimulatorConfig do not pickle; the YAML form

@@ -100,9 +100,11 @@ rotors:
 arm_motor_model: effort_limit
 settle_tolerance_m: 0.01
 log_period_s: 0.01
-# The hot-path systems: "compiled" (C++ SymbolicVectorSystems traced from the
-# model functions) or "python" (the readable TemplateSystems); the same run.
-systems: compiled
+# The hot-path systems: "fused" (a run's diagram in a few C++
+# SymbolicVectorSystems traced from the model functions, systems/fused.py),
+# "compiled" (one SymbolicVectorSystem per named system) or "python" (the
+# readable TemplateSystems); the same run.
+systems: fused
 simulator_config:
   integration_scheme: runge_kutta3
   max_step_size: 0.01

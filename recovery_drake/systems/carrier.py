@@ -55,6 +55,28 @@ def CarrierAirVelocityChange(scenario: Scenario) -> SymbolicVectorSystem:
     return _of_time(lambda t: -carrier_velocity_change(t, table))
 
 
+def trace_arm_carrier_forces(plant: MultibodyPlant, scenario: Scenario, q, t) -> np.ndarray:
+    """``sum_i J_i(q)^T m_i (-a_C_W(t))`` as Expressions of q and t (ArmCarrierForces)."""
+    table = manoeuvre_table(scenario)
+    symbolic = plant.ToSymbolic()
+    context = symbolic.CreateDefaultContext()
+    symbolic.SetPositions(context, q)
+    field_W = frames.R_WN.matrix() @ (-carrier_acceleration(t, table))
+    tau = np.array([Expression(0.0)] * plant.num_positions())
+    world = symbolic.world_frame()
+    for index in symbolic.GetBodyIndices(symbolic.GetModelInstanceByName("recovery_arm")):
+        body = symbolic.get_body(index)
+        mass = plant.get_body(index).default_mass()
+        if mass == 0.0:
+            continue
+        p_BoBcm_B = plant.get_body(index).default_com()
+        J = symbolic.CalcJacobianTranslationalVelocity(
+            context, JacobianWrtVariable.kV, body.body_frame(), p_BoBcm_B, world, world
+        )
+        tau = tau + mass * (J.T @ field_W)
+    return tau
+
+
 def ArmCarrierForces(plant: MultibodyPlant, scenario: Scenario) -> SymbolicVectorSystem:
     """The arm's generalized force of the field ``-a_C(t)``: input [q, v], output tau.
 
@@ -62,28 +84,11 @@ def ArmCarrierForces(plant: MultibodyPlant, scenario: Scenario) -> SymbolicVecto
     of link i's centre of mass in W (the plant's own, traced symbolically),
     a_C_W = R_WN a_C.  It goes into the plant's applied_generalized_force.
     """
-    table = manoeuvre_table(scenario)
-    symbolic = plant.ToSymbolic()
-    context = symbolic.CreateDefaultContext()
-    n = plant.num_positions()
-    q = MakeVectorVariable(n, "q")
+    q = MakeVectorVariable(plant.num_positions(), "q")
     v = MakeVectorVariable(plant.num_velocities(), "v")
     t = Variable("t")
-    symbolic.SetPositions(context, _expressions(q))
     with _tracing():
-        field_W = frames.R_WN.matrix() @ (-carrier_acceleration(Expression(t), table))
-        tau = np.array([Expression(0.0)] * n)
-        world = symbolic.world_frame()
-        for index in symbolic.GetBodyIndices(symbolic.GetModelInstanceByName("recovery_arm")):
-            body = symbolic.get_body(index)
-            mass = plant.get_body(index).default_mass()
-            if mass == 0.0:
-                continue
-            p_BoBcm_B = plant.get_body(index).default_com()
-            J = symbolic.CalcJacobianTranslationalVelocity(
-                context, JacobianWrtVariable.kV, body.body_frame(), p_BoBcm_B, world, world
-            )
-            tau = tau + mass * (J.T @ field_W)
+        tau = trace_arm_carrier_forces(plant, scenario, _expressions(q), Expression(t))
     return SymbolicVectorSystem(
         time=t,
         input=np.concatenate([q, v]),

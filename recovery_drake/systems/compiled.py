@@ -110,14 +110,21 @@ def _expressions(values) -> np.ndarray:
     return np.array([v if isinstance(v, Expression) else Expression(v) for v in values])
 
 
-def _stateless_system(inputs, outputs) -> SymbolicVectorSystem:
-    """A SymbolicVectorSystem with no state: ``output = f(input)``.
+def _stateless_system(inputs, outputs, time: Variable = None) -> SymbolicVectorSystem:
+    """A SymbolicVectorSystem with no state: ``output = f(input)`` (or ``f(time, input)``).
 
     ``dynamics=[0]`` with no state variables declares no state; without it
     pydrake 1.51 aborts in DoCalcTimeDerivatives.
     """
+    if time is None:
+        return SymbolicVectorSystem(
+            input=np.asarray(inputs), dynamics=_expressions([0.0]), output=_expressions(outputs)
+        )
     return SymbolicVectorSystem(
-        input=np.asarray(inputs), dynamics=_expressions([0.0]), output=_expressions(outputs)
+        time=time,
+        input=np.asarray(inputs),
+        dynamics=_expressions([0.0]),
+        output=_expressions(outputs),
     )
 
 
@@ -157,6 +164,54 @@ def _blend(fired, after, before):
 def _check_choice(name, value, choices):
     if value not in choices:
         raise ValueError(f"{name} must be one of {sorted(choices)}, got {value!r}")
+
+
+def trace_reach(mount: frames.ArmMount, kinematics: ArmKinematics, p_NQ) -> list:
+    """The IK planner's first stage: ``[p_A_target (3), distance outside the reach]``.
+
+    The target is the point of the reachable ball nearest the quadrotor's
+    centre of mass p_NQ, in the arm's base frame A (Appendix 3).
+    """
+    p_AQ = mount.p_AQ(p_NQ)
+    return [*kinematics.nearest_reachable(p_AQ), kinematics.distance_outside_reach(p_AQ)]
+
+
+def trace_joint_angles(kinematics: ArmKinematics, elbow_branch, p_A_target, arm, fired):
+    """The IK planner's second stage: the joint angles of the target (q1 on the base axis).
+
+    Before entry (``fired`` 0) the IK's result is not used, and the target
+    lies on the edge of the reach, where acos' is infinite: an AutoDiffXd
+    evaluation there fails on NaN.  So before entry the IK solves for a
+    regular point instead (the elbow at 90 deg), and after entry for the
+    target: p_regular + fired (target - p_regular).
+    """
+    p_regular = kinematics.forward(np.array([0.0, 0.0, np.pi / 2]))
+    gated = _blend(fired, p_A_target, p_regular)
+    return kinematics.inverse(gated, ELBOW_SIGN[elbow_branch], ArmState(arm).q1)
+
+
+def trace_capture(
+    mount: frames.ArmMount,
+    kinematics: ArmKinematics,
+    x,
+    arm,
+    capture_radius_m: float,
+    max_capture_speed_m_per_s=None,
+) -> list:
+    """The capture monitor's kinematics: ``[p_NT (3), |p_NT - p_NQ|, capture margin]``.
+
+    The margin (model/grasp.soft_catch_margin) falls to zero at the capture:
+    the tip within the capture radius (assumption 8) and, for a gripper, slow
+    enough relative to the quadrotor.
+    """
+    p_NT = mount.p_NQ(kinematics.forward(arm[JOINT_ANGLES]))
+    distance = norm(p_NT - x[POSITION])
+    speed = None
+    if max_capture_speed_m_per_s is not None:
+        v_NT = tip_velocity(arm, kinematics, mount.X_NA.rotation().matrix())
+        speed = norm(v_NT - x[VELOCITY])
+    margin = soft_catch_margin(distance, speed, capture_radius_m, max_capture_speed_m_per_s)
+    return [*p_NT, distance, margin]
 
 
 class _ParameterisedDiagram(Diagram):
@@ -446,23 +501,13 @@ class CompiledIkPlanner(Diagram):
         with _tracing():
             # Stage 1: the target point and the signed distance outside the reach.
             x, x_e = _variables("x", QuadrotorState)
-            p_AQ = mount.p_AQ(x_e[POSITION])
-            reach_outputs = list(kinematics.nearest_reachable(p_AQ)) + [
-                kinematics.distance_outside_reach(p_AQ)
-            ]
-            # Stage 2: joint angles of the target (q1 kept on the base axis).
-            # Before entry the IK's result is not used, and the target lies on
-            # the edge of the reach, where acos' is infinite: an AutoDiffXd
-            # evaluation there fails on NaN.  So before entry the IK solves for
-            # a regular point instead (the elbow at 90 deg), and after entry
-            # for the target: p_regular + fired (target - p_regular).
+            reach_outputs = list(trace_reach(mount, kinematics, x_e[POSITION]))
+            # Stage 2: joint angles of the target (trace_joint_angles).
             target, target_e = _variables("p_A_target", VECTOR3_SIZE)
             arm, arm_e = _variables("arm", ArmState)
             entered, entered_e = _variables("scope_entry", EventState)
-            p_regular = kinematics.forward(np.array([0.0, 0.0, np.pi / 2]))
             fired = EventState(entered_e).fired
-            gated = _blend(fired, target_e, p_regular)
-            q_d = kinematics.inverse(gated, ELBOW_SIGN[elbow_branch], ArmState(arm_e).q1)
+            q_d = trace_joint_angles(kinematics, elbow_branch, target_e, arm_e, fired)
             # Stage 3: the desired state: the hold before entry, the IK after
             # (_blend).  With zero desired rates this is part of stage 2.  With
             # the Jacobian's (damped least squares, ArmKinematics.joint_velocities)
@@ -597,16 +642,9 @@ class CompiledCaptureMonitor(Diagram):
         with _tracing():
             x, x_e = _variables("x", QuadrotorState)
             arm, arm_e = _variables("arm", ArmState)
-            p_NT = mount.p_NQ(kinematics.forward(arm_e[JOINT_ANGLES]))
-            distance = norm(p_NT - x_e[POSITION])
-            speed = None
-            if max_capture_speed_m_per_s is not None:
-                v_NT = tip_velocity(arm_e, kinematics, mount.X_NA.rotation().matrix())
-                speed = norm(v_NT - x_e[VELOCITY])
-            margin = soft_catch_margin(
-                distance, speed, self._capture_radius, max_capture_speed_m_per_s
+            outputs = trace_capture(
+                mount, kinematics, x_e, arm_e, self._capture_radius, max_capture_speed_m_per_s
             )
-            outputs = [*p_NT, distance, margin]
         builder = DiagramBuilder()
         inputs = builder.AddNamedSystem(
             "inputs", Multiplexer([QUADROTOR_STATE_SIZE, ARM_STATE_SIZE])

@@ -100,6 +100,7 @@ from recovery_drake.systems.names import (
     INTERCEPT_PLANNER,
     JOINT_MOTOR_LIMITS,
     MEAN_AIR_VELOCITY,
+    MONITOR,
     OUTCOME_MONITOR,
     PD_GRAVITY_CONTROLLER,
     QUADROTOR,
@@ -108,6 +109,7 @@ from recovery_drake.systems.names import (
     QUADROTOR_PLANT_DIAGRAM,
     RALLY_POINT,
     RECOVERY_DIAGRAM,
+    ROTOR_LAG,
     ROTORS,
     SATELLITE_SENSOR,
     SCENE_GRAPH,
@@ -214,7 +216,10 @@ SENSOR_NOISE_STREAMS = {
 
 
 def _system_class(scenario: Scenario, name: str):
-    return SYSTEM_CLASSES[scenario.systems][name]
+    # The fused backend's named systems (MakeRecoveryDiagram, the analysis)
+    # are the compiled ones; its runs build systems/fused.py's diagram.
+    backend = "compiled" if scenario.systems == "fused" else scenario.systems
+    return SYSTEM_CLASSES[backend][name]
 
 
 # Exported output ports of the quadrotor-with-controller diagram.
@@ -275,6 +280,26 @@ class _QuadrotorLoop:
     command: object = None
 
 
+def make_estimator(scenario: Scenario) -> TranslationalEstimator:
+    """The scenario's Kalman filter (sensing: estimated), systems/estimator.py."""
+    sensing = scenario.sensing
+    return TranslationalEstimator(
+        rate_hz=sensing.estimator.rate_hz,
+        satellite_covariance=np.diag(satellite_sigmas(scenario) ** 2),
+        vision_covariance=np.eye(3) * sensing.vision.sigma_m**2,
+        acceleration_noise=sensing.estimator.acceleration_noise,
+        bias_noise=sensing.estimator.bias_noise,
+        initial_state=scenario.quadrotor_initial_state.to_vector(),
+        initial_sigma=sensing.estimator.initial_sigma,
+        quadrotor_constants=quadrotor_constant_vector(scenario.quadrotor),
+        horizontal_sign=HORIZONTAL_SIGN[scenario.horizontal_model],
+        # Back to the oldest measurement that can arrive, and a step more.
+        history_s=max(sensing.satellite.latency_s, sensing.vision.latency_s)
+        + 2.0 / sensing.estimator.rate_hz
+        + max(1.0 / sensing.satellite.rate_hz, 1.0 / sensing.vision.rate_hz),
+    )
+
+
 def _add_sensing(builder: DiagramBuilder, scenario: Scenario, quadrotor, applied_thrust):
     """Adds the sensors (systems/sensors.py) and the estimator (``estimator``).
 
@@ -288,25 +313,7 @@ def _add_sensing(builder: DiagramBuilder, scenario: Scenario, quadrotor, applied
     X_NA = scenario.arm_mount.GetDeterministicValue()
     p_NS = frames.ArmMount(X_NA).p_NQ(frames.p_AS(ARM_LINK_LENGTHS_M[0]))
     sensors = AddSensors(builder, scenario, quadrotor.get_state_output_port(), p_NS)
-    sensing = scenario.sensing
-    estimator = builder.AddNamedSystem(
-        ESTIMATOR,
-        TranslationalEstimator(
-            rate_hz=sensing.estimator.rate_hz,
-            satellite_covariance=np.diag(satellite_sigmas(scenario) ** 2),
-            vision_covariance=np.eye(3) * sensing.vision.sigma_m**2,
-            acceleration_noise=sensing.estimator.acceleration_noise,
-            bias_noise=sensing.estimator.bias_noise,
-            initial_state=scenario.quadrotor_initial_state.to_vector(),
-            initial_sigma=sensing.estimator.initial_sigma,
-            quadrotor_constants=quadrotor_constant_vector(scenario.quadrotor),
-            horizontal_sign=HORIZONTAL_SIGN[scenario.horizontal_model],
-            # Back to the oldest measurement that can arrive, and a step more.
-            history_s=max(sensing.satellite.latency_s, sensing.vision.latency_s)
-            + 2.0 / sensing.estimator.rate_hz
-            + max(1.0 / sensing.satellite.rate_hz, 1.0 / sensing.vision.rate_hz),
-        ),
-    )
+    estimator = builder.AddNamedSystem(ESTIMATOR, make_estimator(scenario))
     for name, port in sensors.items():
         builder.Connect(port, estimator.get_input_port_of(name))
     builder.Connect(applied_thrust, estimator.get_thrust_and_torques_input_port())
@@ -673,6 +680,7 @@ def AddPdGravityController(
     gains: ArmGains,
     motor_limits=None,
     feedforward: bool = False,
+    connect_actuation: bool = True,
 ):
     """Adds eq (11) around the arm plant: the one place it is wired.
 
@@ -697,6 +705,9 @@ def AddPdGravityController(
             actuation directly (the plant applies the URDF's effort limits).
         feedforward: add ``arm_torque_feedforward``, an Adder after the
             controller whose second input (for the caller) adds a torque.
+        connect_actuation: False leaves the plant's actuation input to the
+            caller (the fused build's arm_actuation); motor_limits and
+            feedforward must then be None and False.
 
     Returns:
         The JointStiffnessController, named ``pd_gravity_controller``.
@@ -707,6 +718,10 @@ def AddPdGravityController(
     )
     builder.Connect(plant.get_state_output_port(), pd_gravity.get_input_port_estimated_state())
     command = pd_gravity.get_output_port_actuation()
+    if not connect_actuation:
+        if motor_limits is not None or feedforward:
+            raise ValueError("connect_actuation=False takes no motor_limits or feedforward")
+        return pd_gravity
     if feedforward:
         total = builder.AddNamedSystem(ARM_TORQUE_FEEDFORWARD, Adder(2, plant.num_actuated_dofs()))
         builder.Connect(command, total.get_input_port(0))
@@ -1072,6 +1087,12 @@ def SetInitialConditions(diagram: Diagram, context: Context, scenario: Scenario)
     plant_context = diagram.GetMutableSubsystemContext(plant, context)
     plant.SetPositions(plant_context, np.array(scenario.arm_initial_positions_rad))
     plant.SetVelocities(plant_context, np.array(scenario.arm_initial_velocities_rad_per_s))
+    if diagram.HasSubsystemNamed(ROTOR_LAG):
+        # The fused build's rotors (systems/fused.py): their state is the thrusts.
+        lag = diagram.GetSubsystemByName(ROTOR_LAG)
+        diagram.GetMutableSubsystemContext(lag, context).SetContinuousState(
+            hover_thrusts(scenario.quadrotor, GRAVITY_M_PER_S2)
+        )
     if diagram.HasSubsystemNamed(ROTORS):
         # The rotors start at hover thrust (the initial state is at rest).
         rotors = diagram.GetSubsystemByName(ROTORS)
@@ -1103,8 +1124,10 @@ def SetInitialConditions(diagram: Diagram, context: Context, scenario: Scenario)
             numpy_generator(scenario.random_seed, ESTIMATOR_INITIAL_STREAM),
             scenario.quadrotor_initial_state.to_vector(),
         )
-    if diagram.HasSubsystemNamed(OUTCOME_MONITOR):
-        outcome = diagram.GetSubsystemByName(OUTCOME_MONITOR)
+    for name in (OUTCOME_MONITOR, MONITOR):
+        if not diagram.HasSubsystemNamed(name):
+            continue
+        outcome = diagram.GetSubsystemByName(name)
         outcome.set_max_distance(
             diagram.GetMutableSubsystemContext(outcome, context), flew_away_distance(scenario)
         )

@@ -128,20 +128,26 @@ class Grasp(Diagram):
         return self.get_output_port(self._lost_index)
 
 
+def trace_handover(t, u, capture, lost, target, delay_s, duration_s, blended) -> list:
+    """``(1 - s) u + s target`` in the ``blended`` entries (the others pass u),
+    with s = handover_fraction (model/grasp.py)."""
+    s = handover_fraction(t, capture, lost, delay_s, duration_s)
+    return [
+        (1.0 - s) * u[i] + s * float(target[i]) if i in blended else u[i] for i in range(len(u))
+    ]
+
+
 def _handover_system(grasp: GraspParameters, size_n: int, target, delay_s, duration_s, blended):
-    """``(1 - s) u + s target`` in the ``blended`` entries (the others pass u)
-    with s = handover_fraction: a SymbolicVectorSystem with input [u (n),
-    capture (2), lost (2)] and time."""
+    """trace_handover as a SymbolicVectorSystem with input [u (n), capture (2),
+    lost (2)] and time."""
     t = Variable("t")
     with _tracing():
         u, u_e = _variables("u", size_n)
         capture, capture_e = _variables("capture", EventState)
         lost, lost_e = _variables("lost", EventState)
-        s = handover_fraction(Expression(t), capture_e, lost_e, delay_s, duration_s)
-        out = [
-            (1.0 - s) * u_e[i] + s * float(target[i]) if i in blended else u_e[i]
-            for i in range(size_n)
-        ]
+        out = trace_handover(
+            Expression(t), u_e, capture_e, lost_e, target, delay_s, duration_s, blended
+        )
     return SymbolicVectorSystem(
         time=t,
         input=np.concatenate([u, capture, lost]),

@@ -40,6 +40,34 @@ def outcome_name(code: float) -> str:
     return names.get(float(code), "missed")
 
 
+def outcome_vector(time, capture, lost, quadrotor_state, arm_state, rally_point, max_distance):
+    """The OutcomeState [code, time, reason] of a run at ``time``.
+
+    Args:
+        capture: [captured, time] (EventState); lost: the grasp's [lost,
+            time], or None without a gripper.
+        quadrotor_state, arm_state: callables that return the states, called
+            only while in flight (divergence's test needs them).
+        rally_point, max_distance: divergence's flown-away test.
+    """
+    outcome = OutcomeState([IN_FLIGHT, math.nan, math.nan])
+    capture = EventState(capture)
+    if capture.fired == 1.0:
+        outcome.code, outcome.time = CAPTURED, capture.time
+        if lost is not None:
+            lost = EventState(lost)
+            if lost.fired == 1.0:
+                outcome.code, outcome.time = LOST, lost.time
+            else:
+                outcome.code = HELD
+    else:
+        found = divergence(time, quadrotor_state(), arm_state(), rally_point, float(max_distance))
+        if found is not None:
+            outcome.code, outcome.time = DIVERGED, time
+            outcome.reason = DIVERGENCE_REASONS.index(found[0])
+    return np.asarray(outcome[:], dtype=float)
+
+
 @TemplateSystem.define("OutcomeMonitor_", scope=sys.modules[__name__])
 def OutcomeMonitor_(T):
     class Impl(LeafSystem_[T]):
@@ -132,28 +160,17 @@ def OutcomeMonitor_(T):
         def _calc(self, context, output):
             if T is not float:
                 raise RuntimeError("the outcome port is computed in double only")
-            outcome = OutcomeState([IN_FLIGHT, math.nan, math.nan])
-            capture = EventState(self._capture_port.Eval(context))
-            if capture.fired == 1.0:
-                outcome.code, outcome.time = CAPTURED, capture.time
-                if self._grasp:
-                    lost = EventState(self._lost_port.Eval(context))
-                    if lost.fired == 1.0:
-                        outcome.code, outcome.time = LOST, lost.time
-                    else:
-                        outcome.code = HELD
-            else:
-                found = divergence(
+            output.SetFromVector(
+                outcome_vector(
                     context.get_time(),
-                    self._quadrotor_port.Eval(context),
-                    self._arm_port.Eval(context),
+                    self._capture_port.Eval(context),
+                    self._lost_port.Eval(context) if self._grasp else None,
+                    lambda: self._quadrotor_port.Eval(context),
+                    lambda: self._arm_port.Eval(context),
                     self._rally_point,
-                    float(context.get_numeric_parameter(self._max_distance_index).GetAtIndex(0)),
+                    context.get_numeric_parameter(self._max_distance_index).GetAtIndex(0),
                 )
-                if found is not None:
-                    outcome.code, outcome.time = DIVERGED, context.get_time()
-                    outcome.reason = DIVERGENCE_REASONS.index(found[0])
-            output.SetFromVector(np.asarray(outcome[:], dtype=float))
+            )
 
     return Impl
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.geometry import Meshcat
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, Multiplexer
+from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
 from recovery_drake.model.state import (
     POSITION,
@@ -46,7 +46,8 @@ from recovery_drake.systems.diagrams import (
     MakeRecoveryDiagram,
 )
 from recovery_drake.systems.divergence import DIVERGENCE_REASONS, SimulationDiverged
-from recovery_drake.systems.names import GRASP, RECOVERY_DIAGRAM, SIMULATION_DIAGRAM
+from recovery_drake.systems.fused import MakeFusedRecoveryDiagram, fused_leaves_out
+from recovery_drake.systems.names import RECOVERY_DIAGRAM, SIMULATION_DIAGRAM
 from recovery_drake.systems.outcome import DIVERGED, outcome_name
 from recovery_drake.systems.simulator import (
     SIMULATION_FIELDS,
@@ -55,6 +56,7 @@ from recovery_drake.systems.simulator import (
     check_duration,
     check_wall_time,
     event_times,
+    grasp_lost_port,
 )
 from recovery_drake.visualization.meshcat import (
     VISUALIZER_NAME,
@@ -141,7 +143,7 @@ def MakeSimulationDiagram(
     Args:
         scenario: a validated Scenario.
         recovery_diagram: a prebuilt recovery diagram to log; by default
-            MakeRecoveryDiagram(scenario), with ``scene_graph=True`` when
+            MakeRunDiagram(scenario), with ``scene_graph=True`` when
             ``meshcat`` is given.
         meshcat: if given, a MeshcatVisualizer named ``meshcat_visualizer``
             draws the recovery diagram's ``query_object`` output (so a given
@@ -153,23 +155,17 @@ def MakeSimulationDiagram(
     """
     builder = DiagramBuilder()
     if recovery_diagram is None:
-        recovery_diagram = MakeRecoveryDiagram(scenario, scene_graph=meshcat is not None)
+        recovery_diagram = MakeRunDiagram(scenario, scene_graph=meshcat is not None)
     recovery = builder.AddNamedSystem(RECOVERY_DIAGRAM, recovery_diagram)
     # One logger on a multiplexer of all logged outputs: one publish event per
-    # sample instead of one per output.
+    # sample instead of one per output.  An output without its model is not
+    # logged: its columns are zeros (_logged_blocks).
+    names = _logged_names(recovery)
     multiplexer = builder.AddNamedSystem(
-        "logged_outputs", Multiplexer([size(view) for view in LOGGED_OUTPUTS.values()])
+        "logged_outputs", Multiplexer([size(LOGGED_OUTPUTS[name]) for name in names])
     )
-    for i, (name, view) in enumerate(LOGGED_OUTPUTS.items()):
-        if recovery.HasOutputPort(name):
-            port = recovery.GetOutputPort(name)
-        else:
-            if name not in ZERO_WITHOUT_MODEL:
-                raise ValueError(f"the recovery diagram has no output {name!r} to log")
-            port = builder.AddNamedSystem(
-                f"no_{name}", ConstantVectorSource(np.zeros(size(view)))
-            ).get_output_port()
-        builder.Connect(port, multiplexer.get_input_port(i))
+    for i, name in enumerate(names):
+        builder.Connect(recovery.GetOutputPort(name), multiplexer.get_input_port(i))
     logger = LogVectorOutput(
         multiplexer.get_output_port(), builder, publish_period=scenario.log_period_s
     )
@@ -184,6 +180,15 @@ def MakeSimulationDiagram(
     diagram = builder.Build()
     diagram.set_name(SIMULATION_DIAGRAM)
     return diagram, logger
+
+
+def MakeRunDiagram(scenario: Scenario, *, scene_graph: bool = False) -> Diagram:
+    """The recovery diagram a run simulates: with ``systems: fused`` the fused
+    build (systems/fused.py) where it covers the scenario's models, else
+    MakeRecoveryDiagram's named systems (the same numbers)."""
+    if scenario.systems == "fused" and not fused_leaves_out(scenario):
+        return MakeFusedRecoveryDiagram(scenario, scene_graph=scene_graph)
+    return MakeRecoveryDiagram(scenario, scene_graph=scene_graph)
 
 
 def is_user_strategy(scenario: Scenario) -> bool:
@@ -245,10 +250,26 @@ class DiagramCache:
         return len(self._entries)
 
 
-def _logged_blocks(log) -> dict:
-    """The logger's rows split into LOGGED_OUTPUTS by name, (N, size) each."""
-    blocks = np.split(log.data(), np.cumsum([size(v) for v in LOGGED_OUTPUTS.values()])[:-1])
-    return dict(zip(LOGGED_OUTPUTS, (block.T for block in blocks), strict=True))
+def _logged_names(recovery: Diagram) -> list:
+    """The LOGGED_OUTPUTS a recovery diagram exports: all but those of absent models."""
+    names = [name for name in LOGGED_OUTPUTS if recovery.HasOutputPort(name)]
+    for name in LOGGED_OUTPUTS:
+        if name not in names and name not in ZERO_WITHOUT_MODEL:
+            raise ValueError(f"the recovery diagram has no output {name!r} to log")
+    return names
+
+
+def _logged_blocks(log, recovery: Diagram) -> dict:
+    """The logger's rows split into LOGGED_OUTPUTS by name, (N, size) each;
+    zeros for the outputs of models the diagram does not hold."""
+    names = _logged_names(recovery)
+    blocks = np.split(log.data(), np.cumsum([size(LOGGED_OUTPUTS[n]) for n in names])[:-1])
+    logged = dict(zip(names, (block.T for block in blocks), strict=True))
+    samples = log.sample_times().size
+    return {
+        name: logged[name] if name in logged else np.zeros((samples, size(view)))
+        for name, view in LOGGED_OUTPUTS.items()
+    }
 
 
 def _is_real(value) -> bool:
@@ -257,14 +278,11 @@ def _is_real(value) -> bool:
 
 def _grasp_lost_time(recovery: Diagram, recovery_context) -> float:
     """When the recovery diagram's grasp broke (NaN: no gripper, or it held)."""
-    if not recovery.HasSubsystemNamed(GRASP):
+    port = grasp_lost_port(recovery)
+    if port is None:
         return math.nan
-    grasp = recovery.GetSubsystemByName(GRASP)
-    lost = EventState(
-        grasp.get_grasp_lost_output_port().Eval(
-            recovery.GetSubsystemContext(grasp, recovery_context)
-        )
-    )
+    system = port.get_system()
+    lost = EventState(port.Eval(recovery.GetSubsystemContext(system, recovery_context)))
     return float(lost.time) if lost.fired > 0.5 else math.nan
 
 
@@ -370,7 +388,7 @@ def run_scenario(
             visualizer.StopRecording()
             if recovery.HasOutputPort("air_velocity"):
                 log = logger.FindLog(context)
-                blocks = _logged_blocks(log)
+                blocks = _logged_blocks(log, recovery)
                 AddWindArrow(
                     meshcat,
                     visualizer.get_mutable_recording(),
@@ -379,9 +397,9 @@ def run_scenario(
                     blocks["air_velocity"],
                     visualizer_publish_period(scenario.log_period_s),
                 )
-            if recovery.HasSubsystemNamed(GRASP):
+            if grasp_lost_port(recovery) is not None:
                 log = logger.FindLog(context)
-                blocks = _logged_blocks(log)
+                blocks = _logged_blocks(log, recovery)
                 recovery_context = recovery.GetMyContextFromRoot(context)
                 AddGraspMarkers(
                     meshcat,
@@ -400,7 +418,7 @@ def run_scenario(
         # A system failed in its first calculation (a user's strategy that
         # raises, or returns NaN): there is no run to summarize.
         raise RunFailedAtOnce(f"{_strategy_fields(scenario)}the run failed at once: {stopped}")
-    logged = _logged_blocks(log)
+    logged = _logged_blocks(log, recovery)
     recovery_context = recovery.GetMyContextFromRoot(context)
     entry_time, capture_time = event_times(recovery, recovery_context)
     outcome = OutcomeState(recovery.GetOutputPort("outcome").Eval(recovery_context))

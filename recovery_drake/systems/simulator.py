@@ -31,7 +31,7 @@ from recovery_drake.scenario import (
 )
 from recovery_drake.systems.diagrams import BUILT_FROM_ATTRIBUTE, SetInitialConditions
 from recovery_drake.systems.divergence import DivergenceMonitor, SimulationDiverged
-from recovery_drake.systems.names import ARM_PLANT, GRASP, QUADROTOR
+from recovery_drake.systems.names import ARM_PLANT, GRASP, MONITOR, QUADROTOR
 
 
 def MakeSimulator(
@@ -122,6 +122,16 @@ def prescribed_end_s(scenario: Scenario) -> float:
     return max(ends, default=0.0)
 
 
+def grasp_lost_port(recovery: Diagram):
+    """The ``[lost, time]`` output of a recovery diagram's gripper: the named
+    build's ``grasp`` or the fused build's ``monitor``; None without one."""
+    if recovery.HasSubsystemNamed(GRASP):
+        return recovery.GetSubsystemByName(GRASP).get_grasp_lost_output_port()
+    if recovery.HasSubsystemNamed(MONITOR):
+        return recovery.GetSubsystemByName(MONITOR).get_grasp_lost_output_port()
+    return None
+
+
 class _StopAtCapture:
     """A Simulator monitor: the divergence monitor's checks, then the run's
     termination once its outcome is decided.
@@ -143,9 +153,8 @@ class _StopAtCapture:
         self._diagram = diagram
         self._recovery = recovery
         self._capture = recovery.GetOutputPort("capture")
-        self._grasp = None
-        if recovery.HasSubsystemNamed(GRASP):
-            self._grasp = recovery.GetSubsystemByName(GRASP)
+        self._grasp = grasp_lost_port(recovery)
+        if self._grasp is not None:
             grasp = scenario.grasp
             self._stowed_after_s = grasp.confirmation_s + max(grasp.stow_s, grasp.thrust_ramp_s)
             turbulent = scenario.air.has_drag() and scenario.air.turbulence.is_on()
@@ -165,9 +174,7 @@ class _StopAtCapture:
         if now < latch.time + self._stowed_after_s or now < self._quiet_from_s:
             return status
         lost = EventState(
-            self._grasp.get_grasp_lost_output_port().Eval(
-                self._grasp.GetMyContextFromRoot(root_context)
-            )
+            self._grasp.Eval(self._grasp.get_system().GetMyContextFromRoot(root_context))
         )
         if lost.fired > 0.5:
             return status

@@ -1,0 +1,199 @@
+"""One monitor for the fused build: scope entry, capture, the grasp's loss, the outcome.
+
+The fused recovery diagram (systems/fused.py) keeps its once-only events in
+one system instead of one EventLatchSystem each and an OutcomeMonitor: the
+same EventLatch (systems/event_latch.py) per event, fed by the signed
+distances the fused kinematics compute in C++, and the same outcome
+(systems/outcome.outcome_vector).  Fewer systems, fewer events to dispatch at
+every step.
+"""
+
+import math
+import sys
+
+from pydrake.systems.framework import BasicVector_, LeafSystem_
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+from recovery_drake.model.state import (
+    ARM_STATE_SIZE,
+    QUADROTOR_STATE_SIZE,
+    OutcomeState,
+    size,
+)
+from recovery_drake.systems.event_latch import EventLatch
+from recovery_drake.systems.outcome import outcome_vector
+
+# The reach input: [p_A_target (3), distance outside the reach].
+REACH_SIZE = 4
+
+
+@TemplateSystem.define("RecoveryMonitor_", scope=sys.modules[__name__])
+def RecoveryMonitor_(T):
+    class Impl(LeafSystem_[T]):
+        """The run's events and outcome, latched from signed distances.
+
+        .. pydrake_system::
+
+            name: RecoveryMonitor
+            input_ports:
+            - quadrotor_state
+            - arm_state
+            - reach (with entry)
+            - margins
+            output_ports:
+            - scope_entry (with entry)
+            - capture
+            - grasp_lost (with a gripper)
+            - outcome
+
+        ``reach`` is the IK planner's first stage (compiled.trace_reach:
+        the target point, then the quadrotor's seen distance outside the
+        arm's reach, the entry's signed distance), ``margins`` the capture's
+        (model/grasp.soft_catch_margin) and, with a gripper, the grasp's
+        (model/grasp.grasp_margin): each event fires the first
+        time its input falls to zero or below (a witness function isolates
+        the crossing).  ``scope_entry``, ``capture`` and ``grasp_lost`` are
+        ``[fired, time]``; ``outcome`` is OutcomeState (systems/outcome.py),
+        computed in double only.  The flown-away distance is a numeric
+        parameter (set_max_distance).
+        """
+
+        def _construct(
+            self,
+            rally_point=(0.0, 0.0, 0.0),
+            max_distance_m=math.inf,
+            grasp=False,
+            check_entry_every_step=False,
+            entry=True,
+            converter=None,
+        ):
+            LeafSystem_[T].__init__(self, converter)
+            self._grasp = bool(grasp)
+            self._rally_point = [float(v) for v in rally_point]
+            self._max_distance = float(max_distance_m)
+            self._check_entry_every_step = bool(check_entry_every_step)
+            self._has_entry = bool(entry)
+            self._max_distance_index = self.DeclareNumericParameter(
+                BasicVector_[T]([self._max_distance])
+            )
+            self._quadrotor_port = self.DeclareVectorInputPort(
+                "quadrotor_state", QUADROTOR_STATE_SIZE
+            )
+            self._arm_port = self.DeclareVectorInputPort("arm_state", ARM_STATE_SIZE)
+            # Without ``entry`` the scope entry is a planner's own (a
+            # strategy's, systems/strategies.py): no reach input, no latch.
+            self._reach_port = (
+                self.DeclareVectorInputPort("reach", REACH_SIZE) if self._has_entry else None
+            )
+            self._margins_port = self.DeclareVectorInputPort("margins", 2 if self._grasp else 1)
+            self._entry = None
+            if self._has_entry:
+                self._entry = EventLatch(
+                    self,
+                    T,
+                    "quadrotor enters the arm's reach",
+                    lambda context: self._reach_port.Eval(context)[REACH_SIZE - 1],
+                    output_port_name="scope_entry",
+                    check_every_step=self._check_entry_every_step,
+                )
+            self._capture = EventLatch(
+                self,
+                T,
+                "arm tip within the capture radius",
+                lambda context: self._margins_port.Eval(context)[0],
+                output_port_name="capture",
+            )
+            self._lost = None
+            if self._grasp:
+                # The gripper closes at the capture, a discrete update: a
+                # force past the limit from that instant is a jump no witness
+                # sees, so this latch also looks at every step.
+                self._lost = EventLatch(
+                    self,
+                    T,
+                    "the grasp force passes its limit",
+                    lambda context: self._margins_port.Eval(context)[1],
+                    output_port_name="grasp_lost",
+                    check_every_step=True,
+                )
+            self._outcome_port = self.DeclareVectorOutputPort(
+                "outcome",
+                BasicVector_[T](size(OutcomeState)),
+                self._calc_outcome,
+                {
+                    self.time_ticket(),
+                    self.xd_ticket(),
+                    self.input_port_ticket(self._quadrotor_port.get_index()),
+                    self.input_port_ticket(self._arm_port.get_index()),
+                },
+            )
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(
+                self,
+                rally_point=other._rally_point,
+                max_distance_m=other._max_distance,
+                grasp=other._grasp,
+                check_entry_every_step=other._check_entry_every_step,
+                entry=other._has_entry,
+                converter=converter,
+            )
+
+        def _latches(self):
+            return [latch for latch in (self._entry, self._capture, self._lost) if latch]
+
+        def DoGetWitnessFunctions(self, context):
+            return [w for latch in self._latches() for w in latch.witness_functions(context)]
+
+        def get_quadrotor_state_input_port(self):
+            return self._quadrotor_port
+
+        def get_arm_state_input_port(self):
+            return self._arm_port
+
+        def get_reach_input_port(self):
+            return self._reach_port
+
+        def get_margins_input_port(self):
+            return self._margins_port
+
+        def get_scope_entry_output_port(self):
+            return self._entry.output_port if self._has_entry else None
+
+        def get_capture_output_port(self):
+            return self._capture.output_port
+
+        def get_grasp_lost_output_port(self):
+            return self._lost.output_port if self._grasp else None
+
+        def get_outcome_output_port(self):
+            return self._outcome_port
+
+        def set_max_distance(self, context, max_distance_m: float) -> None:
+            """Sets the flown-away distance from the rally point (m) in a context."""
+            context.get_mutable_numeric_parameter(self._max_distance_index).SetAtIndex(
+                0, float(max_distance_m)
+            )
+
+        def _calc_outcome(self, context, output):
+            if T is not float:
+                raise RuntimeError("the outcome port is computed in double only")
+            lost = None
+            if self._grasp:
+                lost = context.get_discrete_state(self._lost.state_index).CopyToVector()
+            output.SetFromVector(
+                outcome_vector(
+                    context.get_time(),
+                    context.get_discrete_state(self._capture.state_index).CopyToVector(),
+                    lost,
+                    lambda: self._quadrotor_port.Eval(context),
+                    lambda: self._arm_port.Eval(context),
+                    self._rally_point,
+                    context.get_numeric_parameter(self._max_distance_index).GetAtIndex(0),
+                )
+            )
+
+    return Impl
+
+
+RecoveryMonitor = RecoveryMonitor_[None]
