@@ -51,21 +51,28 @@ class EventLatch:
         signed_distance: Callable,
         output_port_name: str,
         check_every_step: bool = False,
+        own_events: bool = True,
     ):
         self._signed_distance = signed_distance
+        self._check_every_step = check_every_step
         initial = EventState.Zero()
         initial.time = np.nan
         self._index = system.DeclareDiscreteState(BasicVector_[T](np.array(initial[:], float)))
         # [fired, time] (EventState) on an output port: it depends on the
         # discrete state alone, so Drake caches it between events.
         self._output_port = system.DeclareStateOutputPort(output_port_name, self._index)
+        system.DeclareInitializationUnrestrictedUpdateEvent(self._fire_if_inside)
+        self._witness = None
+        if not own_events:
+            # The owner watches several latches with one witness and one
+            # per-step check (systems/monitor.py): it calls fire_if_inside.
+            return
         self._witness = system.MakeWitnessFunction(
             description,
             WitnessFunctionDirection.kPositiveThenNonPositive,
             signed_distance,
             UnrestrictedUpdateEvent_[T](self._fire),
         )
-        system.DeclareInitializationUnrestrictedUpdateEvent(self._fire_if_inside)
         if check_every_step:
             # A discrete update: the Simulator handles it after the step's
             # unrestricted updates (the estimator's, the other latches'), so it
@@ -77,6 +84,28 @@ class EventLatch:
     @property
     def state_index(self):
         return self._index
+
+    @property
+    def check_every_step(self) -> bool:
+        return self._check_every_step
+
+    def signed_distance(self, context):
+        """The latch's signed distance in a context (positive before the event)."""
+        return self._signed_distance(context)
+
+    def fire_if_inside(self, context, discrete_state) -> bool:
+        """Latches ``[1, now]`` into ``discrete_state`` (the owner's
+        DiscreteValues) if not yet fired and the distance is at or below 0;
+        returns whether it fired."""
+        if self.fired_value(context) > 0.5 or not self._signed_distance(context) <= 0.0:
+            return False
+        latched = EventState.Zero()
+        latched.fired = 1.0
+        latched.time = context.get_time()
+        discrete_state.get_mutable_vector(self._index).SetFromVector(
+            np.array(latched[:], dtype=float)
+        )
+        return True
 
     @property
     def output_port(self):
@@ -110,15 +139,9 @@ class EventLatch:
             )
 
     def _fire_if_newly_inside(self, context, discrete_state):
-        if self.fired_value(context) > 0.5 or not self._signed_distance(context) <= 0.0:
-            return EventStatus.DidNothing()
-        latched = EventState.Zero()
-        latched.fired = 1.0
-        latched.time = context.get_time()
-        discrete_state.get_mutable_vector(self._index).SetFromVector(
-            np.array(latched[:], dtype=float)
-        )
-        return EventStatus.Succeeded()
+        if self.fire_if_inside(context, discrete_state):
+            return EventStatus.Succeeded()
+        return EventStatus.DidNothing()
 
     def _fire_if_inside(self, context, state):
         if self._signed_distance(context) <= 0.0:

@@ -145,13 +145,13 @@ from recovery_drake.systems.names import (
     ARM_PLANNED,
     CONTROLLER_STATE,
     ESTIMATOR,
-    EVENT_MARGINS,
+    EVENT_DISTANCES,
+    EVENT_DISTANCES_OUTPUTS,
     FUSED_PARAMETERS,
     GRASP_FORCES,
     IK_DAMPED_SOLVE,
     IK_INVERSE,
     IK_JACOBIAN,
-    IK_REACH,
     MONITOR,
     OBSERVATION_OUTPUTS,
     OBSERVATIONS,
@@ -166,7 +166,7 @@ from recovery_drake.systems.names import (
     SEEN_STATE,
 )
 from recovery_drake.systems.quadrotor import quadrotor_constant_vector
-from recovery_drake.systems.sensors import INERTIAL_SIZE, AddSensors
+from recovery_drake.systems.sensors import INERTIAL_SIZE, AddFusedSensors
 from recovery_drake.visualization.quadrotor_geometry import QuadrotorGeometry
 from recovery_drake.visualization.scene import RegisterSceneGeometry
 
@@ -193,6 +193,9 @@ class _Inputs:
 
     def __init__(self):
         self._blocks = {}
+        # The Multiplexers built so far, by the blocks they join: systems
+        # that read the same blocks share one.
+        self._multiplexers = {}
 
     def add(self, name: str, n: int, port=None):
         """A block of n entries from ``port`` (or set_port later); returns its Expressions."""
@@ -233,13 +236,16 @@ class _Inputs:
         if len(blocks) == 1:
             builder.Connect(self._blocks[blocks[0]][1], system.get_input_port())
         elif blocks:
-            mux = builder.AddNamedSystem(
-                f"{name}_inputs",
-                Multiplexer([len(self._blocks[block][0]) for block in blocks]),
-            )
-            for i, block in enumerate(blocks):
-                builder.Connect(self._blocks[block][1], mux.get_input_port(i))
-            builder.Connect(mux.get_output_port(), system.get_input_port())
+            key = tuple(blocks)
+            if key not in self._multiplexers:
+                mux = builder.AddNamedSystem(
+                    f"{name}_inputs",
+                    Multiplexer([len(self._blocks[block][0]) for block in blocks]),
+                )
+                for i, block in enumerate(blocks):
+                    builder.Connect(self._blocks[block][1], mux.get_input_port(i))
+                self._multiplexers[key] = mux.get_output_port()
+            builder.Connect(self._multiplexers[key], system.get_input_port())
         return system
 
 
@@ -283,7 +289,7 @@ def _add_sensing(builder, scenario, quadrotor_state):
     """
     X_NA = scenario.arm_mount.GetDeterministicValue()
     p_NS = frames.ArmMount(X_NA).p_NQ(frames.p_AS(ARM_LINK_LENGTHS_M[0]))
-    sensors = AddSensors(builder, scenario, quadrotor_state, p_NS)
+    sensors = AddFusedSensors(builder, scenario, quadrotor_state, p_NS)
     estimator = builder.AddNamedSystem(ESTIMATOR, make_estimator(scenario))
     for name, port in sensors.items():
         builder.Connect(port, estimator.get_input_port_of(name))
@@ -514,10 +520,14 @@ def MakeFusedRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -
             observed["estimate"] = _exact_estimate(x)
         if v_air is not None:
             observed["air_velocity"] = list(v_air)
-        margins = [capture_kinematics[-1]]
+        # The monitor's events' signed distances (RecoveryMonitor's order),
+        # and the IK planner's first stage, the target: one system, which the
+        # events' witness evaluates at every step.
+        events = [] if planner is not None else [reach[-1]]
+        events.append(capture_kinematics[-1])
         if has_grasp:
             observed["grasp_force"] = list(f_grasp)
-            margins.append(grasp_block[6])
+            events.append(grasp_block[6])
 
         # The IK planner's second stage (its target enters its expressions
         # many times, so the first is a system of its own), then once held the
@@ -530,7 +540,7 @@ def MakeFusedRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -
             entry = inputs.add(
                 "scope_entry", EVENT_STATE_SIZE, monitor.get_scope_entry_output_port()
             )
-            target = inputs.add("reach", len(reach))[:-1]
+            target = inputs.add("target", VECTOR3_SIZE)
             fired = EventState(entry).fired
             q_d = trace_joint_angles(kinematics, scenario.elbow_branch, target, arm, fired)
         if planner is not None:
@@ -549,7 +559,19 @@ def MakeFusedRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -
             w_block = inputs.add("damped_solve", VECTOR3_SIZE)
             planned = _blend(fired, np.array([*q_block, *(J.T @ w_block)]), hold)
         else:
-            planned = _blend(fired, np.array([*q_d, *([0.0] * ARM_JOINT_COUNT)]), hold)
+            # With zero rates the hold and the IK of the target are the two
+            # branches of an if-then-else on the entry (the value of the
+            # named build's blend, bit for bit), so that before the entry
+            # nothing is evaluated and after it the IK without the blend's
+            # gating (trace_joint_angles with fired = 1: the target itself).
+            q_target = trace_joint_angles(kinematics, scenario.elbow_branch, target, arm, 1.0)
+            after = [*q_target, *([0.0] * ARM_JOINT_COUNT)]
+            planned = np.array(
+                [
+                    if_then_else(fired > 0.5, a, b)
+                    for a, b in zip(_expressions(after), _expressions(hold), strict=True)
+                ]
+            )
         desired_arm = planned
         if has_grasp:
             stow = stow_state(grasp)
@@ -639,7 +661,17 @@ def MakeFusedRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -
     if command is None:
         command = applied_port = observation["thrust_and_torques"]
 
-    margin_system = inputs.system(builder, EVENT_MARGINS, margins)
+    event_system = inputs.system(
+        builder, EVENT_DISTANCES, events + (list(reach[:-1]) if planner is None else [])
+    )
+    event_distances = event_system.get_output_port()
+    if planner is None:
+        split = builder.AddNamedSystem(
+            EVENT_DISTANCES_OUTPUTS, Demultiplexer([len(events), VECTOR3_SIZE])
+        )
+        builder.Connect(event_system.get_output_port(), split.get_input_port())
+        event_distances = split.get_output_port(0)
+        inputs.set_port("target", split.get_output_port(1))
     if planner is not None or controller is not None:
         # What the strategy's systems see: the true state, or the sensed one.
         seen_port = quadrotor.get_output_port()
@@ -652,10 +684,6 @@ def MakeFusedRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -
             builder.Connect(seen_port, controller.GetInputPort("quadrotor_state"))
             rally_point = builder.AddNamedSystem(RALLY_POINT, ConstantVectorSource(desired_state))
             builder.Connect(rally_point.get_output_port(), controller.GetInputPort("desired_state"))
-    if planner is None:
-        reach_system = inputs.system(builder, IK_REACH, reach)
-        inputs.set_port("reach", reach_system.get_output_port())
-        builder.Connect(reach_system.get_output_port(), monitor.get_reach_input_port())
     if jacobian_rates:
         for name, block, outputs in (
             (IK_INVERSE, "q_d", q_d),
@@ -710,7 +738,7 @@ def MakeFusedRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -
 
     builder.Connect(quadrotor.get_output_port(), monitor.get_quadrotor_state_input_port())
     builder.Connect(plant.get_state_output_port(), monitor.get_arm_state_input_port())
-    builder.Connect(margin_system.get_output_port(), monitor.get_margins_input_port())
+    builder.Connect(event_distances, monitor.get_event_distances_input_port())
 
     exports = {
         "quadrotor_state": quadrotor.get_output_port(),

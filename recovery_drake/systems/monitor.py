@@ -11,7 +11,13 @@ every step.
 import math
 import sys
 
-from pydrake.systems.framework import BasicVector_, LeafSystem_
+from pydrake.systems.framework import (
+    BasicVector_,
+    EventStatus,
+    LeafSystem_,
+    UnrestrictedUpdateEvent_,
+    WitnessFunctionDirection,
+)
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from recovery_drake.model.state import (
@@ -22,9 +28,6 @@ from recovery_drake.model.state import (
 )
 from recovery_drake.systems.event_latch import EventLatch
 from recovery_drake.systems.outcome import outcome_vector
-
-# The reach input: [p_A_target (3), distance outside the reach].
-REACH_SIZE = 4
 
 
 @TemplateSystem.define("RecoveryMonitor_", scope=sys.modules[__name__])
@@ -38,22 +41,24 @@ def RecoveryMonitor_(T):
             input_ports:
             - quadrotor_state
             - arm_state
-            - reach (with entry)
-            - margins
+            - event_distances
             output_ports:
             - scope_entry (with entry)
             - capture
             - grasp_lost (with a gripper)
             - outcome
 
-        ``reach`` is the IK planner's first stage (compiled.trace_reach:
-        the target point, then the quadrotor's seen distance outside the
-        arm's reach, the entry's signed distance), ``margins`` the capture's
-        (model/grasp.soft_catch_margin) and, with a gripper, the grasp's
-        (model/grasp.grasp_margin): each event fires the first
-        time its input falls to zero or below (a witness function isolates
-        the crossing).  ``scope_entry``, ``capture`` and ``grasp_lost`` are
-        ``[fired, time]``; ``outcome`` is OutcomeState (systems/outcome.py),
+        ``event_distances`` are the signed distances of the events, in this
+        order: the scope entry's (the quadrotor's seen distance outside the
+        arm's reach, compiled.trace_reach; unless ``entry`` is False), the
+        capture's (model/grasp.soft_catch_margin) and with a gripper the
+        grasp's (model/grasp.grasp_margin).  Each event fires the first time
+        its distance falls to zero or below: one witness function on the
+        smallest distance of the events yet to fire isolates the crossing,
+        and, for the entry with a sampled estimate and for the grasp, one
+        check at every step sees the jumps of a discrete update.
+        ``scope_entry``, ``capture`` and ``grasp_lost`` are ``[fired,
+        time]``; ``outcome`` is OutcomeState (systems/outcome.py),
         computed in double only.  The flown-away distance is a numeric
         parameter (set_max_distance).
         """
@@ -80,42 +85,52 @@ def RecoveryMonitor_(T):
                 "quadrotor_state", QUADROTOR_STATE_SIZE
             )
             self._arm_port = self.DeclareVectorInputPort("arm_state", ARM_STATE_SIZE)
-            # Without ``entry`` the scope entry is a planner's own (a
-            # strategy's, systems/strategies.py): no reach input, no latch.
-            self._reach_port = (
-                self.DeclareVectorInputPort("reach", REACH_SIZE) if self._has_entry else None
-            )
-            self._margins_port = self.DeclareVectorInputPort("margins", 2 if self._grasp else 1)
-            self._entry = None
-            if self._has_entry:
-                self._entry = EventLatch(
+            # [entry, capture, grasp]: the signed distances of the events this
+            # monitor latches.  Without ``entry`` the scope entry is a
+            # planner's own (a strategy's, systems/strategies.py).
+            events = [
+                name
+                for name, on in (("entry", self._has_entry), ("capture", True), ("grasp", grasp))
+                if on
+            ]
+            self._distances_port = self.DeclareVectorInputPort("event_distances", len(events))
+
+            def latch(name, description, port_name, check_every_step=False):
+                index = events.index(name)
+                return EventLatch(
                     self,
                     T,
-                    "quadrotor enters the arm's reach",
-                    lambda context: self._reach_port.Eval(context)[REACH_SIZE - 1],
-                    output_port_name="scope_entry",
-                    check_every_step=self._check_entry_every_step,
+                    description,
+                    lambda context: self._distances_port.Eval(context)[index],
+                    output_port_name=port_name,
+                    check_every_step=check_every_step,
+                    own_events=False,
                 )
-            self._capture = EventLatch(
-                self,
-                T,
-                "arm tip within the capture radius",
-                lambda context: self._margins_port.Eval(context)[0],
-                output_port_name="capture",
-            )
-            self._lost = None
+
+            self._entry = self._lost = None
+            if self._has_entry:
+                self._entry = latch(
+                    "entry",
+                    "quadrotor enters the arm's reach",
+                    "scope_entry",
+                    self._check_entry_every_step,
+                )
+            self._capture = latch("capture", "arm tip within the capture radius", "capture")
             if self._grasp:
                 # The gripper closes at the capture, a discrete update: a
                 # force past the limit from that instant is a jump no witness
                 # sees, so this latch also looks at every step.
-                self._lost = EventLatch(
-                    self,
-                    T,
-                    "the grasp force passes its limit",
-                    lambda context: self._margins_port.Eval(context)[1],
-                    output_port_name="grasp_lost",
-                    check_every_step=True,
-                )
+                self._lost = latch("grasp", "the grasp force passes its limit", "grasp_lost", True)
+            # One witness for all the latches (EventLatch's, of the nearest
+            # event), and one check at every step for those that need it.
+            self._witness = self.MakeWitnessFunction(
+                "the next of the run's events",
+                WitnessFunctionDirection.kPositiveThenNonPositive,
+                self._next_event_distance,
+                UnrestrictedUpdateEvent_[T](self._fire_reached),
+            )
+            if any(latch.check_every_step for latch in self._latches()):
+                self.DeclarePerStepDiscreteUpdateEvent(self._check_every_step)
             self._outcome_port = self.DeclareVectorOutputPort(
                 "outcome",
                 BasicVector_[T](size(OutcomeState)),
@@ -142,8 +157,37 @@ def RecoveryMonitor_(T):
         def _latches(self):
             return [latch for latch in (self._entry, self._capture, self._lost) if latch]
 
+        def _unfired(self, context):
+            return [latch for latch in self._latches() if latch.fired_value(context) <= 0.5]
+
         def DoGetWitnessFunctions(self, context):
-            return [w for latch in self._latches() for w in latch.witness_functions(context)]
+            # Only simulators ask, and they run on float or AutoDiffXd.
+            return [self._witness] if self._unfired(context) else []
+
+        def _next_event_distance(self, context):
+            """The smallest signed distance of the events yet to fire: it
+            crosses zero first where the first of them does."""
+            distances = self._distances_port.Eval(context)
+            return min(
+                distances[i]
+                for i, latch in enumerate(self._latches())
+                if latch.fired_value(context) <= 0.5
+            )
+
+        def _fire_reached(self, context, event, state):
+            """Latches every event yet to fire whose distance is at or below 0
+            (the witness's trigger: at the isolated time the crossing one is)."""
+            values = state.get_mutable_discrete_state()
+            for latch in self._unfired(context):
+                latch.fire_if_inside(context, values)
+
+        def _check_every_step(self, context, discrete_state):
+            fired = [
+                latch.fire_if_inside(context, discrete_state)
+                for latch in self._unfired(context)
+                if latch.check_every_step
+            ]
+            return EventStatus.Succeeded() if any(fired) else EventStatus.DidNothing()
 
         def get_quadrotor_state_input_port(self):
             return self._quadrotor_port
@@ -151,11 +195,8 @@ def RecoveryMonitor_(T):
         def get_arm_state_input_port(self):
             return self._arm_port
 
-        def get_reach_input_port(self):
-            return self._reach_port
-
-        def get_margins_input_port(self):
-            return self._margins_port
+        def get_event_distances_input_port(self):
+            return self._distances_port
 
         def get_scope_entry_output_port(self):
             return self._entry.output_port if self._has_entry else None

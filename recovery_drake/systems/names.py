@@ -53,6 +53,8 @@ CARRIER_AIR_VELOCITY_CHANGE = "carrier_air_velocity_change"
 EXTERNAL_FORCE_INPUT = "external_force_input"
 # The sensors (sensing.model: estimated) and the Kalman filter.
 SENSOR_CLOCK = "sensor_clock"
+# The fused build's sensors (sensors.AddFusedSensors): all readings in one system.
+SENSOR_READINGS = "sensor_readings"
 SATELLITE_SENSOR = "satellite_sensor"
 VISION_SENSOR = "vision_sensor"
 INERTIAL_SENSOR = "inertial_sensor"
@@ -77,13 +79,13 @@ FUSED_PARAMETERS = "parameters"
 QUADROTOR_DYNAMICS = "quadrotor_dynamics"
 OBSERVATIONS = "observations"
 OBSERVATION_OUTPUTS = "observation_outputs"
-IK_REACH = "ik_reach"
 # With the Jacobian's rates, the IK's further stages.
 IK_INVERSE = "ik_inverse"
 IK_JACOBIAN = "ik_jacobian"
 IK_DAMPED_SOLVE = "ik_damped_solve"
-# The monitor's capture (and grasp) margins, apart: their witnesses run every step.
-EVENT_MARGINS = "event_margins"
+# The monitor's events' signed distances and the IK's target (fused build).
+EVENT_DISTANCES = "event_distances"
+EVENT_DISTANCES_OUTPUTS = "event_distances_outputs"
 ARM_COMMAND = "arm_command"
 MONITOR = "monitor"
 QUADROTOR_DYNAMICS_OUTPUTS = "quadrotor_dynamics_outputs"
