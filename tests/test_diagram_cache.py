@@ -107,3 +107,34 @@ def test_a_users_strategy_is_built_for_every_run():
     first = run_scenario(scenario, 1.0, diagram_cache=cache)
     second = run_scenario(scenario, 1.0, diagram_cache=cache)
     assert cache.builds == 2 and len(cache) == 0 and first.diagram is not second.diagram
+
+
+def test_realistic_samples_of_other_wind_turbulence_and_camera_share_a_fused_diagram():
+    """What realistic_disturbances varies but the satellite's latency (the
+    mean wind, the turbulence's intensity, the camera's noise, and here the
+    satellite's grade too) is a Context value of the fused build: its samples
+    run on one diagram, each bit for bit as on its own."""
+    windy = LoadScenario(
+        scenario_name="realistic",
+        data="random_seed: 7\nair: {mean_wind_m_per_s: [3.0, -0.4, 0.0], "
+        "turbulence: {intensity: moderate}}\nsensing: {vision: {sigma_m: 0.015}}\n",
+    )
+    calm = LoadScenario(
+        scenario_name="realistic",
+        data="random_seed: 8\nair: {mean_wind_m_per_s: [0.6, 2.2, 0.0]}\n"
+        "sensing: {vision: {sigma_m: 0.003}, satellite: {grade: standard}}\n",
+    )
+    cache = DiagramCache()
+    assert cache.structure(windy) == cache.structure(calm)
+    shared = [run_scenario(s, 10.0, diagram_cache=cache) for s in (windy, calm)]
+    assert cache.builds == 1 and shared[0].diagram is shared[1].diagram
+    for reused, scenario in zip(shared, (windy, calm), strict=True):
+        alone = run_scenario(scenario, 10.0)
+        np.testing.assert_array_equal(reused.trajectory_table(), alone.trajectory_table())
+    # The two runs differ: the Context took each sample's values.
+    assert np.abs(shared[0].signals["air_velocity"] - shared[1].signals["air_velocity"]).max() > 1.0
+    # A latency is the diagram's own (its delay line): another one builds anew.
+    latent = LoadScenario(
+        scenario_name="realistic", data="sensing: {satellite: {latency_s: 0.3}}\n"
+    )
+    assert cache.structure(latent) != cache.structure(calm)

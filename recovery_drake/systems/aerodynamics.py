@@ -186,6 +186,50 @@ def dryden_state_space(air: AirParameters):
     return A, B, R_NG_turbulence_axes(mean_air_N) @ C_G
 
 
+# The Dryden filters' state: one for u, two each for v and w (model/turbulence.py).
+DRYDEN_STATE_SIZE = 5
+
+
+class DrydenMatrices:
+    """AddDrydenTurbulence's filter matrices as one vector: [A, B / sqrt(h), C] by rows.
+
+    The fused build (systems/fused.py) holds them as a Context parameter, so
+    that one diagram runs any wind and intensity; ``of`` makes the vector of
+    a scenario's air, the instance reads one (any scalar type).
+    """
+
+    _SHAPES = (
+        (DRYDEN_STATE_SIZE, DRYDEN_STATE_SIZE),
+        (DRYDEN_STATE_SIZE, 3),
+        (3, DRYDEN_STATE_SIZE),
+    )
+
+    def __init__(self, vector):
+        self._vector = np.asarray(vector)
+
+    @classmethod
+    def of(cls, air: AirParameters) -> np.ndarray:
+        A, B, C = dryden_state_space(air)
+        return np.concatenate(
+            [A.ravel(), (B / np.sqrt(air.turbulence.noise_sample_period_s)).ravel(), C.ravel()]
+        )
+
+    def _matrix(self, k):
+        start = sum(r * c for r, c in self._SHAPES[:k])
+        rows, columns = self._SHAPES[k]
+        return self._vector[start : start + rows * columns].reshape(rows, columns)
+
+    def A(self):
+        return self._matrix(0)
+
+    def B(self):
+        """B / sqrt(h): unit-intensity white noise from the held samples."""
+        return self._matrix(1)
+
+    def C(self):
+        return self._matrix(2)
+
+
 def AddDrydenTurbulence(builder, air: AirParameters):
     """Adds the Dryden turbulence: Drake's RandomSource through a LinearSystem.
 

@@ -280,13 +280,22 @@ class _QuadrotorLoop:
     command: object = None
 
 
+def measurement_covariances(scenario: Scenario) -> tuple:
+    """R of the satellite fix and of the camera (3 x 3 each, diagonal)."""
+    return (
+        np.diag(satellite_sigmas(scenario) ** 2),
+        np.eye(3) * scenario.sensing.vision.sigma_m**2,
+    )
+
+
 def make_estimator(scenario: Scenario) -> TranslationalEstimator:
     """The scenario's Kalman filter (sensing: estimated), systems/estimator.py."""
     sensing = scenario.sensing
+    satellite_covariance, vision_covariance = measurement_covariances(scenario)
     return TranslationalEstimator(
         rate_hz=sensing.estimator.rate_hz,
-        satellite_covariance=np.diag(satellite_sigmas(scenario) ** 2),
-        vision_covariance=np.eye(3) * sensing.vision.sigma_m**2,
+        satellite_covariance=satellite_covariance,
+        vision_covariance=vision_covariance,
         acceleration_noise=sensing.estimator.acceleration_noise,
         bias_noise=sensing.estimator.bias_noise,
         initial_state=scenario.quadrotor_initial_state.to_vector(),

@@ -32,7 +32,7 @@ RandomSources anyway.
 import math
 
 import numpy as np
-from pydrake.systems.framework import EventStatus, LeafSystem
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from recovery_drake.model.estimation import (
     AXIS_STATE_SIZE,
@@ -200,6 +200,10 @@ class TranslationalEstimator(LeafSystem):
         self._filter_index = self.DeclareDiscreteState(
             self._history.initial(self._initial_state, *axes_of(x0, self._P0))
         )
+        # The measurements' variances along N's axes, satellite then vision: a
+        # numeric parameter, so one diagram runs other sensors' noise
+        # (set_measurement_covariances).
+        self._r_index = self.DeclareNumericParameter(BasicVector(np.concatenate(self._r)))
         self.DeclareStateOutputPort("estimated_quadrotor_state", self._output_index)
         self.DeclareStateOutputPort("estimate", self._estimate_index)
         # An unrestricted update: the Simulator handles it before the step's
@@ -259,9 +263,19 @@ class TranslationalEstimator(LeafSystem):
             int(self._estimate_index), np.concatenate([x0, np.sqrt(np.diag(self._P0))])
         )
 
-    def _run(self, h, i, until, m):
+    def set_measurement_covariances(self, context, satellite_covariance, vision_covariance):
+        """Sets R of each sensor (3 x 3 diagonal) in this system's context."""
+        variances = [
+            np.diag(np.asarray(R, dtype=float)) for R in (satellite_covariance, vision_covariance)
+        ]
+        context.get_mutable_numeric_parameter(self._r_index).SetFromVector(
+            np.concatenate(variances)
+        )
+
+    def _run(self, h, i, until, m, r):
         """The axes' state at ``until`` from step i, applying the measurements
-        taken in [t_i, until) in time order (the first m rows of the table)."""
+        taken in [t_i, until) in time order (the first m rows of the table),
+        with r the sensors' variances (3 each)."""
         X, P, t, a_u = h["X"][i], h["P"][i], h["t"][i], h["a"][i]
         q_a, q_b = self._q
         times = h["table"][:m, 0]
@@ -270,7 +284,8 @@ class TranslationalEstimator(LeafSystem):
         for row in h["table"][first:stop]:
             time = row[0]
             X, P = predict(X, P, a_u, time - t, q_a, q_b)
-            X, P = update_position(X, P, row[1:4], self._r[int(row[4])])
+            sensor = int(row[4])
+            X, P = update_position(X, P, row[1:4], r[3 * sensor : 3 * sensor + 3])
             t = time
         return predict(X, P, a_u, until - t, q_a, q_b)
 
@@ -308,11 +323,12 @@ class TranslationalEstimator(LeafSystem):
             m += 1
             step = max(0, int(np.searchsorted(h["t"][:n], sample_time, side="right")) - 1)
             earliest = min(earliest, step)
+        r = context.get_numeric_parameter(self._r_index).value()
         for i in range(earliest, n - 1):
-            h["X"][i + 1], h["P"][i + 1] = self._run(h, i, h["t"][i + 1], m)
+            h["X"][i + 1], h["P"][i + 1] = self._run(h, i, h["t"][i + 1], m, r)
         last = n - 1
         advanced = now > h["t"][last]
-        X, P = self._run(h, last, now, m) if advanced else (h["X"][last], h["P"][last])
+        X, P = self._run(h, last, now, m, r) if advanced else (h["X"][last], h["P"][last])
         force = (
             self._force_port.Eval(context) if self._force_port.HasValue(context) else np.zeros(3)
         )

@@ -38,8 +38,10 @@ results (fused_leaves_out says why).
 """
 
 import copy
+import dataclasses
 
 import numpy as np
+from pydrake.common import RandomDistribution
 from pydrake.geometry import SceneGraph
 from pydrake.symbolic import Expression, MakeVectorVariable, Variable, if_then_else
 from pydrake.symbolic import max as symbolic_max
@@ -50,6 +52,7 @@ from pydrake.systems.primitives import (
     Demultiplexer,
     Integrator,
     Multiplexer,
+    RandomSource,
     SymbolicVectorSystem,
 )
 
@@ -103,10 +106,17 @@ from recovery_drake.model.state import (
     EventState,
     size,
 )
-from recovery_drake.scenario import Scenario, validate_scenario
+from recovery_drake.scenario import (
+    SatelliteSensor,
+    Scenario,
+    Turbulence,
+    VisionSensor,
+    validate_scenario,
+)
 from recovery_drake.systems.actuators import ROTOR_COUNT, joint_motor_limits
 from recovery_drake.systems.aerodynamics import (
-    AddDrydenTurbulence,
+    DRYDEN_STATE_SIZE,
+    DrydenMatrices,
     drag_parameter_vector,
     gust_table,
 )
@@ -129,6 +139,7 @@ from recovery_drake.systems.diagrams import (
     _add_arm_plant,
     _add_quadrotor_controller,
     make_estimator,
+    measurement_covariances,
     scenario_desired_state,
 )
 from recovery_drake.systems.divergence import flew_away_distance
@@ -143,7 +154,9 @@ from recovery_drake.systems.names import (
     ARM_ACTUATION_OUTPUTS,
     ARM_COMMAND,
     ARM_PLANNED,
+    ARM_PLANT,
     CONTROLLER_STATE,
+    DRYDEN_TURBULENCE,
     ESTIMATOR,
     EVENT_DISTANCES,
     EVENT_DISTANCES_OUTPUTS,
@@ -164,9 +177,11 @@ from recovery_drake.systems.names import (
     ROTOR_LAG,
     SCENE_GRAPH,
     SEEN_STATE,
+    SENSOR_SIGMAS,
+    TURBULENCE_NOISE,
 )
 from recovery_drake.systems.quadrotor import quadrotor_constant_vector
-from recovery_drake.systems.sensors import INERTIAL_SIZE, AddFusedSensors
+from recovery_drake.systems.sensors import INERTIAL_SIZE, AddFusedSensors, sensor_sigma_vector
 from recovery_drake.visualization.quadrotor_geometry import QuadrotorGeometry
 from recovery_drake.visualization.scene import RegisterSceneGeometry
 
@@ -279,6 +294,104 @@ class _Parameters:
         return np.concatenate(self._blocks)
 
 
+def fused_parameters(scenario: Scenario, plant) -> tuple:
+    """The fused build's numeric constants, a Context parameter, and their layout.
+
+    The quadrotor's constants, the controller's gains, the drag, the joint
+    motors' limits, and the scenario's quantities a sweep varies without
+    changing the diagram: the mean air's velocity through N and the airspeed
+    (the gusts' build-up), and the Dryden filters' matrices (their intensity,
+    scale lengths and the wind's direction).  SetInitialConditions writes them
+    from the scenario a run has, so one diagram runs any of those
+    (DiagramCache.structure).
+
+    Returns:
+        (the vector, {block: slice}).
+    """
+    values = _Parameters()
+    air, mass = scenario.air, scenario.quadrotor.mass_kg
+    at = {"quadrotor": values.add(quadrotor_constant_vector(scenario.quadrotor))}
+    if scenario.quadrotor_controller == "integral":
+        cascade, integral_gains = integral_controller_vectors(
+            scenario.integral_controller, scenario.cascade_gains, mass
+        )
+        at["cascade"], at["integral"] = values.add(cascade), values.add(integral_gains)
+    else:
+        at["cascade"] = values.add(cascade_parameter_vector(scenario.cascade_gains, mass))
+    if air.has_drag():
+        at["drag"] = values.add(drag_parameter_vector(air, mass))
+        mean = air_velocity_in_carrier_frame(air.mean_wind_m_per_s, air.carrier_velocity_m_per_s)
+        at["air"] = values.add([*mean, air.airspeed()])
+        if air.turbulence.is_on():
+            at["dryden"] = values.add(DrydenMatrices.of(air))
+    if scenario.arm_motor_model == "torque_speed":
+        max_torques, max_speeds = joint_motor_limits(plant)
+        at["motor_limits"] = values.add(np.concatenate([max_torques, max_speeds]))
+    return values.vector(), at
+
+
+def fused_canonical(scenario: Scenario) -> Scenario:
+    """The scenario with the quantities a fused diagram holds as Context values
+    (fused_parameters, sensors.sensor_sigma_vector, the filter's R) at fixed
+    values: two scenarios with the same canonical form run on one fused
+    diagram (MakeSimulator, DiagramCache).  What decides the diagram's systems
+    stays: whether there is turbulence, its noise's sample period, the gusts,
+    the sensors' rates and latencies."""
+    air, sensing = scenario.air, scenario.sensing
+    defaults = Turbulence()
+    turbulence = dataclasses.replace(
+        defaults,
+        intensity="light" if air.turbulence.is_on() else "none",
+        noise_sample_period_s=air.turbulence.noise_sample_period_s,
+    )
+    air = dataclasses.replace(
+        air,
+        mean_wind_m_per_s=[0.0, 0.0, 0.0],
+        carrier_velocity_m_per_s=[0.0, 0.0, 0.0],
+        turbulence=turbulence,
+    )
+    sensing = dataclasses.replace(
+        sensing,
+        satellite=dataclasses.replace(sensing.satellite, grade=SatelliteSensor().grade),
+        vision=dataclasses.replace(sensing.vision, sigma_m=VisionSensor().sigma_m),
+    )
+    return dataclasses.replace(scenario, air=air, sensing=sensing)
+
+
+def SetFusedParameters(diagram: Diagram, context, scenario: Scenario) -> None:
+    """Writes the scenario's Context-valued quantities into a fused diagram's context.
+
+    MakeSimulator calls it after SetInitialConditions: a fused diagram runs
+    any scenario of its canonical form (fused_canonical).
+
+    Args:
+        diagram: a MakeFusedRecoveryDiagram diagram.
+        context: that diagram's context.
+        scenario: the run's scenario.
+    """
+    source = diagram.GetSubsystemByName(FUSED_PARAMETERS)
+    values, _ = fused_parameters(scenario, diagram.GetSubsystemByName(ARM_PLANT))
+    source.get_mutable_source_value(
+        diagram.GetMutableSubsystemContext(source, context)
+    ).SetFromVector(values)
+    if diagram.HasSubsystemNamed(SENSOR_SIGMAS):
+        sigmas = diagram.GetSubsystemByName(SENSOR_SIGMAS)
+        sigmas.get_mutable_source_value(
+            diagram.GetMutableSubsystemContext(sigmas, context)
+        ).SetFromVector(sensor_sigma_vector(scenario))
+    if diagram.HasSubsystemNamed(ESTIMATOR):
+        estimator = diagram.GetSubsystemByName(ESTIMATOR)
+        estimator.set_measurement_covariances(
+            diagram.GetMutableSubsystemContext(estimator, context),
+            *measurement_covariances(scenario),
+        )
+
+
+def is_fused(diagram: Diagram) -> bool:
+    """Whether a recovery diagram is the fused build's."""
+    return diagram.HasSubsystemNamed(FUSED_PARAMETERS) and diagram.HasSubsystemNamed(MONITOR)
+
+
 def _add_sensing(builder, scenario, quadrotor_state):
     """The sensors and the estimator, as MakeRecoveryDiagram's (systems/sensors.py).
 
@@ -335,21 +448,9 @@ def MakeFusedRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -
 
     quadrotor = builder.AddNamedSystem(QUADROTOR, Integrator(QUADROTOR_STATE_SIZE))
     quadrotor.set_default_integral_value(scenario.quadrotor_initial_state.to_vector())
-    values = _Parameters()
-    constants_at = values.add(quadrotor_constant_vector(scenario.quadrotor))
-    if integral:
-        cascade, integral_gains = integral_controller_vectors(
-            scenario.integral_controller, scenario.cascade_gains, mass
-        )
-        gains_at, integral_at = values.add(cascade), values.add(integral_gains)
-    else:
-        gains_at = values.add(cascade_parameter_vector(scenario.cascade_gains, mass))
-    drag_at = values.add(drag_parameter_vector(air, mass)) if has_drag else None
+    values, at = fused_parameters(scenario, plant)
     motor_limited = scenario.arm_motor_model == "torque_speed"
-    if motor_limited:
-        max_torques, max_speeds = joint_motor_limits(plant)
-        limits_at = values.add(np.concatenate([max_torques, max_speeds]))
-    parameters = builder.AddNamedSystem(FUSED_PARAMETERS, ConstantVectorSource(values.vector()))
+    parameters = builder.AddNamedSystem(FUSED_PARAMETERS, ConstantVectorSource(values))
     # A strategy's planner or controller (systems/strategies.py: the
     # predictive planner, a user's own) is a system as it is; the paper's
     # planner and the cascade and integral controllers are traced below.
@@ -368,9 +469,15 @@ def MakeFusedRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -
             entry=planner is None,
         ),
     )
-    turbulence = None
+    turbulence_noise = None
     if has_drag and air.turbulence.is_on():
-        turbulence = AddDrydenTurbulence(builder, air)
+        # Drake's RandomSource as AddDrydenTurbulence's; the filters below.
+        turbulence_noise = builder.AddNamedSystem(
+            TURBULENCE_NOISE,
+            RandomSource(
+                RandomDistribution.kGaussian, VECTOR3_SIZE, air.turbulence.noise_sample_period_s
+            ),
+        ).get_output_port()
     controller_state = None
     if integral:
         controller_state = builder.AddNamedSystem(CONTROLLER_STATE, Integrator(size(IntegralState)))
@@ -382,14 +489,23 @@ def MakeFusedRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -
     with _tracing():
         x = inputs.add("x", QUADROTOR_STATE_SIZE, quadrotor.get_output_port())
         arm = inputs.add("arm", ARM_STATE_SIZE, plant.get_state_output_port())
-        p = inputs.add("parameters", values.vector().size, parameters.get_output_port())
+        p = inputs.add("parameters", values.size, parameters.get_output_port())
         capture = lost = None
         if has_grasp:
             capture = inputs.add("capture", EVENT_STATE_SIZE, monitor.get_capture_output_port())
             lost = inputs.add("grasp_lost", EVENT_STATE_SIZE, monitor.get_grasp_lost_output_port())
         v_turbulence = None
-        if turbulence is not None:
-            v_turbulence = inputs.add("turbulence", VECTOR3_SIZE, turbulence)
+        if turbulence_noise is not None:
+            v_turbulence = inputs.add("turbulence", VECTOR3_SIZE)
+            noise = inputs.add("turbulence_noise", VECTOR3_SIZE, turbulence_noise)
+            # The Dryden filters (AddDrydenTurbulence's LinearSystem) with their
+            # matrices, which the wind's speed and direction and the
+            # intensity set, as Context parameters: x' = A x + B n, v = C x.
+            dryden = DrydenMatrices(p[at["dryden"]])
+            x_d = MakeVectorVariable(DRYDEN_STATE_SIZE, "x_dryden")
+            x_d_e = _expressions(x_d)
+            dryden_rate = dryden.A() @ x_d_e + dryden.B() @ noise
+            dryden_out = dryden.C() @ x_d_e
         xi = None
         if integral:
             xi = inputs.add("xi", size(IntegralState), controller_state.get_output_port())
@@ -412,17 +528,17 @@ def MakeFusedRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -
                 "controller", QUADROTOR_INPUT_SIZE, controller.GetOutputPort("thrust_and_torques")
             )
         elif integral:
-            j = IntegralParameters(p[integral_at])
+            j = IntegralParameters(p[at["integral"]])
             u = cascade_control_law(
                 seen,
                 carrot_target(seen, desired_state, j.approach_limit_m),
-                p[gains_at],
+                p[at["cascade"]],
                 sign,
-                outer_bias=integral_bias(xi, p[integral_at]),
+                outer_bias=integral_bias(xi, p[at["integral"]]),
             )
             xi_rate = integral_rate(seen, desired_state, j.band_m, j.speed_band_m_per_s)
         else:
-            u = cascade_control_law(seen, desired_state, p[gains_at], sign)
+            u = cascade_control_law(seen, desired_state, p[at["cascade"]], sign)
         if has_grasp:
             u = trace_handover(
                 t,
@@ -462,16 +578,15 @@ def MakeFusedRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -
         f_N = np.array(scenario.wind_force_N, dtype=float)
         v_air = None
         if has_drag:
-            v_air = air_velocity_in_carrier_frame(
-                air.mean_wind_m_per_s, air.carrier_velocity_m_per_s
-            ).astype(object)
+            mean_air = p[at["air"]]
+            v_air = np.array(mean_air[:VECTOR3_SIZE])
             if air.gusts:
-                v_air = v_air + gust_velocity(t, gust_table(air), air.airspeed())
+                v_air = v_air + gust_velocity(t, gust_table(air), mean_air[VECTOR3_SIZE])
             if v_turbulence is not None:
                 v_air = v_air + v_turbulence
             if scenario.carrier_manoeuvres:
                 v_air = v_air - carrier_velocity_change(t, manoeuvres)
-            f_N = f_N + rotor_drag_force(x, v_air, p[drag_at])
+            f_N = f_N + rotor_drag_force(x, v_air, p[at["drag"]])
         if scenario.carrier_manoeuvres:
             f_N = f_N + carrier_inertial_force(t, manoeuvres, mass)
         f_grasp = tau_grasp = None
@@ -495,7 +610,7 @@ def MakeFusedRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -
             f_grasp, tau_grasp = grasp_block[:3], grasp_block[3:6]
             grasp_outputs.append(grasp_margin(grasp_outputs[:3], grasp.max_force_N))
             f_N = f_N + f_grasp
-        constants = QuadrotorConstants(p[constants_at])
+        constants = QuadrotorConstants(p[at["quadrotor"]])
         xdot = quadrotor_state_derivative_of(x, applied, f_N, constants, sign)
 
         # The events' signed distances and the logged signals.
@@ -602,7 +717,7 @@ def MakeFusedRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -
             applied_forces.append(tau_grasp)
         if motor_limited:
             n = ARM_JOINT_COUNT
-            limits = p[limits_at]
+            limits = p[at["motor_limits"]]
             actuation = speed_limited_joint_torques(
                 actuation, arm[JOINT_RATES], limits[:n], limits[n:]
             )
@@ -611,6 +726,11 @@ def MakeFusedRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -
             arm_actuation_outputs.append(sum(applied_forces[1:], applied_forces[0]))
 
     # The systems.
+    if turbulence_noise is not None:
+        filters = inputs.system(
+            builder, DRYDEN_TURBULENCE, dryden_out, state=x_d, dynamics=dryden_rate
+        )
+        inputs.set_port("turbulence", filters.get_output_port())
     if has_grasp:
         grasp_system = inputs.system(builder, GRASP_FORCES, grasp_outputs)
         inputs.set_port("grasp", grasp_system.get_output_port())

@@ -55,6 +55,7 @@ EXTERNAL_FORCE_INPUT = "external_force_input"
 SENSOR_CLOCK = "sensor_clock"
 # The fused build's sensors (sensors.AddFusedSensors): all readings in one system.
 SENSOR_READINGS = "sensor_readings"
+SENSOR_SIGMAS = "sensor_noise_sigmas"
 SATELLITE_SENSOR = "satellite_sensor"
 VISION_SENSOR = "vision_sensor"
 INERTIAL_SENSOR = "inertial_sensor"

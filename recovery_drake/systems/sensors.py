@@ -40,6 +40,7 @@ from recovery_drake.systems.names import (
     SATELLITE_SENSOR,
     SENSOR_CLOCK,
     SENSOR_READINGS,
+    SENSOR_SIGMAS,
     VISION_SENSOR,
 )
 
@@ -160,6 +161,12 @@ def _in_camera_range(p, p_NS, range_m):
     return if_then_else(distance_squared <= range_m**2, 1.0, 0.0)
 
 
+def sensor_sigma_vector(scenario: Scenario) -> np.ndarray:
+    """The sensors' noise standard deviations, satellite, vision, inertial, in
+    the order of their measurements (AddFusedSensors' Context parameter)."""
+    return np.concatenate([row[2] for row in _sensor_table(scenario).values()]).astype(float)
+
+
 def AddFusedSensors(builder, scenario: Scenario, quadrotor_state, p_NS) -> dict:
     """AddSensors' sensors in fewer systems, for the fused build (systems/fused.py).
 
@@ -178,36 +185,43 @@ def AddFusedSensors(builder, scenario: Scenario, quadrotor_state, p_NS) -> dict:
     t = Variable("t")
     x = MakeVectorVariable(QUADROTOR_STATE_SIZE, "x")
     noises = {key: MakeVectorVariable(len(row[2]), f"{key}_noise") for key, row in table.items()}
-    readings, sizes = [], []
-    for key, (_, rows, sigmas, _, _) in table.items():
+    sigma_values = sensor_sigma_vector(scenario)
+    sigmas = MakeVectorVariable(sigma_values.size, "sigma")
+    readings, sizes, start = [], [], 0
+    for key, (_, rows, _, _, _) in table.items():
         signal = [Expression(x[i]) for i in rows]
         valid = Expression(1.0)
         if key == "vision":
             valid = _in_camera_range(signal, p_NS, scenario.sensing.vision.range_m)
-        noisy = [signal[i] + float(sigmas[i]) * noises[key][i] for i in range(len(rows))]
+        noisy = [signal[i] + sigmas[start + i] * noises[key][i] for i in range(len(rows))]
+        start += len(rows)
         readings += [*noisy, Expression(t), valid]
         sizes.append(len(rows) + 2)
     system = builder.AddNamedSystem(
         SENSOR_READINGS,
         SymbolicVectorSystem(
             time=t,
-            input=np.concatenate([x, *noises.values()]),
+            input=np.concatenate([x, sigmas, *noises.values()]),
             dynamics=[Expression(0.0)],
             output=readings,
         ),
     )
     inputs = builder.AddNamedSystem(
         f"{SENSOR_READINGS}_inputs",
-        Multiplexer([QUADROTOR_STATE_SIZE, *(len(v) for v in noises.values())]),
+        Multiplexer([QUADROTOR_STATE_SIZE, sigma_values.size, *(len(v) for v in noises.values())]),
     )
+    # The noises' standard deviations: a Context parameter, which
+    # SetInitialConditions writes from the run's scenario.
+    sigma_source = builder.AddNamedSystem(SENSOR_SIGMAS, ConstantVectorSource(sigma_values))
     builder.Connect(quadrotor_state, inputs.get_input_port(0))
+    builder.Connect(sigma_source.get_output_port(), inputs.get_input_port(1))
     split = builder.AddNamedSystem(f"{SENSOR_READINGS}_outputs", Demultiplexer(sizes))
     builder.Connect(inputs.get_output_port(), system.get_input_port())
     builder.Connect(system.get_output_port(), split.get_input_port())
     ports = {}
     for i, (key, (name, rows, _, rate_hz, latency_s)) in enumerate(table.items()):
         noise = _add_noise(builder, name, len(rows), rate_hz)
-        builder.Connect(noise, inputs.get_input_port(1 + i))
+        builder.Connect(noise, inputs.get_input_port(2 + i))
         sampler = _add_sampler(builder, name, len(rows) + 2, rate_hz, latency_s)
         builder.Connect(split.get_output_port(i), sampler.get_input_port())
         ports[key] = sampler.get_output_port()

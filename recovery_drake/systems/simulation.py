@@ -46,7 +46,11 @@ from recovery_drake.systems.diagrams import (
     MakeRecoveryDiagram,
 )
 from recovery_drake.systems.divergence import DIVERGENCE_REASONS, SimulationDiverged
-from recovery_drake.systems.fused import MakeFusedRecoveryDiagram, fused_leaves_out
+from recovery_drake.systems.fused import (
+    MakeFusedRecoveryDiagram,
+    fused_canonical,
+    fused_leaves_out,
+)
 from recovery_drake.systems.names import RECOVERY_DIAGRAM, SIMULATION_DIAGRAM
 from recovery_drake.systems.outcome import DIVERGED, outcome_name
 from recovery_drake.systems.simulator import (
@@ -182,11 +186,16 @@ def MakeSimulationDiagram(
     return diagram, logger
 
 
+def uses_fused_build(scenario: Scenario) -> bool:
+    """Whether a run of the scenario builds the fused diagram (MakeRunDiagram)."""
+    return scenario.systems == "fused" and not fused_leaves_out(scenario)
+
+
 def MakeRunDiagram(scenario: Scenario, *, scene_graph: bool = False) -> Diagram:
     """The recovery diagram a run simulates: with ``systems: fused`` the fused
     build (systems/fused.py) where it covers the scenario's models, else
     MakeRecoveryDiagram's named systems (the same numbers)."""
-    if scenario.systems == "fused" and not fused_leaves_out(scenario):
+    if uses_fused_build(scenario):
         return MakeFusedRecoveryDiagram(scenario, scene_graph=scene_graph)
     return MakeRecoveryDiagram(scenario, scene_graph=scene_graph)
 
@@ -223,6 +232,9 @@ class DiagramCache:
         defaults = Scenario()
         applied = [name for name in SIMULATION_FIELDS if name != "log_period_s"]
         fixed = dataclasses.replace(scenario, **{name: getattr(defaults, name) for name in applied})
+        if uses_fused_build(scenario):
+            # And the quantities a fused diagram holds as Context values.
+            fixed = fused_canonical(fixed)
         return scenario_to_yaml(fixed)
 
     def get(self, scenario: Scenario):

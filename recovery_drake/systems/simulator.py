@@ -31,6 +31,7 @@ from recovery_drake.scenario import (
 )
 from recovery_drake.systems.diagrams import BUILT_FROM_ATTRIBUTE, SetInitialConditions
 from recovery_drake.systems.divergence import DivergenceMonitor, SimulationDiverged
+from recovery_drake.systems.fused import SetFusedParameters, fused_canonical, is_fused
 from recovery_drake.systems.names import ARM_PLANT, GRASP, MONITOR, QUADROTOR
 
 
@@ -84,8 +85,13 @@ def MakeSimulator(
     if recovery_diagram is None:
         recovery_diagram = _find_recovery_diagram(diagram)
     built_from = getattr(recovery_diagram, BUILT_FROM_ATTRIBUTE, None)
+    fused = is_fused(recovery_diagram)
     if built_from is not None:
-        differences = scenario_differences(built_from, scenario, ignore=SIMULATION_FIELDS)
+        # A fused diagram holds some quantities as Context values (SetFusedParameters).
+        canonical = fused_canonical if fused else (lambda s: s)
+        differences = scenario_differences(
+            canonical(built_from), canonical(scenario), ignore=SIMULATION_FIELDS
+        )
         if differences:
             raise ScenarioError(
                 "the scenario differs from the one the diagram was built from in "
@@ -97,9 +103,10 @@ def MakeSimulator(
     ApplySimulatorConfig(scenario.simulator_config, simulator)
     root_context = simulator.get_mutable_context()
     root_context.SetAccuracy(scenario.simulator_config.accuracy)
-    SetInitialConditions(
-        recovery_diagram, recovery_diagram.GetMyMutableContextFromRoot(root_context), scenario
-    )
+    recovery_context = recovery_diagram.GetMyMutableContextFromRoot(root_context)
+    SetInitialConditions(recovery_diagram, recovery_context, scenario)
+    if fused:
+        SetFusedParameters(recovery_diagram, recovery_context, scenario)
     monitor = DivergenceMonitor(diagram, recovery_diagram, scenario)
     _DIVERGENCE_MONITORS[simulator] = monitor
     if stop_at_capture:

@@ -189,6 +189,14 @@ class ReferenceEstimator(LeafSystem):
     def get_estimate_output_port(self):
         return self.get_output_port(1)
 
+    def set_measurement_covariances(self, context, satellite_covariance, vision_covariance):
+        """As the package's filter's; this one holds R as constants, so it
+        takes only the covariances it was built with."""
+        del context
+        for name, R in (("satellite", satellite_covariance), ("vision", vision_covariance)):
+            if not np.array_equal(np.asarray(R, float), self._R[name]):
+                raise ValueError(f"the reference filter was built with another {name} R")
+
     def set_initial_estimate(self, context, rng: np.random.Generator, initial_state=None) -> None:
         """Draws the first estimate from N(true initial state, P0) (a seeded stream).
 
