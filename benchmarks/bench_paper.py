@@ -47,9 +47,9 @@ from recovery_drake.model.state import POSITION as QUADROTOR_POSITION
 from recovery_drake.report.model_effects import variants
 from recovery_drake.scenario import SYSTEMS_BACKENDS, LoadScenario
 from recovery_drake.systems.arm_plant import MakeArmPlant
-from recovery_drake.systems.diagrams import AddPdGravityController, MakeRecoveryDiagram
+from recovery_drake.systems.diagrams import AddPdGravityController
 from recovery_drake.systems.names import RECOVERY_DIAGRAM
-from recovery_drake.systems.simulation import MakeSimulationDiagram, run_scenario
+from recovery_drake.systems.simulation import MakeRunDiagram, MakeSimulationDiagram, run_scenario
 from recovery_drake.systems.simulator import MakeSimulator, advance
 from tests.oracles.scipy_reference import POSITIONS, ClosedLoopModel, simulate
 
@@ -179,7 +179,8 @@ def main():
         if not math.isclose(run.times[-1], duration):
             raise RuntimeError(f"the Drake log ends at {run.times[-1]}, not {duration}")
         steps, evaluations = integrator_counts(backend_scenario)
-        per_evaluation = microseconds_per_derivative(MakeRecoveryDiagram(backend_scenario))[0]
+        # The recovery diagram the run simulates (the fused build's, for fused).
+        per_evaluation = microseconds_per_derivative(MakeRunDiagram(backend_scenario))[0]
         drake[name] = (build_wall, wall, run, steps, evaluations, per_evaluation)
     floor_us = microseconds_per_derivative(arm_floor_diagram(scenario))[0]
     default = scenario.systems

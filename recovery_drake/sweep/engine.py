@@ -79,6 +79,10 @@ def _prepared(spec_yaml: str, base_yaml: str) -> tuple:
 _THREAD = threading.local()
 
 
+# The diagram structures a sweep worker keeps (DiagramCache).
+SWEEP_DIAGRAMS = 8
+
+
 def _diagram_cache():
     """This thread's DiagramCache: a worker reuses one diagram per structure.
 
@@ -88,7 +92,9 @@ def _diagram_cache():
     from recovery_drake.systems.simulation import DiagramCache
 
     if not hasattr(_THREAD, "diagram_cache"):
-        _THREAD.diagram_cache = DiagramCache()
+        # realistic_disturbances draws four satellite latencies, four
+        # structures; a comparison of two strategies on it, eight.
+        _THREAD.diagram_cache = DiagramCache(size=SWEEP_DIAGRAMS)
     return _THREAD.diagram_cache
 
 
