@@ -190,19 +190,25 @@ def dryden_state_space(air: AirParameters):
 DRYDEN_STATE_SIZE = 5
 
 
-class DrydenMatrices:
-    """AddDrydenTurbulence's filter matrices as one vector: [A, B / sqrt(h), C] by rows.
+def _structure(matrix_index: int) -> np.ndarray:
+    """Where dryden_filter's A (0) or B (1) can be non-zero: its own pattern,
+    the same for every intensity, scale length and airspeed."""
+    unit = DrydenParameters((1.0, 1.0, 1.0), (1.0, 1.0, 1.0))
+    return dryden_filter(unit, 1.0)[matrix_index] != 0.0
 
-    The fused build (systems/fused.py) holds them as a Context parameter, so
+
+class DrydenMatrices:
+    """AddDrydenTurbulence's filters as one vector: A's and B / sqrt(h)'s
+    entries where dryden_filter sets them, then C (which the wind's direction
+    fills) by rows.
+
+    The fused build (systems/fused.py) holds it as a Context parameter, so
     that one diagram runs any wind and intensity; ``of`` makes the vector of
-    a scenario's air, the instance reads one (any scalar type).
+    a scenario's air, an instance reads the matrices back (any scalar type;
+    A's and B's other entries are 0).
     """
 
-    _SHAPES = (
-        (DRYDEN_STATE_SIZE, DRYDEN_STATE_SIZE),
-        (DRYDEN_STATE_SIZE, 3),
-        (3, DRYDEN_STATE_SIZE),
-    )
+    _A, _B = _structure(0), _structure(1)
 
     def __init__(self, vector):
         self._vector = np.asarray(vector)
@@ -210,24 +216,24 @@ class DrydenMatrices:
     @classmethod
     def of(cls, air: AirParameters) -> np.ndarray:
         A, B, C = dryden_state_space(air)
-        return np.concatenate(
-            [A.ravel(), (B / np.sqrt(air.turbulence.noise_sample_period_s)).ravel(), C.ravel()]
-        )
+        B = B / np.sqrt(air.turbulence.noise_sample_period_s)
+        return np.concatenate([A[cls._A], B[cls._B], C.ravel()])
 
-    def _matrix(self, k):
-        start = sum(r * c for r, c in self._SHAPES[:k])
-        rows, columns = self._SHAPES[k]
-        return self._vector[start : start + rows * columns].reshape(rows, columns)
+    def _sparse(self, pattern, start):
+        matrix = np.zeros(pattern.shape, dtype=object) + 0.0
+        matrix[pattern] = self._vector[start : start + int(pattern.sum())]
+        return matrix
 
     def A(self):
-        return self._matrix(0)
+        return self._sparse(self._A, 0)
 
     def B(self):
         """B / sqrt(h): unit-intensity white noise from the held samples."""
-        return self._matrix(1)
+        return self._sparse(self._B, int(self._A.sum()))
 
     def C(self):
-        return self._matrix(2)
+        start = int(self._A.sum() + self._B.sum())
+        return self._vector[start:].reshape(3, DRYDEN_STATE_SIZE)
 
 
 def AddDrydenTurbulence(builder, air: AirParameters):

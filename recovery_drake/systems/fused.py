@@ -279,55 +279,44 @@ def _exact_estimate(x) -> list:
     return estimate
 
 
-class _Parameters:
-    """The fused systems' numeric constants: blocks of one ConstantVectorSource."""
-
-    def __init__(self):
-        self._blocks = []
-
-    def add(self, values) -> slice:
-        start = sum(block.size for block in self._blocks)
-        self._blocks.append(np.asarray(values, dtype=float))
-        return slice(start, start + self._blocks[-1].size)
-
-    def vector(self) -> np.ndarray:
-        return np.concatenate(self._blocks)
-
-
-def fused_parameters(scenario: Scenario, plant) -> tuple:
-    """The fused build's numeric constants, a Context parameter, and their layout.
+def fused_parameters(scenario: Scenario, plant) -> dict:
+    """The fused build's numeric constants by block, each a Context parameter.
 
     The quadrotor's constants, the controller's gains, the drag, the joint
     motors' limits, and the scenario's quantities a sweep varies without
     changing the diagram: the mean air's velocity through N and the airspeed
     (the gusts' build-up), and the Dryden filters' matrices (their intensity,
-    scale lengths and the wind's direction).  SetInitialConditions writes them
-    from the scenario a run has, so one diagram runs any of those
-    (DiagramCache.structure).
+    scale lengths and the wind's direction).  Each block is its own source
+    (``{block}_parameters``), so a system reads only the blocks it uses;
+    SetFusedParameters writes them from the scenario a run has, so one
+    diagram runs any of those (DiagramCache.structure).
 
     Returns:
-        (the vector, {block: slice}).
+        {block: vector}.
     """
-    values = _Parameters()
     air, mass = scenario.air, scenario.quadrotor.mass_kg
-    at = {"quadrotor": values.add(quadrotor_constant_vector(scenario.quadrotor))}
+    blocks = {"quadrotor": quadrotor_constant_vector(scenario.quadrotor)}
     if scenario.quadrotor_controller == "integral":
-        cascade, integral_gains = integral_controller_vectors(
+        blocks["cascade"], blocks["integral"] = integral_controller_vectors(
             scenario.integral_controller, scenario.cascade_gains, mass
         )
-        at["cascade"], at["integral"] = values.add(cascade), values.add(integral_gains)
     else:
-        at["cascade"] = values.add(cascade_parameter_vector(scenario.cascade_gains, mass))
+        blocks["cascade"] = cascade_parameter_vector(scenario.cascade_gains, mass)
     if air.has_drag():
-        at["drag"] = values.add(drag_parameter_vector(air, mass))
+        blocks["drag"] = drag_parameter_vector(air, mass)
         mean = air_velocity_in_carrier_frame(air.mean_wind_m_per_s, air.carrier_velocity_m_per_s)
-        at["air"] = values.add([*mean, air.airspeed()])
+        blocks["air"] = np.array([*mean, air.airspeed()])
         if air.turbulence.is_on():
-            at["dryden"] = values.add(DrydenMatrices.of(air))
+            blocks["dryden"] = DrydenMatrices.of(air)
     if scenario.arm_motor_model == "torque_speed":
         max_torques, max_speeds = joint_motor_limits(plant)
-        at["motor_limits"] = values.add(np.concatenate([max_torques, max_speeds]))
-    return values.vector(), at
+        blocks["motor_limits"] = np.concatenate([max_torques, max_speeds])
+    return {name: np.asarray(vector, dtype=float) for name, vector in blocks.items()}
+
+
+def parameter_source(block: str) -> str:
+    """The name of a fused_parameters block's ConstantVectorSource."""
+    return f"{block}_{FUSED_PARAMETERS}"
 
 
 def fused_canonical(scenario: Scenario) -> Scenario:
@@ -369,11 +358,12 @@ def SetFusedParameters(diagram: Diagram, context, scenario: Scenario) -> None:
         context: that diagram's context.
         scenario: the run's scenario.
     """
-    source = diagram.GetSubsystemByName(FUSED_PARAMETERS)
-    values, _ = fused_parameters(scenario, diagram.GetSubsystemByName(ARM_PLANT))
-    source.get_mutable_source_value(
-        diagram.GetMutableSubsystemContext(source, context)
-    ).SetFromVector(values)
+    blocks = fused_parameters(scenario, diagram.GetSubsystemByName(ARM_PLANT))
+    for block, values in blocks.items():
+        source = diagram.GetSubsystemByName(parameter_source(block))
+        source.get_mutable_source_value(
+            diagram.GetMutableSubsystemContext(source, context)
+        ).SetFromVector(values)
     if diagram.HasSubsystemNamed(SENSOR_SIGMAS):
         sigmas = diagram.GetSubsystemByName(SENSOR_SIGMAS)
         sigmas.get_mutable_source_value(
@@ -389,7 +379,9 @@ def SetFusedParameters(diagram: Diagram, context, scenario: Scenario) -> None:
 
 def is_fused(diagram: Diagram) -> bool:
     """Whether a recovery diagram is the fused build's."""
-    return diagram.HasSubsystemNamed(FUSED_PARAMETERS) and diagram.HasSubsystemNamed(MONITOR)
+    return diagram.HasSubsystemNamed(parameter_source("quadrotor")) and diagram.HasSubsystemNamed(
+        MONITOR
+    )
 
 
 def _add_sensing(builder, scenario, quadrotor_state):
@@ -448,9 +440,12 @@ def MakeFusedRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -
 
     quadrotor = builder.AddNamedSystem(QUADROTOR, Integrator(QUADROTOR_STATE_SIZE))
     quadrotor.set_default_integral_value(scenario.quadrotor_initial_state.to_vector())
-    values, at = fused_parameters(scenario, plant)
+    parameter_blocks = fused_parameters(scenario, plant)
     motor_limited = scenario.arm_motor_model == "torque_speed"
-    parameters = builder.AddNamedSystem(FUSED_PARAMETERS, ConstantVectorSource(values))
+    sources = {
+        block: builder.AddNamedSystem(parameter_source(block), ConstantVectorSource(values))
+        for block, values in parameter_blocks.items()
+    }
     # A strategy's planner or controller (systems/strategies.py: the
     # predictive planner, a user's own) is a system as it is; the paper's
     # planner and the cascade and integral controllers are traced below.
@@ -489,7 +484,12 @@ def MakeFusedRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -
     with _tracing():
         x = inputs.add("x", QUADROTOR_STATE_SIZE, quadrotor.get_output_port())
         arm = inputs.add("arm", ARM_STATE_SIZE, plant.get_state_output_port())
-        p = inputs.add("parameters", values.size, parameters.get_output_port())
+        p = {
+            block: inputs.add(
+                parameter_source(block), values.size, sources[block].get_output_port()
+            )
+            for block, values in parameter_blocks.items()
+        }
         capture = lost = None
         if has_grasp:
             capture = inputs.add("capture", EVENT_STATE_SIZE, monitor.get_capture_output_port())
@@ -501,7 +501,7 @@ def MakeFusedRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -
             # The Dryden filters (AddDrydenTurbulence's LinearSystem) with their
             # matrices, which the wind's speed and direction and the
             # intensity set, as Context parameters: x' = A x + B n, v = C x.
-            dryden = DrydenMatrices(p[at["dryden"]])
+            dryden = DrydenMatrices(p["dryden"])
             x_d = MakeVectorVariable(DRYDEN_STATE_SIZE, "x_dryden")
             x_d_e = _expressions(x_d)
             dryden_rate = dryden.A() @ x_d_e + dryden.B() @ noise
@@ -528,17 +528,17 @@ def MakeFusedRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -
                 "controller", QUADROTOR_INPUT_SIZE, controller.GetOutputPort("thrust_and_torques")
             )
         elif integral:
-            j = IntegralParameters(p[at["integral"]])
+            j = IntegralParameters(p["integral"])
             u = cascade_control_law(
                 seen,
                 carrot_target(seen, desired_state, j.approach_limit_m),
-                p[at["cascade"]],
+                p["cascade"],
                 sign,
-                outer_bias=integral_bias(xi, p[at["integral"]]),
+                outer_bias=integral_bias(xi, p["integral"]),
             )
             xi_rate = integral_rate(seen, desired_state, j.band_m, j.speed_band_m_per_s)
         else:
-            u = cascade_control_law(seen, desired_state, p[at["cascade"]], sign)
+            u = cascade_control_law(seen, desired_state, p["cascade"], sign)
         if has_grasp:
             u = trace_handover(
                 t,
@@ -578,7 +578,7 @@ def MakeFusedRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -
         f_N = np.array(scenario.wind_force_N, dtype=float)
         v_air = None
         if has_drag:
-            mean_air = p[at["air"]]
+            mean_air = p["air"]
             v_air = np.array(mean_air[:VECTOR3_SIZE])
             if air.gusts:
                 v_air = v_air + gust_velocity(t, gust_table(air), mean_air[VECTOR3_SIZE])
@@ -586,7 +586,7 @@ def MakeFusedRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -
                 v_air = v_air + v_turbulence
             if scenario.carrier_manoeuvres:
                 v_air = v_air - carrier_velocity_change(t, manoeuvres)
-            f_N = f_N + rotor_drag_force(x, v_air, p[at["drag"]])
+            f_N = f_N + rotor_drag_force(x, v_air, p["drag"])
         if scenario.carrier_manoeuvres:
             f_N = f_N + carrier_inertial_force(t, manoeuvres, mass)
         f_grasp = tau_grasp = None
@@ -610,7 +610,7 @@ def MakeFusedRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -
             f_grasp, tau_grasp = grasp_block[:3], grasp_block[3:6]
             grasp_outputs.append(grasp_margin(grasp_outputs[:3], grasp.max_force_N))
             f_N = f_N + f_grasp
-        constants = QuadrotorConstants(p[at["quadrotor"]])
+        constants = QuadrotorConstants(p["quadrotor"])
         xdot = quadrotor_state_derivative_of(x, applied, f_N, constants, sign)
 
         # The events' signed distances and the logged signals.
@@ -717,7 +717,7 @@ def MakeFusedRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -
             applied_forces.append(tau_grasp)
         if motor_limited:
             n = ARM_JOINT_COUNT
-            limits = p[at["motor_limits"]]
+            limits = p["motor_limits"]
             actuation = speed_limited_joint_torques(
                 actuation, arm[JOINT_RATES], limits[:n], limits[n:]
             )
