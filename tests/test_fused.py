@@ -116,9 +116,20 @@ def test_the_fused_build_holds_fewer_systems_and_the_same_ports():
         assert layout[0] == layout[1]
 
 
-def test_the_fused_paper_diagram_converts_and_evaluates_alike(paper_scenario):
-    fused = MakeFusedRecoveryDiagram(paper_scenario)
-    python = MakeRecoveryDiagram(dataclasses.replace(paper_scenario, systems="python"))
+@pytest.mark.parametrize(
+    "data",
+    [
+        None,
+        "grasp: {model: spring_damper}\n",
+        "carrier_manoeuvres: [{start_s: 1.0, duration_s: 2.0, "
+        "peak_acceleration_m_per_s2: [0.5, -0.5, -1.5]}]\n",
+    ],
+    ids=["paper", "a gripper", "a manoeuvre"],
+)
+def test_the_fused_diagram_converts_and_evaluates_alike(data):
+    scenario = LoadScenario(scenario_name="paper", data=data)
+    fused = MakeFusedRecoveryDiagram(scenario)
+    python = MakeRecoveryDiagram(dataclasses.replace(scenario, systems="python"))
     expected = python.EvalTimeDerivatives(python.CreateDefaultContext()).CopyToVector()
     actual = fused.EvalTimeDerivatives(fused.CreateDefaultContext()).CopyToVector()
     np.testing.assert_allclose(actual, expected, rtol=0, atol=1e-12)
@@ -160,3 +171,16 @@ def test_a_nan_state_is_named_by_the_fused_build(paper_scenario):
     state.SetContinuousState(x)
     with pytest.raises(SimulationDiverged, match=r"^quadrotor z = nan at t = 1\.0000 s$"):
         advance(simulator, 1.5)
+
+
+def test_a_fused_run_is_drawn_as_its_named_systems(paper_run):
+    """simulate's diagram.svg shows the paper's parts, not the fused build's."""
+    from recovery_drake.report.files import block_diagram, graphviz_string
+    from recovery_drake.systems.names import CASCADE_CONTROLLER, IK_PLANNER
+
+    assert paper_run.diagram.GetSubsystemByName(RECOVERY_DIAGRAM).HasSubsystemNamed(MONITOR)
+    drawn = block_diagram(paper_run)
+    assert drawn.HasSubsystemNamed(CASCADE_CONTROLLER) and drawn.HasSubsystemNamed(IK_PLANNER)
+    dot = graphviz_string(drawn)
+    assert f"name={CASCADE_CONTROLLER}" in dot and f"name={MONITOR}\n" not in dot
+    assert "name=quadrotor_dynamics" not in dot

@@ -24,6 +24,8 @@ from recovery_drake.report.output_set import (  # noqa: F401 (OutputError re-exp
     resolve_output_folder,
 )
 from recovery_drake.report.summary import summarize
+from recovery_drake.systems.diagrams import MakeRecoveryDiagram
+from recovery_drake.systems.fused import is_fused
 from recovery_drake.systems.names import RECOVERY_DIAGRAM
 from recovery_drake.systems.simulation import TRAJECTORY_COLUMNS, RunResult
 
@@ -160,6 +162,19 @@ def graphviz_string(diagram, max_depth: int = 1) -> str:
         lines.append(line)
     lines.extend(sorted(edges, key=edge_key))
     return "\n".join(lines) + "\n"
+
+
+def block_diagram(result: RunResult):
+    """The recovery diagram drawn for a run (diagram.svg): its named systems.
+
+    A fused run (systems/fused.py) simulates the same equations in a few
+    large systems; its picture is MakeRecoveryDiagram's, the named parts it
+    fuses (the compiled ones), with the same ports.
+    """
+    recovery = result.diagram.GetSubsystemByName(RECOVERY_DIAGRAM)
+    if is_fused(recovery):
+        return MakeRecoveryDiagram(result.scenario)
+    return recovery
 
 
 def write_diagram_files(
@@ -350,8 +365,6 @@ def write_run(result: RunResult, output_dir: Path, *, animation: tuple | None = 
             figure = makers[name](result)
             figure.savefig(staging / name, dpi=120)
             plt.close(figure)
-        diagram_files = write_diagram_files(
-            result.diagram.GetSubsystemByName(RECOVERY_DIAGRAM), staging
-        )
+        diagram_files = write_diagram_files(block_diagram(result), staging)
     drawn = any(path.suffix == ".svg" for path in diagram_files)
     return WrittenRun(summary, notes=() if drawn else (missing_dot_note(),))

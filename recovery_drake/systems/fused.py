@@ -43,7 +43,12 @@ import dataclasses
 import numpy as np
 from pydrake.common import RandomDistribution
 from pydrake.geometry import SceneGraph
-from pydrake.symbolic import Expression, MakeVectorVariable, Variable, if_then_else
+from pydrake.symbolic import (
+    Expression,
+    MakeVectorVariable,
+    Variable,
+    if_then_else,
+)
 from pydrake.symbolic import max as symbolic_max
 from pydrake.symbolic import min as symbolic_min
 from pydrake.systems.framework import Diagram, DiagramBuilder
@@ -73,7 +78,6 @@ from recovery_drake.model.aerodynamics import (
 )
 from recovery_drake.model.arm_kinematics import ARM_LINK_LENGTHS_M, ArmKinematics, damped_solve
 from recovery_drake.model.carrier import (
-    carrier_acceleration,
     carrier_inertial_force,
     carrier_velocity_change,
 )
@@ -264,11 +268,13 @@ class _Inputs:
         return system
 
 
-def _when(flag, values) -> list:
-    """``values`` where ``flag`` is nonzero, else 0: an if-then-else, whose
-    evaluation skips the values while the flag is 0 (a gripper open, a carrier
-    not accelerating), where they are zero anyway."""
-    return [if_then_else(flag > 0.0, v, Expression(0.0)) for v in _expressions(values)]
+def _when(condition, values) -> list:
+    """``values`` where ``condition`` holds, else 0: an if-then-else, whose
+    evaluation skips the values where they are zero anyway (a gripper open).
+    The condition must not switch where a run sits (Drake's AutoDiffXd
+    evaluation of an if-then-else fails on its boundary): the gripper's closed
+    flag (0 or 1) against 0.5."""
+    return [if_then_else(condition, v, Expression(0.0)) for v in _expressions(values)]
 
 
 def _exact_estimate(x) -> list:
@@ -605,7 +611,7 @@ def MakeFusedRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -
                 X_NA.rotation().matrix(),
                 X_NA.translation(),
             )
-            grasp_outputs = [*_when(closed, f_Q), *_when(closed, tau_Q)]
+            grasp_outputs = [*_when(closed > 0.5, f_Q), *_when(closed > 0.5, tau_Q)]
             grasp_block = inputs.add("grasp", len(grasp_outputs) + 1)
             f_grasp, tau_grasp = grasp_block[:3], grasp_block[3:6]
             grasp_outputs.append(grasp_margin(grasp_outputs[:3], grasp.max_force_N))
@@ -707,11 +713,7 @@ def MakeFusedRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -
         tau_cmd = inputs.add("joint_torque_command", ARM_JOINT_COUNT)
         actuation, applied_forces = tau_cmd, []
         if scenario.carrier_manoeuvres:
-            # Zero, and not evaluated, while the carrier does not accelerate.
-            accelerating = sum(a * a for a in carrier_acceleration(t, manoeuvres))
-            applied_forces.append(
-                _when(accelerating, trace_arm_carrier_forces(plant, scenario, arm[JOINT_ANGLES], t))
-            )
+            applied_forces.append(trace_arm_carrier_forces(plant, scenario, arm[JOINT_ANGLES], t))
         if has_grasp:
             actuation = actuation + (-1.0) * tau_grasp
             applied_forces.append(tau_grasp)
