@@ -138,3 +138,35 @@ def test_realistic_samples_of_other_wind_turbulence_and_camera_share_a_fused_dia
         scenario_name="realistic", data="sensing: {satellite: {latency_s: 0.3}}\n"
     )
     assert cache.structure(latent) != cache.structure(calm)
+
+
+def test_the_settle_reference_reuses_one_control_diagram_for_any_wind():
+    """A sweep's summary solves the hover in each sample's wind: one quadrotor
+    control diagram per structure (its air's velocity a Context value), each
+    equilibrium that of a diagram of its own."""
+    from recovery_drake.analysis import operating_point
+    from recovery_drake.systems.diagrams import MakeQuadrotorControlDiagram
+
+    winds = ([3.0, -0.4, 0.0], [0.6, 2.2, 0.0])
+    scenarios = [
+        LoadScenario(
+            scenario_name="realistic",
+            data=f"air: {{mean_wind_m_per_s: {wind}, gusts: [], turbulence: {{intensity: none}}}}\n"
+            f"carrier_manoeuvres: []\nrandom_seed: {seed}\n",
+        )
+        for seed, wind in enumerate(winds)
+    ]
+    keys = {operating_point._control_structure(s) for s in scenarios}
+    assert len(keys) == 1
+    positions = []
+    for scenario in scenarios:
+        reused = operating_point.find_quadrotor_equilibrium(scenario)
+        diagram = MakeQuadrotorControlDiagram(scenario)
+        alone = operating_point.solve_quadrotor_equilibrium(
+            diagram, diagram.CreateDefaultContext(), scenario
+        )
+        np.testing.assert_array_equal(reused.state, alone.state)
+        positions.append(reused.position)
+    assert operating_point._CONTROL_DIAGRAMS.keys() >= keys
+    # Each wind blows the hover its own way.
+    assert np.abs(positions[0] - positions[1]).max() > 0.1

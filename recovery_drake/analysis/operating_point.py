@@ -24,6 +24,7 @@ Arm.  At rest with its tip on the hover point, held by eq (11)
 (``MakeArmClosedLoop``, the target fixed).
 """
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -33,6 +34,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from recovery_drake.analysis.linearize import AnalysisError, linearize
 from recovery_drake.model import frames
+from recovery_drake.model.aerodynamics import air_velocity_in_carrier_frame
 from recovery_drake.model.arm_kinematics import ELBOW_SIGN, ArmKinematics
 from recovery_drake.model.cascade_law import tilt_cosine
 from recovery_drake.model.state import (
@@ -45,7 +47,7 @@ from recovery_drake.model.state import (
     QuadrotorState,
     Vector3,
 )
-from recovery_drake.scenario import ArmGains, Scenario
+from recovery_drake.scenario import ArmGains, Scenario, SensingParameters, scenario_to_yaml
 from recovery_drake.systems.arm_plant import MakeArmPlant, link_lengths_from_plant
 from recovery_drake.systems.diagrams import (
     AddPdGravityController,
@@ -53,6 +55,7 @@ from recovery_drake.systems.diagrams import (
     scenario_desired_state,
 )
 from recovery_drake.systems.names import (
+    AIR_VELOCITY,
     ARM_CLOSED_LOOP_DIAGRAM,
     ARM_PLANT,
     CASCADE_CONTROLLER,
@@ -200,17 +203,53 @@ def quadrotor_controller(diagram: Diagram):
     )
 
 
+# The quadrotor control diagrams find_quadrotor_equilibrium keeps, by their
+# structure: a sweep's summaries solve one equilibrium a sample, and in
+# pydrake 1.51 a diagram of Python systems (the compiled ones are Python
+# Diagrams) is never freed, so a diagram a sample grew a worker by a megabyte.
+_CONTROL_DIAGRAMS = {}
+_CONTROL_DIAGRAMS_KEPT = 8
+
+
+def _control_structure(scenario: Scenario) -> str:
+    """The scenario with what the control diagram holds as Context values (the
+    air's velocity, a ConstantVectorSource) or does not hold (the sensing, the
+    seed) at fixed values."""
+    air = dataclasses.replace(
+        scenario.air, mean_wind_m_per_s=[0.0, 0.0, 0.0], carrier_velocity_m_per_s=[0.0, 0.0, 0.0]
+    )
+    fixed = dataclasses.replace(
+        scenario, air=air, sensing=SensingParameters(), random_seed=Scenario().random_seed
+    )
+    return scenario_to_yaml(fixed)
+
+
 def find_quadrotor_equilibrium(scenario: Scenario) -> QuadrotorOperatingPoint:
     """The closed-loop equilibrium of the quadrotor: hover, offset by any wind.
 
-    Builds MakeQuadrotorControlDiagram(scenario) and solves in its default
-    context (solve_quadrotor_equilibrium).
+    Solves (solve_quadrotor_equilibrium) in a fresh context of
+    MakeQuadrotorControlDiagram(scenario), a diagram kept for scenarios of
+    the same structure (the air's velocity set in the context).
 
     Raises:
         AnalysisError: the wind leaves no hover (module doc).
     """
-    diagram = MakeQuadrotorControlDiagram(scenario)
-    return solve_quadrotor_equilibrium(diagram, diagram.CreateDefaultContext(), scenario)
+    key = _control_structure(scenario)
+    diagram = _CONTROL_DIAGRAMS.pop(key, None)
+    if diagram is None:
+        diagram = MakeQuadrotorControlDiagram(scenario)
+    _CONTROL_DIAGRAMS[key] = diagram
+    while len(_CONTROL_DIAGRAMS) > _CONTROL_DIAGRAMS_KEPT:
+        _CONTROL_DIAGRAMS.pop(next(iter(_CONTROL_DIAGRAMS)))
+    context = diagram.CreateDefaultContext()
+    if diagram.HasSubsystemNamed(AIR_VELOCITY):
+        source = diagram.GetSubsystemByName(AIR_VELOCITY)
+        source.get_mutable_source_value(source.GetMyMutableContextFromRoot(context)).set_value(
+            air_velocity_in_carrier_frame(
+                scenario.air.mean_wind_m_per_s, scenario.air.carrier_velocity_m_per_s
+            )
+        )
+    return solve_quadrotor_equilibrium(diagram, context, scenario)
 
 
 def solve_quadrotor_equilibrium(
