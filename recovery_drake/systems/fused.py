@@ -7,34 +7,45 @@ every step: Drake dispatches events, copies state and invalidates caches per
 system, and passes each signal through its own ports.  The fused build gives
 the simulator the same equations in fewer systems:
 
-- ``hot_path_inputs``: one Multiplexer of everything the fused systems read
-  (the quadrotor's and the arm's states, the monitor's latches, and the
-  ``parameters``: the quadrotor's constants and the controller's gains, a
-  Context value);
+- ``{block}_parameters``: the numeric constants (fused_parameters: the
+  quadrotor's constants, the controller's gains, the drag, the motors'
+  limits, the mean air and the Dryden filters' matrices), one
+  ConstantVectorSource a block, Context values that MakeSimulator writes
+  from the run's scenario (SetFusedParameters), so that one diagram runs
+  every scenario of its canonical form (fused_canonical);
 - ``quadrotor_dynamics``: the controller's law and the quadrotor's equations
-  (and the forces on it) in one SymbolicVectorSystem, integrated by
-  ``quadrotor`` (an Integrator: its state is the 12-state);
-- ``observations``: the kinematics the events and the logs need (the
-  distance outside the reach, the capture margin, the tip) and the signals
-  that are logged but drive nothing continuous (the command, the estimate,
-  the external force), one SymbolicVectorSystem and its Demultiplexer
-  ``observation_outputs``;
-- ``arm_command``: the IK planner's desired joint state (Appendix 3), into
-  ``pd_gravity_controller`` (eq 11, Drake's JointStiffnessController) and
-  ``arm_plant`` (the MultibodyPlant of the URDF);
-- ``monitor``: the events (scope entry, capture) and the outcome
-  (systems/monitor.py).
+  with every force on it (wind, drag, gusts, turbulence, the carrier's
+  manoeuvres, the gripper) in one SymbolicVectorSystem, integrated by
+  ``quadrotor`` (an Integrator: its state is the 12-state); with the rotor
+  model, ``quadrotor_command``, the allocation's stages ``allocation`` and
+  ``allocation_collective`` and ``rotor_lag`` (the thrusts' state);
+  ``dryden_turbulence`` (the filters' state) fed by ``turbulence_noise``;
+- ``event_distances``: the monitor's events' signed distances and the IK's
+  target; ``observations``: the signals that are logged but drive nothing
+  continuous (the tip, the external force, the air, the command, the exact
+  estimate), with their Demultiplexers;
+- ``arm_command``: the IK planner's desired joint state (Appendix 3) and
+  once held the stow, into ``pd_gravity_controller`` (eq 11, Drake's
+  JointStiffnessController) and ``arm_plant`` (the MultibodyPlant of the
+  URDF); ``arm_actuation``: the torques after it (the grasp's pull
+  cancelled, the motors' torque-speed curve) and the forces applied to the
+  arm (the carrier's field, the grasp's), with ``grasp_forces``;
+- the sensors (sensors.AddFusedSensors) and the ``estimator``, and a
+  strategy's planner or controller as its own system;
+- ``monitor``: the events (scope entry, capture, the grasp's loss) and the
+  outcome (systems/monitor.py).
 
-Each expression comes from the model functions the named systems call
-(model/, and the tracing functions of systems/compiled.py), traced once with
-pydrake.symbolic Variables: no equation is written here.  Where one stage's
-result feeds another's many times the stages stay apart (Drake's expression
-evaluation shares no subexpression).  tests/test_fused.py runs the fused and
-the readable (``systems: python``) builds side by side.
+Each SymbolicVectorSystem reads only the blocks of signals it uses (through
+a ``{name}_inputs`` Multiplexer, _Inputs).  Each expression comes from the
+model functions the named systems call (model/, and the tracing functions of
+systems/compiled.py, grasp.py, carrier.py), traced once with pydrake.symbolic
+Variables: no equation is written here.  Where one stage's result feeds
+another's many times the stages stay apart (Drake's expression evaluation
+shares no subexpression).  tests/test_fused.py runs the fused and the
+readable (``systems: python``) builds side by side.
 
-The fused build covers the scenarios FUSED_MODELS lists; MakeSimulationDiagram
-builds the named systems (the compiled ones) for any other, with the same
-results (fused_leaves_out says why).
+fused_leaves_out lists what the fused build does not cover (nothing today);
+MakeRunDiagram (systems/simulation.py) builds the named systems for it.
 """
 
 import copy
