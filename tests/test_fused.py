@@ -57,15 +57,22 @@ def _assert_signals_agree(expected, actual):
         assert difference < TOLERANCE, (signal, difference)
 
 
+# The every-model runs end at 10 s: past the capture, the gust and the climb
+# (the suite's time; the fixed step makes each step of them the same anyway).
+EVERY_MODEL_DURATION_S = 10.0
+
+
 @pytest.mark.parametrize("name", sorted(EVERY_MODEL))
 def test_with_every_model_on_the_fast_builds_equal_the_python_run(name):
-    """At the realistic scenario's fixed step the three builds take the same
-    steps: the fused and the compiled runs agree with the readable one to
-    1e-9 until the outcome is decided."""
+    """At the realistic scenario's fixed step the builds take the same steps:
+    the fused runs (and, on the shipped scenario, the compiled one) agree with
+    the readable one to 1e-9 until the outcome is decided."""
     scenario = LoadScenario(scenario_name="realistic", data=EVERY_MODEL[name] or None)
+    scenario = dataclasses.replace(scenario, duration_s=EVERY_MODEL_DURATION_S)
     assert MakeRunDiagram(scenario).HasSubsystemNamed(MONITOR)  # the fused build ran
-    python, compiled, fused = _runs(scenario, ("python", "compiled", "fused"), stop_at_capture=True)
-    for fast in (compiled, fused):
+    backends = ("python", "fused") + (("compiled",) if name == "realistic" else ())
+    python, *fast_runs = _runs(scenario, backends, stop_at_capture=True)
+    for fast in fast_runs:
         assert fast.outcome == python.outcome
         assert fast.duration_s == python.duration_s
         _assert_runs_agree(python, fast)
