@@ -964,16 +964,52 @@ def MakeRecoveryDiagram(
         "capture": monitor.get_capture_output_port(),
         "outcome": outcome.get_outcome_output_port(),
     }
-    if loop.air_velocity is not None:
-        exports["air_velocity"] = loop.air_velocity
-    if loop.sensors is not None:
-        exports["satellite_measurement"] = loop.sensors["satellite"]
-        exports["vision_measurement"] = loop.sensors["vision"]
-    if grasp is not None:
-        exports["grasp_force"] = grasp.get_force_on_quadrotor_output_port()
+    return BuildRecoveryDiagram(
+        builder,
+        scenario,
+        exports,
+        air_velocity=loop.air_velocity,
+        sensors=loop.sensors,
+        grasp_force=None if grasp is None else grasp.get_force_on_quadrotor_output_port(),
+        scene=scene,
+        quadrotor_state=quadrotor.get_state_output_port(),
+    )
+
+
+def BuildRecoveryDiagram(
+    builder: DiagramBuilder,
+    scenario: Scenario,
+    exports: dict,
+    *,
+    air_velocity=None,
+    sensors=None,
+    grasp_force=None,
+    scene=None,
+    quadrotor_state=None,
+) -> Diagram:
+    """Exports a recovery diagram's outputs and builds it (MakeRecoveryDiagram's
+    and the fused build's, systems/fused.py, alike).
+
+    ``exports`` are EXPORTED_OUTPUTS' ports by name; the OPTIONAL_OUTPUTS come
+    from the models the diagram holds (None: not held).  With a ``scene``,
+    the quadrotor's geometry (on ``quadrotor_state``) and the scene's are
+    registered and its query_object exported.
+
+    Returns:
+        The Diagram, named ``recovery_system``, carrying the scenario it was
+        built from (BUILT_FROM_ATTRIBUTE).
+    """
+    exports = dict(exports)
+    if air_velocity is not None:
+        exports["air_velocity"] = air_velocity
+    if sensors is not None:
+        exports["satellite_measurement"] = sensors["satellite"]
+        exports["vision_measurement"] = sensors["vision"]
+    if grasp_force is not None:
+        exports["grasp_force"] = grasp_force
     if scene is not None:
         QuadrotorGeometry.AddToBuilder(
-            builder, quadrotor.get_state_output_port(), scene, scenario.quadrotor.arm_length_m
+            builder, quadrotor_state, scene, scenario.quadrotor.arm_length_m
         )
         RegisterSceneGeometry(scene, scenario)
         exports[QUERY_OBJECT_OUTPUT] = scene.get_query_output_port()

@@ -48,7 +48,6 @@ fused_leaves_out lists what the fused build does not cover (nothing today);
 MakeRunDiagram (systems/simulation.py) builds the named systems for it.
 """
 
-import copy
 import dataclasses
 
 import numpy as np
@@ -147,9 +146,8 @@ from recovery_drake.systems.compiled import (
     trace_reach,
 )
 from recovery_drake.systems.diagrams import (
-    BUILT_FROM_ATTRIBUTE,
-    QUERY_OBJECT_OUTPUT,
     AddPdGravityController,
+    BuildRecoveryDiagram,
     _add_arm_planner,
     _add_arm_plant,
     _add_quadrotor_controller,
@@ -188,7 +186,6 @@ from recovery_drake.systems.names import (
     QUADROTOR_DYNAMICS,
     QUADROTOR_DYNAMICS_OUTPUTS,
     RALLY_POINT,
-    RECOVERY_DIAGRAM,
     ROTOR_LAG,
     SCENE_GRAPH,
     SEEN_STATE,
@@ -197,8 +194,6 @@ from recovery_drake.systems.names import (
 )
 from recovery_drake.systems.quadrotor import quadrotor_constant_vector
 from recovery_drake.systems.sensors import INERTIAL_SIZE, AddFusedSensors, sensor_sigma_vector
-from recovery_drake.visualization.quadrotor_geometry import QuadrotorGeometry
-from recovery_drake.visualization.scene import RegisterSceneGeometry
 
 
 def fused_leaves_out(scenario: Scenario) -> list:
@@ -895,22 +890,13 @@ def MakeFusedRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -
         "capture": monitor.get_capture_output_port(),
         "outcome": monitor.get_outcome_output_port(),
     }
-    if v_air is not None:
-        exports["air_velocity"] = observation["air_velocity"]
-    if sensors is not None:
-        exports["satellite_measurement"] = sensors["satellite"]
-        exports["vision_measurement"] = sensors["vision"]
-    if has_grasp:
-        exports["grasp_force"] = observation["grasp_force"]
-    if scene is not None:
-        QuadrotorGeometry.AddToBuilder(
-            builder, quadrotor.get_output_port(), scene, scenario.quadrotor.arm_length_m
-        )
-        RegisterSceneGeometry(scene, scenario)
-        exports[QUERY_OBJECT_OUTPUT] = scene.get_query_output_port()
-    for name, port in exports.items():
-        builder.ExportOutput(port, name)
-    diagram = builder.Build()
-    diagram.set_name(RECOVERY_DIAGRAM)
-    setattr(diagram, BUILT_FROM_ATTRIBUTE, copy.deepcopy(scenario))
-    return diagram
+    return BuildRecoveryDiagram(
+        builder,
+        scenario,
+        exports,
+        air_velocity=observation["air_velocity"] if v_air is not None else None,
+        sensors=sensors,
+        grasp_force=observation["grasp_force"] if has_grasp else None,
+        scene=scene,
+        quadrotor_state=quadrotor.get_output_port(),
+    )
