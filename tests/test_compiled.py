@@ -34,7 +34,7 @@ from recovery_drake.systems.names import (
     IK_PLANNER,
     QUADROTOR,
 )
-from recovery_drake.systems.simulation import run_scenario
+from recovery_drake.systems.simulation import MakeRunDiagram, run_scenario
 from recovery_drake.systems.simulator import MakeSimulator, advance
 
 # The bound the issue sets on the two backends' difference (m, and s for events).
@@ -312,12 +312,13 @@ def test_mount_rotation_reaches_the_compiled_kinematics():
     assert np.abs(tips[0] - tips[1]).max() > 0.1
 
 
-@pytest.mark.parametrize("backend", ["python", "compiled"])
-def test_a_nan_state_is_named_by_either_backend(paper_scenario, backend):
-    """A NaN reaches the compiled systems' expressions (Drake's symbolic sqrt
-    refuses it with a ValueError) before the monitor: advance names it alike."""
+@pytest.mark.parametrize("backend", ["python", "compiled", "fused"])
+def test_a_nan_state_is_named_by_every_backend(paper_scenario, backend):
+    """A NaN reaches the compiled (and fused) systems' expressions (Drake's
+    symbolic sqrt refuses it with a ValueError) before the monitor: advance
+    names it alike.  The fused backend's diagram is the run's (MakeRunDiagram)."""
     scenario = dataclasses.replace(paper_scenario, systems=backend)
-    diagram = MakeRecoveryDiagram(scenario)
+    diagram = MakeRunDiagram(scenario)
     simulator = MakeSimulator(diagram, scenario)
     advance(simulator, 1.0)
     quadrotor = diagram.GetSubsystemByName(QUADROTOR)

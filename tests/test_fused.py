@@ -11,12 +11,10 @@ import numpy as np
 import pytest
 from pydrake.systems.framework import Diagram
 
-from recovery_drake.model.state import QuadrotorState
 from recovery_drake.scenario import LoadScenario
 from recovery_drake.systems.diagrams import MakeRecoveryDiagram
-from recovery_drake.systems.divergence import SimulationDiverged
 from recovery_drake.systems.fused import MakeFusedRecoveryDiagram
-from recovery_drake.systems.names import MONITOR, QUADROTOR, RECOVERY_DIAGRAM
+from recovery_drake.systems.names import MONITOR, RECOVERY_DIAGRAM
 from recovery_drake.systems.simulation import MakeRunDiagram, run_scenario
 from recovery_drake.systems.simulator import MakeSimulator, advance
 from tests.test_compiled import TOLERANCE, _assert_runs_agree
@@ -165,19 +163,6 @@ def test_one_fused_diagram_runs_two_starts_as_two_diagrams(paper_scenario):
     np.testing.assert_array_equal(
         again.get_context().get_continuous_state_vector().CopyToVector(), first
     )
-
-
-def test_a_nan_state_is_named_by_the_fused_build(paper_scenario):
-    diagram = MakeFusedRecoveryDiagram(paper_scenario)
-    simulator = MakeSimulator(diagram, paper_scenario)
-    advance(simulator, 1.0)
-    quadrotor = diagram.GetSubsystemByName(QUADROTOR)
-    state = quadrotor.GetMyMutableContextFromRoot(simulator.get_mutable_context())
-    x = state.get_continuous_state_vector().CopyToVector()
-    x[QuadrotorState.get_fields().index("z")] = np.nan
-    state.SetContinuousState(x)
-    with pytest.raises(SimulationDiverged, match=r"^quadrotor z = nan at t = 1\.0000 s$"):
-        advance(simulator, 1.5)
 
 
 def test_a_fused_run_is_drawn_as_its_named_systems(paper_run):
