@@ -50,6 +50,9 @@ def CaptureMonitor_(T):
         relative speed must also be below it (model/grasp.soft_catch_margin).
         """
 
+        # Its state changes at events, not on a clock (simulator.records_after_updates).
+        EVENT_DRIVEN = True
+
         def _construct(
             self,
             X_NA: RigidTransform = None,

@@ -169,6 +169,9 @@ def EventLatchSystem_(T):
         ``output_port_name``.
         """
 
+        # Its state changes at events, not on a clock (simulator.records_after_updates).
+        EVENT_DRIVEN = True
+
         def _construct(
             self,
             description="event",

@@ -53,6 +53,9 @@ def IkPlanner_(T):
         yaw when the CoM is straight above the base axis.
         """
 
+        # Its state changes at events, not on a clock (simulator.records_after_updates).
+        EVENT_DRIVEN = True
+
         def _construct(
             self,
             X_NA: RigidTransform = None,

@@ -63,6 +63,9 @@ def RecoveryMonitor_(T):
         parameter (set_max_distance).
         """
 
+        # Its state changes at events, not on a clock (simulator.records_after_updates).
+        EVENT_DRIVEN = True
+
         def _construct(
             self,
             rally_point=(0.0, 0.0, 0.0),

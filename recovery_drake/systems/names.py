@@ -12,6 +12,8 @@ ARM_CONTROL_DIAGRAM = "arm_control"
 RECOVERY_SCENE_DIAGRAM = "recovery_scene"
 SIMULATION_DIAGRAM = "recovery_simulation"
 ARM_CLOSED_LOOP_DIAGRAM = "arm_closed_loop"
+# The simulation diagram's VectorLogSink of the logged outputs (systems/simulation.py).
+TRAJECTORY_LOGGER = "trajectory_logger"
 # The subsystems.
 QUADROTOR = "quadrotor"
 CASCADE_CONTROLLER = "cascade_controller"

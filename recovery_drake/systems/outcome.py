@@ -88,6 +88,9 @@ def OutcomeMonitor_(T):
         diagram, but its output is computed in double only.
         """
 
+        # Its state changes at events, not on a clock (simulator.records_after_updates).
+        EVENT_DRIVEN = True
+
         def _construct(
             self,
             rally_point=(0.0, 0.0, 0.0),

@@ -51,9 +51,10 @@ from recovery_drake.systems.fused import (
     fused_canonical,
     fused_leaves_out,
 )
-from recovery_drake.systems.names import RECOVERY_DIAGRAM, SIMULATION_DIAGRAM
+from recovery_drake.systems.names import RECOVERY_DIAGRAM, SIMULATION_DIAGRAM, TRAJECTORY_LOGGER
 from recovery_drake.systems.outcome import DIVERGED, outcome_name
 from recovery_drake.systems.simulator import (
+    LOG_PERIOD_ATTRIBUTE,
     SIMULATION_FIELDS,
     MakeSimulator,
     advance,
@@ -61,6 +62,7 @@ from recovery_drake.systems.simulator import (
     check_wall_time,
     event_times,
     grasp_lost_port,
+    trajectory_samples,
 )
 from recovery_drake.visualization.meshcat import (
     VISUALIZER_NAME,
@@ -173,7 +175,9 @@ def MakeSimulationDiagram(
     logger = LogVectorOutput(
         multiplexer.get_output_port(), builder, publish_period=scenario.log_period_s
     )
-    logger.set_name("trajectory_logger")
+    logger.set_name(TRAJECTORY_LOGGER)
+    # advance records its rows after each instant's updates (trajectory_samples).
+    setattr(logger, LOG_PERIOD_ATTRIBUTE, scenario.log_period_s)
     if meshcat is not None:
         AddRecoveryVisualizer(
             builder,
@@ -271,15 +275,16 @@ def _logged_names(recovery: Diagram) -> list:
     return names
 
 
-def _logged_blocks(log, recovery: Diagram) -> dict:
-    """The logger's rows split into LOGGED_OUTPUTS by name, (N, size) each;
-    zeros for the outputs of models the diagram does not hold."""
+def _logged_blocks(log, recovery: Diagram) -> tuple:
+    """(times, blocks): the logger's instants (trajectory_samples: after each
+    instant's updates) and its rows split into LOGGED_OUTPUTS by name, (N,
+    size) each; zeros for the outputs of models the diagram does not hold."""
     names = _logged_names(recovery)
-    blocks = np.split(log.data(), np.cumsum([size(LOGGED_OUTPUTS[n]) for n in names])[:-1])
+    times, data = trajectory_samples(log)
+    blocks = np.split(data, np.cumsum([size(LOGGED_OUTPUTS[n]) for n in names])[:-1])
     logged = dict(zip(names, (block.T for block in blocks), strict=True))
-    samples = log.sample_times().size
-    return {
-        name: logged[name] if name in logged else np.zeros((samples, size(view)))
+    return times, {
+        name: logged[name] if name in logged else np.zeros((times.size, size(view)))
         for name, view in LOGGED_OUTPUTS.items()
     }
 
@@ -399,24 +404,22 @@ def run_scenario(
             # Published even when a run stops early: the replay shows how.
             visualizer.StopRecording()
             if recovery.HasOutputPort("air_velocity"):
-                log = logger.FindLog(context)
-                blocks = _logged_blocks(log, recovery)
+                times, blocks = _logged_blocks(logger.FindLog(context), recovery)
                 AddWindArrow(
                     meshcat,
                     visualizer.get_mutable_recording(),
-                    log.sample_times(),
+                    times,
                     blocks["quadrotor_state"][:, POSITION],
                     blocks["air_velocity"],
                     visualizer_publish_period(scenario.log_period_s),
                 )
             if grasp_lost_port(recovery) is not None:
-                log = logger.FindLog(context)
-                blocks = _logged_blocks(log, recovery)
+                times, blocks = _logged_blocks(logger.FindLog(context), recovery)
                 recovery_context = recovery.GetMyContextFromRoot(context)
                 AddGraspMarkers(
                     meshcat,
                     visualizer.get_mutable_recording(),
-                    log.sample_times(),
+                    times,
                     blocks["tip_position"],
                     blocks["quadrotor_state"][:, POSITION],
                     scenario.capture_radius_m,
@@ -430,7 +433,7 @@ def run_scenario(
         # A system failed in its first calculation (a user's strategy that
         # raises, or returns NaN): there is no run to summarize.
         raise RunFailedAtOnce(f"{_strategy_fields(scenario)}the run failed at once: {stopped}")
-    logged = _logged_blocks(log, recovery)
+    times, logged = _logged_blocks(log, recovery)
     recovery_context = recovery.GetMyContextFromRoot(context)
     entry_time, capture_time = event_times(recovery, recovery_context)
     outcome = OutcomeState(recovery.GetOutputPort("outcome").Eval(recovery_context))
@@ -452,7 +455,7 @@ def run_scenario(
         name = "diverged"
     return RunResult(
         scenario=scenario,
-        times=log.sample_times(),
+        times=times,
         quadrotor_state=logged["quadrotor_state"],
         arm_state=logged["arm_state"],
         tip_position=logged["tip_position"],

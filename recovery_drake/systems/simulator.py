@@ -14,7 +14,7 @@ import time
 import weakref
 
 import numpy as np
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorStatus
 from pydrake.systems.framework import Context, Diagram, EventStatus
 from tqdm import tqdm
 
@@ -32,7 +32,7 @@ from recovery_drake.scenario import (
 from recovery_drake.systems.diagrams import BUILT_FROM_ATTRIBUTE, SetInitialConditions
 from recovery_drake.systems.divergence import DivergenceMonitor, SimulationDiverged
 from recovery_drake.systems.fused import SetFusedParameters, fused_canonical, is_fused
-from recovery_drake.systems.names import ARM_PLANT, GRASP, MONITOR, QUADROTOR
+from recovery_drake.systems.names import ARM_PLANT, GRASP, MONITOR, QUADROTOR, TRAJECTORY_LOGGER
 
 
 def MakeSimulator(
@@ -109,6 +109,10 @@ def MakeSimulator(
         SetFusedParameters(recovery_diagram, recovery_context, scenario)
     monitor = DivergenceMonitor(diagram, recovery_diagram, scenario)
     _DIVERGENCE_MONITORS[simulator] = monitor
+    if diagram.HasSubsystemNamed(TRAJECTORY_LOGGER):
+        logger = diagram.GetSubsystemByName(TRAJECTORY_LOGGER)
+        if hasattr(logger, LOG_PERIOD_ATTRIBUTE) and records_after_updates(diagram):
+            _TRAJECTORY_LOGGERS[simulator] = logger
     if stop_at_capture:
         simulator.set_monitor(_StopAtCapture(monitor, diagram, recovery_diagram, scenario))
     else:
@@ -191,6 +195,11 @@ class _StopAtCapture:
 # Each MakeSimulator Simulator's DivergenceMonitor (Simulator.get_monitor()
 # returns a wrapper, not the object), for advance to name a failed state.
 _DIVERGENCE_MONITORS = weakref.WeakKeyDictionary()
+# Each MakeSimulator Simulator's trajectory logger (MakeSimulationDiagram's),
+# which advance records after each sample instant's updates.
+_TRAJECTORY_LOGGERS = weakref.WeakKeyDictionary()
+# The attribute of a trajectory logger that holds its publish period (s).
+LOG_PERIOD_ATTRIBUTE = "recovery_drake_log_period_s"
 
 
 # Scenario fields that MakeSimulator applies itself (the rest live in the diagram).
@@ -437,7 +446,11 @@ def advance(
         simulator.set_monitor(guard)
     try:
         simulator.Initialize()
-        simulator.AdvanceTo(until)
+        logger = _TRAJECTORY_LOGGERS.get(simulator)
+        if logger is None:
+            simulator.AdvanceTo(until)
+        else:
+            _advance_recording(simulator, logger, until)
     except (RuntimeError, ValueError) as error:
         # ValueError: a compiled system's expression met a NaN (Drake's
         # symbolic sqrt refuses one) before the monitor saw the state.
@@ -465,6 +478,96 @@ def advance(
                 simulator.set_monitor(guard._inner)
             else:
                 simulator.clear_monitor()
+
+
+def _advance_recording(simulator: Simulator, logger, until: float) -> None:
+    """Advances to ``until``, recording the logger's input after each of its
+    sample instants' updates.
+
+    Drake's Simulator publishes at a time t before that time's discrete and
+    unrestricted updates (the state x-(t); drake#20256), so a periodic
+    logger's row at t holds what the discrete systems (the estimator, the
+    sensors' delay lines) put out before t: their output of the previous
+    sample, one period late.  Here the run stops at each of the logger's
+    sample instants t_k = k T (the instants of its periodic event, where the
+    integrator's steps end anyway, so the steps are those of one AdvanceTo),
+    handles t_k's updates (``AdvancePendingEvents``: x+(t_k)) and has the
+    logger record again: the row at t_k is then the state of t_k after its
+    updates, which trajectory_samples keeps.  A run that a monitor ends
+    (stop_at_capture) stops there.
+    """
+    context = simulator.get_context()
+    logger_context = logger.GetMyContextFromRoot(context)
+    period = getattr(logger, LOG_PERIOD_ATTRIBUTE)
+    done = SimulatorStatus.ReturnReason.kReachedTerminationCondition
+    k = 0
+    while True:
+        if simulator.AdvancePendingEvents().reason() == done:
+            return
+        logger.ForcedPublish(logger_context)
+        k += 1
+        t_k = k * period
+        if t_k > until:
+            break
+        if simulator.AdvanceTo(t_k).reason() == done:
+            return
+    if context.get_time() < until:
+        simulator.AdvanceTo(until)
+
+
+def _leaves(system):
+    if isinstance(system, Diagram):
+        for child in system.GetSystems():
+            yield from _leaves(child)
+    else:
+        yield system
+
+
+# The attribute of a diagram that caches records_after_updates.
+_SAMPLED_ATTRIBUTE = "recovery_drake_samples_on_a_clock"
+
+
+def records_after_updates(diagram: Diagram) -> bool:
+    """Whether advance records a logged diagram's rows after each instant's updates.
+
+    Only where it changes a row: where a leaf system holds discrete or
+    abstract state that changes on a clock (the sensors' noise and delay
+    lines, the estimator, a periodic planner, a user's strategy) rather than
+    at events (the latches and monitors, EVENT_DRIVEN, whose updates come at
+    witnessed instants and every step).  Recording after the updates costs an
+    extra zero-length step at each logged instant (about a third of a
+    realistic run); a diagram whose state all changes continuously or at
+    events, such as the paper's, logs the same rows without it.
+    """
+    cached = getattr(diagram, _SAMPLED_ATTRIBUTE, None)
+    if cached is None:
+        context = diagram.CreateDefaultContext()
+        cached = any(
+            not getattr(leaf, "EVENT_DRIVEN", False)
+            and (
+                leaf.GetMyContextFromRoot(context).num_discrete_state_groups()
+                or leaf.GetMyContextFromRoot(context).num_abstract_states()
+            )
+            for leaf in _leaves(diagram)
+        )
+        setattr(diagram, _SAMPLED_ATTRIBUTE, cached)
+    return cached
+
+
+def trajectory_samples(log) -> tuple:
+    """(times, data) of a trajectory logger's VectorLog, one row an instant.
+
+    ``advance`` records each sample instant twice, before and after its
+    updates (_advance_recording); of two rows of one time the later is kept.
+    A log of a plain ``simulator.AdvanceTo`` has one row an instant, each
+    before that instant's updates.
+    """
+    times = log.sample_times()
+    data = log.data()
+    if times.size < 2:
+        return times, data
+    keep = np.append(times[1:] != times[:-1], True)
+    return times[keep], data[:, keep]
 
 
 def event_times(recovery_diagram: Diagram, context: Context) -> tuple:

@@ -1,0 +1,144 @@
+"""What a run records is what happened at each instant (issue 24's records).
+
+Drake publishes at an instant before that instant's discrete updates, so a
+plain periodic log holds, for the estimate and the sensors' delivered
+samples, what they were before it (drake#20256).  ``advance`` records each
+logged instant after its updates instead (systems/simulator.py).
+"""
+
+import numpy as np
+import pytest
+
+from recovery_drake.model.state import SatelliteMeasurement, VisionMeasurement
+from recovery_drake.report.estimation import SATELLITE_FROM_S, estimation_errors
+from recovery_drake.scenario import LoadScenario
+from recovery_drake.systems.names import RECOVERY_DIAGRAM
+from recovery_drake.systems.simulation import (
+    LOGGED_OUTPUTS,
+    TRAJECTORY_COLUMNS,
+    MakeSimulationDiagram,
+    _logged_blocks,
+    run_scenario,
+)
+from recovery_drake.systems.simulator import MakeSimulator, records_after_updates
+
+# The realistic run into the camera's range (it sees the quadrotor from about 2.9 s).
+DURATION_S = 3.5
+
+
+@pytest.fixture(scope="module")
+def realistic():
+    scenario = LoadScenario(
+        scenario_name="realistic",
+        data=f"duration_s: {DURATION_S}\ncarrier_manoeuvres: []\nair: {{gusts: []}}",
+    )
+    return scenario, run_scenario(scenario)
+
+
+def _plain_log(scenario):
+    """The same run logged by a plain AdvanceTo, each row before its instant's
+    updates: (times, its trajectory table without t)."""
+    diagram, logger = MakeSimulationDiagram(scenario)
+    simulator = MakeSimulator(diagram, scenario)
+    simulator.AdvanceTo(scenario.duration_s)
+    log = logger.FindLog(simulator.get_context())
+    times, blocks = _logged_blocks(log, diagram.GetSubsystemByName(RECOVERY_DIAGRAM))
+    return times, np.column_stack([blocks[name] for name in LOGGED_OUTPUTS])
+
+
+def _columns(view, rows, name):
+    return rows[:, view.get_fields().index(name)]
+
+
+@pytest.mark.parametrize(
+    "name, view, rate_hz, latency_s",
+    [
+        ("sat", SatelliteMeasurement, 10.0, 0.1),
+        ("vis", VisionMeasurement, 30.0, 1.0 / 30.0),
+    ],
+)
+def test_a_sample_appears_one_latency_after_it_was_taken(realistic, name, view, rate_hz, latency_s):
+    scenario, result = realistic
+    signal = {"sat": "satellite_measurement", "vis": "vision_measurement"}[name]
+    rows = result.signals[signal]
+    valid = _columns(view, rows, f"{name}_valid") > 0.5
+    taken = _columns(view, rows, f"{name}_time")[valid]
+    times = result.times[valid]
+    assert times.size > 10
+    age = times - taken
+    # At each row the newest sample delivered: taken at least a latency before,
+    # and the next one not yet delivered.
+    assert age.min() == pytest.approx(latency_s, abs=1e-9)
+    assert age.max() <= latency_s + 1.0 / rate_hz + 1e-9
+    # Each sample first appears at the first logged instant at or after its
+    # delivery: the delay line's update (k + N) T, as Drake times it.  Where
+    # that instant is also a logged one to the last bit, it is that row.
+    period = 1.0 / rate_hz
+    steps = round(latency_s * rate_hz)
+    first = {}
+    for t, tau in zip(times, taken, strict=True):
+        first.setdefault(tau, t)
+    exact = 0
+    for tau, t in first.items():
+        delivered = (round(tau / period) + steps) * period
+        expected = result.times[np.searchsorted(result.times, delivered, side="left")]
+        assert t == expected, (tau, delivered, t)
+        exact += t == delivered
+    assert exact >= 3
+
+
+def test_the_estimate_row_is_the_filter_after_its_update(realistic):
+    scenario, result = realistic
+    plain_times, plain = _plain_log(scenario)
+    np.testing.assert_array_equal(plain_times, result.times)
+    table = result.trajectory_table()[:, 1:]
+    # The continuous state is the same run's, bit for bit.
+    np.testing.assert_array_equal(table[:, :12], plain[:, :12])
+    # The filter steps at every logged instant (100 Hz, log period 10 ms):
+    # after its step at t_k it holds until t_k+1, where a plain log sees it.
+    assert scenario.sensing.estimator.rate_hz * scenario.log_period_s == pytest.approx(1.0)
+    columns = _estimate_columns()
+    np.testing.assert_array_equal(table[:-1, columns], plain[1:, columns])
+    # The plain log's rows are a step late: they differ.
+    assert np.abs(table[1:, columns] - plain[1:, columns]).max() > 1e-3
+
+
+def _estimate_columns():
+    """The estimate's columns in a trajectory table without t."""
+    return [
+        i - 1
+        for i, name in enumerate(TRAJECTORY_COLUMNS)
+        if name.endswith("_est") or name.startswith("sigma_")
+    ]
+
+
+def test_a_run_without_clocked_state_records_as_a_plain_log():
+    scenario = LoadScenario(scenario_name="paper", data="duration_s: 1.0")
+    diagram, _ = MakeSimulationDiagram(scenario)
+    assert not records_after_updates(diagram)
+    result = run_scenario(scenario)
+    plain_times, plain = _plain_log(scenario)
+    np.testing.assert_array_equal(plain_times, result.times)
+    np.testing.assert_array_equal(result.trajectory_table()[:, 1:], plain)
+
+
+def test_a_periodic_planner_records_after_its_updates():
+    scenario = LoadScenario(scenario_name="paper", data="arm_planner: predictive")
+    diagram, _ = MakeSimulationDiagram(scenario)
+    assert records_after_updates(diagram)
+
+
+def test_the_filters_errors_name_their_windows(realistic):
+    scenario, result = realistic
+    errors = estimation_errors(result)
+    vision = result.signals["vision_measurement"][
+        :, VisionMeasurement.get_fields().index("vis_valid")
+    ]
+    camera_from = result.times[np.flatnonzero(vision > 0.5)[0]]
+    assert errors["satellite"]["window_s"] == [SATELLITE_FROM_S, camera_from]
+    assert errors["camera"]["window_s"][0] == camera_from
+    assert errors["held"] is None  # not caught within the 3.5 s
+    # The camera's 5 mm beats the satellite's 2 to 3 cm fixes.
+    assert max(errors["camera"]["rms_mm"]) < 10.0 < min(errors["satellite"]["rms_mm"])
+    assert 1.0 < errors["position_nees"]["mean"] < 6.0
+    assert estimation_errors(run_scenario(LoadScenario(scenario_name="paper"))) is None
