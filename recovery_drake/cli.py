@@ -393,8 +393,13 @@ def _print_summary(summary: dict, output: Path) -> None:
     print(f"outcome            {outcome}")
     print(f"scope entry        {show(summary['scope_entry_time_s'], 's')}")
     print(f"capture            {show(summary['capture_time_s'], 's')}")
-    print(f"quadrotor settled  {show(summary['quad_settle_time_s'], 's')}")
-    print(f"tip converged      {show(summary['tip_converged_time_s'], 's')}")
+    if summary["outcome"] == "held":
+        # Carried to the stow pose, it settles neither at the hover nor on the tip.
+        print("quadrotor settled  not measured: held, it is carried to the stow pose")
+        print(f"arm stowed         {show(summary['stowed_time_s'], 's')}")
+    else:
+        print(f"quadrotor settled  {show(summary['quad_settle_time_s'], 's')}")
+        print(f"tip converged      {show(summary['tip_converged_time_s'], 's')}")
     tip_error = summary["final_tip_error_m"]
     print(
         f"final tip error    {'undefined' if tip_error is None else f'{tip_error * 1000:.3f} mm'}"

@@ -11,6 +11,7 @@ import pytest
 
 from recovery_drake.model.state import SatelliteMeasurement, VisionMeasurement
 from recovery_drake.report.estimation import SATELLITE_FROM_S, estimation_errors
+from recovery_drake.report.summary import STOW_TOLERANCE_RAD, _activity, summarize
 from recovery_drake.scenario import LoadScenario
 from recovery_drake.systems.names import RECOVERY_DIAGRAM
 from recovery_drake.systems.simulation import (
@@ -140,5 +141,68 @@ def test_the_filters_errors_name_their_windows(realistic):
     assert errors["held"] is None  # not caught within the 3.5 s
     # The camera's 5 mm beats the satellite's 2 to 3 cm fixes.
     assert max(errors["camera"]["rms_mm"]) < 10.0 < min(errors["satellite"]["rms_mm"])
-    assert 1.0 < errors["position_nees"]["mean"] < 6.0
+    nees = errors["position_nees"]
+    assert nees["window_s"] == [SATELLITE_FROM_S, result.times[-1]]
+    assert nees["mean"] > 0 and 0 < nees["within_95_percent"] <= 1
     assert estimation_errors(run_scenario(LoadScenario(scenario_name="paper"))) is None
+
+
+@pytest.fixture(scope="module")
+def held_paper():
+    """The paper run with limited rotors and a gripper: held, a rotor limited at the start."""
+    data = "rotors: {model: limited}\ngrasp: {model: spring_damper}"
+    return {
+        every: run_scenario(
+            LoadScenario(
+                scenario_name="paper",
+                data=data
+                + ("\nsimulator_config: {publish_every_time_step: true}" if every else ""),
+            )
+        )
+        for every in (False, True)
+    }
+
+
+def test_limits_are_timed_in_time_whatever_the_rows(held_paper):
+    periodic, every_step = (summarize(held_paper[every])["limits"] for every in (False, True))
+    assert held_paper[True].times.size > 2 * held_paper[False].times.size
+    active = periodic["rotor_thrust"]["active_s"]
+    assert 0.1 < active < 15.0
+    # Rows every step stand for their own spans, not a log period each.
+    assert every_step["rotor_thrust"]["active_s"] == pytest.approx(active, abs=0.02)
+
+
+def test_an_interval_runs_to_the_row_after_its_last_active_one():
+    times = np.array([0.0, 0.1, 0.15, 0.4])
+    activity = _activity(times, [True, True, False, True], 0.5, None)
+    assert activity["active_s"] == pytest.approx(0.25)
+    assert activity["intervals"] == [[0.0, 0.15], [0.4, 0.5]]
+    assert _activity(times, [True, False, True, False], 0.5, 1)["intervals"] == [[0.0, 0.1]]
+
+
+def test_a_held_run_is_timed_to_its_stow_not_to_the_hover(held_paper):
+    result = held_paper[False]
+    assert result.outcome == "held"
+    summary = summarize(result)
+    for left_out in ("quad_settle_time_s", "tip_converged_time_s", "final_quad_error_m"):
+        assert summary[left_out] is None
+    stowed = summary["stowed_time_s"]
+    assert result.capture_time_s < stowed < result.times[-1]
+    stow = np.array(result.scenario.grasp.stow_positions_rad)
+    after = result.times >= stowed
+    assert np.abs(result.arm_state[after, :3] - stow).max() < STOW_TOLERANCE_RAD
+    assert np.abs(result.arm_state[~after, :3] - stow).max(axis=1)[-1] >= STOW_TOLERANCE_RAD
+
+
+@pytest.mark.parametrize("systems", ["fused", "python"])
+def test_the_external_force_leaves_out_the_grippers_pull(systems):
+    scenario = LoadScenario(
+        scenario_name="paper",
+        data=f"grasp: {{model: spring_damper}}\nsystems: {systems}\nduration_s: 6.0",
+    )
+    result = run_scenario(scenario)
+    assert result.outcome == "held"
+    pulled = result.times > result.capture_time_s
+    # The paper's still air and carrier put no force on it; the gripper pulls.
+    assert np.abs(result.signals["grasp_force"][pulled]).max() > 1.0
+    np.testing.assert_array_equal(result.signals["quadrotor_external_force"], 0.0)

@@ -15,6 +15,7 @@ from recovery_drake.model.state import (
     JOINT_ANGLES,
     POSITION,
 )
+from recovery_drake.report.summary import limit_activity
 from recovery_drake.systems.simulation import RunResult
 
 _AXES = ("x (north)", "y (east)", "z (down)")
@@ -82,39 +83,72 @@ def _shade(ax, activity: dict, color: str, label: str) -> None:
         ax.axvspan(start, end, color=color, alpha=0.15, label=label if i == 0 else None)
 
 
-def figure6_disturbances(result: RunResult, limits: dict):
+def _rolling(t, values, reduce):
+    """``reduce`` (np.min, np.max, np.mean) of each column over ENVELOPE_S about each row."""
+    rows = max(1, round(ENVELOPE_S / max(float(np.median(np.diff(t))), 1e-12)))
+    padded = np.pad(values, ((rows // 2, rows - 1 - rows // 2), (0, 0)), mode="edge")
+    windows = np.lib.stride_tricks.sliding_window_view(padded, rows, axis=0)
+    return reduce(windows, axis=-1)
+
+
+# The window of a command's drawn range (s).
+ENVELOPE_S = 0.1
+
+
+def figure6_disturbances(result: RunResult, limits: dict = None):
     """Fig. 6 (not in the paper): the air, the forces and the actuator limits.
 
-    Four panels against time: the air's velocity through N; the total
-    external force on the quadrotor (wind force, drag, the carrier's
-    fictitious force); the rotor thrusts, commanded and applied, against
-    [0, max] (with ideal rotors: the total thrust F, commanded = applied);
-    the joint torques, commanded and applied, against the effort limit.
-    Shaded: the intervals in which a limit was active.
+    Four panels against time: the air's velocity through N; the external
+    force on the quadrotor from the air and the carrier (wind force, drag,
+    the carrier's fictitious force; not the gripper's pull, Fig. 8); the
+    rotor thrusts, applied as their mean over ENVELOPE_S and the four
+    commands as the band of their range over it (they chatter), against [0, max]
+    (with ideal rotors: the total thrust F, commanded = applied); the joint
+    torques, commanded and applied, against the effort limit.  Shaded: every
+    interval in which a limit was active (``limits``: limit_activity's with
+    every interval, computed from the run when None or truncated).
     """
     scenario = result.scenario
     signals = result.signals
     t = result.times
+    if limits is None or any(
+        len(activity["intervals"]) < activity["interval_count"] for activity in limits.values()
+    ):
+        limits = limit_activity(result, listed=None)
     figure, axes = plt.subplots(4, 1, sharex=True, figsize=(8, 10), constrained_layout=True)
     for i, name in enumerate(_AXES):
         axes[0].plot(t, signals["air_velocity"][:, i], label=name)
         axes[1].plot(t, signals["quadrotor_external_force"][:, i], label=name)
     axes[0].set_ylabel("air velocity\nthrough N [m/s]")
-    axes[1].set_ylabel("external force on\nthe quadrotor [N]")
+    axes[1].set_ylabel("force of the air and\nthe carrier on the\nquadrotor [N]")
     rotors = scenario.rotors
     if rotors.is_limited():
         M = mixing_matrix(scenario.quadrotor.arm_length_m, rotors.yaw_torque_per_thrust_m)
         inverse = np.linalg.inv(M).T
         commanded = signals["thrust_and_torques"] @ inverse
         applied = signals["applied_thrust_and_torques"] @ inverse
-        for i in range(commanded.shape[1]):
-            (line,) = axes[2].plot(t, applied[:, i], label=f"rotor {i + 1}")
-            axes[2].plot(t, commanded[:, i], color=line.get_color(), linestyle=":", linewidth=0.8)
+        # The commands chatter by more than the thrust's range: drawn as the
+        # band of all four's range over ENVELOPE_S, the applied thrusts as
+        # their mean over it.
+        axes[2].fill_between(
+            t,
+            _rolling(t, commanded, np.min).min(axis=1),
+            _rolling(t, commanded, np.max).max(axis=1),
+            color="0.6",
+            alpha=0.4,
+            linewidth=0,
+            label="commands' range",
+        )
+        mean = _rolling(t, applied, np.mean)
+        for i in range(applied.shape[1]):
+            axes[2].plot(t, mean[:, i], label=f"rotor {i + 1}", linewidth=1.0)
         for bound in (0.0, rotors.max_thrust_per_rotor_N):
             axes[2].axhline(bound, color="k", linewidth=0.8, linestyle="-.")
         axes[2].set_ylim(-0.5 * rotors.max_thrust_per_rotor_N, 1.5 * rotors.max_thrust_per_rotor_N)
         _shade(axes[2], limits["rotor_thrust"], "tab:red", "thrust limited")
-        axes[2].set_ylabel("rotor thrust [N]\n(dotted: command)")
+        axes[2].set_ylabel(
+            f"rotor thrust [N]\n(over {ENVELOPE_S:g} s: mean\napplied, band: commands)"
+        )
     else:
         axes[2].plot(t, signals["applied_thrust_and_torques"][:, 0], label="F (ideal rotors)")
         axes[2].set_ylabel("total thrust F [N]")

@@ -1,7 +1,8 @@
 """How much each model of the realistic scenario changes the paper run, on its own.
 
 Run ``.venv/bin/python -m recovery_drake.report.model_effects``: it simulates the paper
-scenario, then the paper scenario with one part of
+scenario as printed and on the rigid body (``horizontal_model: rigid_body``),
+then the rigid-body paper scenario with one part of
 ``recovery_drake/scenarios/realistic.yaml`` at a time, then the realistic
 scenario itself, and prints a Markdown table of the outcome, the scope entry
 and capture times, the relative speed at the capture, the closest approach of
@@ -20,8 +21,11 @@ from recovery_drake.systems.simulation import run_scenario
 
 
 def variants():
-    """(name, scenario): the paper, each model on its own, and the realistic run."""
-    paper = LoadScenario(scenario_name="paper")
+    """(name, scenario): the paper as printed and on the rigid body, each model on
+    its own on the rigid body (as every scenario beyond the paper's own
+    reproduction flies), and the realistic run."""
+    printed = LoadScenario(scenario_name="paper")
+    paper = dataclasses.replace(printed, horizontal_model="rigid_body")
     real = LoadScenario(scenario_name="realistic")
     mean_air = dataclasses.replace(
         AirParameters(),
@@ -29,7 +33,8 @@ def variants():
         carrier_velocity_m_per_s=real.air.carrier_velocity_m_per_s,
         rotor_drag_per_s=real.air.rotor_drag_per_s,
     )
-    yield "paper", paper
+    yield "paper (as printed)", printed
+    yield "paper on the rigid body", paper
     yield "drag in the mean air (headwind)", dataclasses.replace(paper, air=mean_air)
     yield (
         "+ the gust",

@@ -32,6 +32,8 @@ from recovery_drake.systems.simulation import RunResult
 
 # The tighter tolerance of tip_converged_1mm_time_s (m).
 FINE_TOLERANCE_M = 0.001
+# How close to the stow pose each joint of a held run's arm stays once stowed (rad).
+STOW_TOLERANCE_RAD = 0.01
 
 
 def settle_time(times: np.ndarray, error: np.ndarray, tolerance: float) -> float:
@@ -98,29 +100,34 @@ def settle_reference(scenario: Scenario):
 MAX_LISTED_INTERVALS = 10
 
 
-def _activity(times: np.ndarray, active: np.ndarray, period: float) -> dict:
-    """When a limit was active: its total time and its intervals, to the log's samples.
+def _activity(times: np.ndarray, active: np.ndarray, end: float, listed) -> dict:
+    """When a limit was active: its total time and its intervals, in time.
 
-    Each active sample stands for one log period; an interval runs from its
-    first active sample to one period after its last.
+    Each logged row stands for the time to the next row (the last one's to
+    ``end``, the run's end), whatever the rows' spacing (a log period, or
+    every step with publish_every_time_step); an interval runs from its first
+    active row to the row after its last.  ``listed``: how many intervals to
+    list (None: all).
     """
     active = np.asarray(active, dtype=bool)
+    bounds = np.append(times, max(float(end), float(times[-1])))
+    widths = np.diff(bounds)
     edges = np.diff(np.concatenate([[0], active.astype(int), [0]]))
-    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
     intervals = [
-        [_number(times[a]), _number(min(times[b] + period, times[-1] + period))]
-        for a, b in zip(starts, ends, strict=True)
+        [_number(bounds[a]), _number(bounds[b])] for a, b in zip(starts, ends, strict=True)
     ]
     return {
-        "active_s": _number(active.sum() * period),
+        "active_s": _number(widths[active].sum()),
         "first_s": intervals[0][0] if intervals else None,
-        "intervals": intervals[:MAX_LISTED_INTERVALS],
+        "intervals": intervals if listed is None else intervals[:listed],
         "interval_count": len(intervals),
     }
 
 
-def limit_activity(result: RunResult) -> dict:
-    """When and how long each limit of the run was active (sampled every log period).
+def limit_activity(result: RunResult, listed=MAX_LISTED_INTERVALS) -> dict:
+    """When and how long each limit of the run was active (at the logged rows),
+    with the first ``listed`` intervals of each (None: all, as Fig. 6 draws).
 
     ``thrust_guard``: eq (13b)'s floor on cos(phi) cos(theta); ``rotor_thrust``
     (rotors: limited): a rotor's commanded thrust M^-1 [F, tau] outside
@@ -129,7 +136,7 @@ def limit_activity(result: RunResult) -> dict:
     torque_speed): beyond the motor's torque-speed curve (model/actuators.py).
     """
     scenario = result.scenario
-    period = scenario.log_period_s
+    end = result.duration_s
     times = result.times
     signals = result.signals
     s = QuadrotorState(result.quadrotor_state.T)
@@ -137,7 +144,8 @@ def limit_activity(result: RunResult) -> dict:
         "thrust_guard": _activity(
             times,
             np.cos(s.phi) * np.cos(s.theta) < scenario.cascade_gains.min_cos_tilt,
-            period,
+            end,
+            listed,
         )
     }
     if scenario.rotors.is_limited():
@@ -146,12 +154,12 @@ def limit_activity(result: RunResult) -> dict:
         beyond = (commanded < -LIMIT_TOLERANCE) | (
             commanded > scenario.rotors.max_thrust_per_rotor_N + LIMIT_TOLERANCE
         )
-        activity["rotor_thrust"] = _activity(times, beyond.any(axis=1), period)
+        activity["rotor_thrust"] = _activity(times, beyond.any(axis=1), end, listed)
     plant = result.diagram.GetSubsystemByName(RECOVERY_DIAGRAM).GetSubsystemByName(ARM_PLANT)
     efforts, speeds = joint_motor_limits(plant)
     command = signals["joint_torque_command"]
     activity["joint_effort"] = _activity(
-        times, (np.abs(command) > efforts + LIMIT_TOLERANCE).any(axis=1), period
+        times, (np.abs(command) > efforts + LIMIT_TOLERANCE).any(axis=1), end, listed
     )
     if scenario.arm_motor_model == "torque_speed":
         bounds = np.array(
@@ -165,7 +173,7 @@ def limit_activity(result: RunResult) -> dict:
         )
         lower, upper = bounds[:, :, 0], bounds[:, :, 1]
         beyond = (command < lower - LIMIT_TOLERANCE) | (command > upper + LIMIT_TOLERANCE)
-        activity["joint_torque_speed"] = _activity(times, beyond.any(axis=1), period)
+        activity["joint_torque_speed"] = _activity(times, beyond.any(axis=1), end, listed)
     return activity
 
 
@@ -214,27 +222,40 @@ def summarize(result: RunResult) -> dict:
     hover_error = np.linalg.norm(position - hover, axis=1)
     tip_error = np.linalg.norm(result.tip_position - position, axis=1)
     tolerance = scenario.settle_tolerance_m
+    held = result.outcome == "held"
+    # Held, the gripper carries the quadrotor to the stow pose: it settles
+    # neither at the hover nor on the tip (the spring sags under it), so those
+    # figures are left out (null) and the arm's stow is timed instead.
+    stowed = None
+    if held:
+        stow = np.asarray(scenario.grasp.stow_positions_rad, dtype=float)
+        joint_error = np.abs(result.arm_state[:, :3] - stow).max(axis=1)
+        stowed = _number(settle_time(result.times, joint_error, STOW_TOLERANCE_RAD))
+    quad_settle = None if held else _number(settle_time(result.times, hover_error, tolerance))
+    tip_settle = None if held else _number(settle_time(result.times, tip_error, tolerance))
+    tip_fine = None if held else _number(settle_time(result.times, tip_error, FINE_TOLERANCE_M))
     return {
         "outcome": result.outcome,
         "divergence": result.divergence,
         "divergence_reason": result.divergence_reason,
         "scope_entry_time_s": _number(result.scope_entry_time_s),
         "capture_time_s": _number(result.capture_time_s),
-        "quad_settle_time_s": _number(settle_time(result.times, hover_error, tolerance)),
+        "quad_settle_time_s": quad_settle,
         "settle_reference_m": [_number(v) for v in hover],
         "settle_reference": reference_kind,
         "hover_offset_m": (
             _number(np.linalg.norm(hover - rally_point)) if reference_kind == "hover" else None
         ),
-        "tip_converged_time_s": _number(settle_time(result.times, tip_error, tolerance)),
-        "tip_converged_1mm_time_s": _number(settle_time(result.times, tip_error, FINE_TOLERANCE_M)),
+        "tip_converged_time_s": tip_settle,
+        "tip_converged_1mm_time_s": tip_fine,
+        "stowed_time_s": stowed,
         "final_tip_error_m": _number(tip_error[-1]),
         "closest_approach_m": _number(tip_error.min()),
         "relative_speed_at_capture_m_per_s": _number(relative_speed_at_capture(result)),
         "max_tip_error_after_capture_m": _number(
             _max_after(result.times, tip_error, result.capture_time_s)
         ),
-        "final_quad_error_m": _number(quad_error[-1]),
+        "final_quad_error_m": None if held else _number(quad_error[-1]),
         "max_abs_joint_torque_Nm": [
             _number(v) for v in np.max(np.abs(result.joint_torque), axis=0)
         ],

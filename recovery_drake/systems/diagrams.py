@@ -88,6 +88,7 @@ from recovery_drake.systems.names import (
     CARRIER_AIR_VELOCITY_CHANGE,
     CARRIER_INERTIAL_FORCE,
     CASCADE_CONTROLLER,
+    DISTURBANCE_FORCES,
     ESTIMATOR,
     EXACT_ESTIMATE,
     EXTERNAL_FORCE_INPUT,
@@ -155,7 +156,10 @@ EXPORTED_OUTPUTS = {
     "thrust_and_torques": "the command [F tau_x tau_y tau_z] to the rotors: the cascade"
     " controller's (with a gripper, ramped to idle once held)",
     "applied_thrust_and_torques": "[F tau_x tau_y tau_z] on the quadrotor, after the rotors",
-    "quadrotor_external_force": "total external force on the quadrotor's CoM in N (wind, drag)",
+    "quadrotor_external_force": (
+        "external force on the quadrotor's CoM in N from the air and the carrier (wind, "
+        "drag, the manoeuvres' fictitious force); the gripper's pull is grasp_force"
+    ),
     "estimate": "[p, v, b, sigma(p, v, b)]: the estimator's (sensing: estimated) or the true p, v",
     "arm_state": "arm plant state [q1 q2 q3 w1 w2 w3]",
     "desired_joint_state": "IK planner output [q_d, w_d]",
@@ -309,11 +313,12 @@ def make_estimator(scenario: Scenario) -> TranslationalEstimator:
     )
 
 
-def _add_sensing(builder: DiagramBuilder, scenario: Scenario, quadrotor, applied_thrust):
+def _add_sensing(builder: DiagramBuilder, scenario: Scenario, quadrotor, commanded_thrust):
     """Adds the sensors (systems/sensors.py) and the estimator (``estimator``).
 
-    The estimator's thrust is the one applied (after the rotors' limits and
-    lag): a flight controller knows what its motors deliver.
+    The estimator's thrust is the one commanded (the controller's, after the
+    ramp to idle once held; before the rotors' limits and lag): a flight
+    controller knows what it asks its motors for, not what they deliver.
 
     Returns:
         (the estimated 12-state output, the estimator, the sensors' output
@@ -325,7 +330,7 @@ def _add_sensing(builder: DiagramBuilder, scenario: Scenario, quadrotor, applied
     estimator = builder.AddNamedSystem(ESTIMATOR, make_estimator(scenario))
     for name, port in sensors.items():
         builder.Connect(port, estimator.get_input_port_of(name))
-    builder.Connect(applied_thrust, estimator.get_thrust_and_torques_input_port())
+    builder.Connect(commanded_thrust, estimator.get_thrust_and_torques_input_port())
     # What the controllers see: the inertial sensor's attitude and rates as
     # they come (at its rate, not the filter's: the attitude loops' delay
     # margins are 15 ms and 9.5 ms), and the filter's position and velocity.
@@ -502,7 +507,7 @@ def _add_quadrotor_loop(
     builder.Connect(applied, quadrotor.get_thrust_and_torques_input_port())
     seen, estimate, sensors, estimator = quadrotor.get_state_output_port(), None, None, None
     if scenario.sensing.is_estimated() and not analysis_model:
-        seen, estimator, sensors = _add_sensing(builder, scenario, quadrotor, applied)
+        seen, estimator, sensors = _add_sensing(builder, scenario, quadrotor, command)
         estimate = estimator.get_estimate_output_port()
     builder.Connect(seen, controller.GetInputPort("quadrotor_state"))
     external_force, total_force, air_velocity = _external_force_input(
@@ -572,12 +577,23 @@ def _external_force_input(
     if not forces and not grasp:
         return quadrotor.get_external_force_input_port(), None, None
     total = builder.AddNamedSystem(
-        EXTERNAL_FORCES, Adder(1 + len(forces) + int(grasp), VECTOR3_SIZE)
+        EXTERNAL_FORCES, Adder(1 + (len(forces) if not grasp else 0) + int(grasp), VECTOR3_SIZE)
     )
-    for i, port in enumerate(forces, start=1):
-        builder.Connect(port, total.get_input_port(i))
     builder.Connect(total.get_output_port(), quadrotor.get_external_force_input_port())
-    return total.get_input_port(0), total.get_output_port(), air_velocity
+    if not forces:
+        # The other force alone is what the air and the carrier put on it.
+        return total.get_input_port(0), None, air_velocity
+    disturbances = total
+    if grasp:
+        # The forces of the air and the carrier, logged without the gripper's
+        # pull (quadrotor_external_force), then with it into the quadrotor.
+        disturbances = builder.AddNamedSystem(
+            DISTURBANCE_FORCES, Adder(1 + len(forces), VECTOR3_SIZE)
+        )
+        builder.Connect(disturbances.get_output_port(), total.get_input_port(0))
+    for i, port in enumerate(forces, start=1):
+        builder.Connect(port, disturbances.get_input_port(i))
+    return disturbances.get_input_port(0), disturbances.get_output_port(), air_velocity
 
 
 def _builder_system(builder: DiagramBuilder, name: str):

@@ -1,7 +1,7 @@
 """The translational Kalman filter as a discrete Drake system (model/estimation.py).
 
 Its inputs are the sensors' delayed, tagged measurements (systems/sensors.py:
-each ``[value, sample time, valid]``) and the thrust applied; its output, the
+each ``[value, sample time, valid]``) and the thrust commanded; its output, the
 quadrotor state the controllers act on: the inertial sensor's latest
 attitude and rates with the filter's position and velocity.
 

@@ -621,6 +621,9 @@ def MakeFusedRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -
             grasp_block = inputs.add("grasp", len(grasp_outputs) + 1)
             f_grasp, tau_grasp = grasp_block[:3], grasp_block[3:6]
             grasp_outputs.append(grasp_margin(grasp_outputs[:3], grasp.max_force_N))
+        # Logged without the gripper's pull, which grasp_force logs.
+        f_disturbances = f_N
+        if has_grasp:
             f_N = f_N + f_grasp
         constants = QuadrotorConstants(p["quadrotor"])
         xdot = quadrotor_state_derivative_of(x, applied, f_N, constants, sign)
@@ -639,7 +642,7 @@ def MakeFusedRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -
         observed = {
             "tip_position": capture_kinematics[:3],
             "tip_to_quadrotor_distance": [capture_kinematics[3]],
-            "quadrotor_external_force": list(f_N),
+            "quadrotor_external_force": list(f_disturbances),
         }
         if not limited:
             observed["thrust_and_torques"] = list(u)
@@ -856,7 +859,8 @@ def MakeFusedRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -
         builder.Connect(pd_gravity.get_output_port_actuation(), plant.get_actuation_input_port())
 
     if estimator is not None:
-        builder.Connect(applied_port, estimator.get_thrust_and_torques_input_port())
+        # The thrust commanded, as in MakeRecoveryDiagram (_add_sensing).
+        builder.Connect(command, estimator.get_thrust_and_torques_input_port())
         if has_grasp:
             # The wrist's force sensor measures the gripper's pull (as in
             # MakeRecoveryDiagram).

@@ -30,6 +30,8 @@ WIND = "wind"
 AIR_VELOCITY = "air_velocity"
 AERODYNAMIC_DRAG = "aerodynamic_drag"
 EXTERNAL_FORCES = "external_forces"
+# With a gripper, the sum of the others, without its pull (the logged force).
+DISTURBANCE_FORCES = "disturbance_forces"
 # With gusts or turbulence, air_velocity is an Adder of the mean and these.
 MEAN_AIR_VELOCITY = "mean_air_velocity"
 WIND_GUSTS = "wind_gusts"
