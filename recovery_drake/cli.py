@@ -186,6 +186,7 @@ def _build_parser() -> argparse.ArgumentParser:
         metavar="DIR",
         help="folder for the rows and the summary (required unless --show)",
     )
+    _add_samples_option(sweep)
     _add_run_options(sweep)
     sweep.add_argument(
         "--show",
@@ -227,14 +228,31 @@ def _build_parser() -> argparse.ArgumentParser:
         metavar="DIR",
         help="folder for each strategy's rows and the comparison",
     )
-    compare.add_argument(
+    _add_samples_option(compare)
+    _add_run_options(compare)
+    return parser
+
+
+def _add_samples_option(parser) -> None:
+    """--samples N (sweep and compare)."""
+    parser.add_argument(
         "--samples",
         type=_whole_number_at_least(1),
         metavar="N",
         help="run N samples instead of the spec's (sample i is the same either way)",
     )
-    _add_run_options(compare)
-    return parser
+
+
+def _load_spec(args):
+    """The command's sweep spec, with --samples applied."""
+    import dataclasses
+
+    from recovery_drake.scenario.sweep_spec import LoadSweepSpec
+
+    spec = LoadSweepSpec(filename=args.spec)
+    if args.samples is not None:
+        spec = dataclasses.replace(spec, samples=args.samples)
+    return spec
 
 
 def _add_run_options(parser) -> None:
@@ -319,9 +337,6 @@ def _run_with_client(args, run, *arguments):
 
 
 def _compare(args) -> int:
-    import dataclasses
-
-    from recovery_drake.scenario.sweep_spec import LoadSweepSpec
     from recovery_drake.sweep.compare import (
         COMPARISON_FOLDER,
         parse_strategies,
@@ -329,9 +344,7 @@ def _compare(args) -> int:
         write_comparison,
     )
 
-    spec = LoadSweepSpec(filename=args.spec)
-    if args.samples is not None:
-        spec = dataclasses.replace(spec, samples=args.samples)
+    spec = _load_spec(args)
     strategies = parse_strategies(args.strategies)
     tables = _run_with_client(args, run_comparison, spec, strategies)
     summary = write_comparison(tables, spec, args.output)
@@ -354,10 +367,10 @@ def _compare(args) -> int:
 
 def _sweep(args) -> int:
     from recovery_drake.scenario.schema import ScenarioError, scenario_to_yaml
-    from recovery_drake.scenario.sweep_spec import LoadSweepSpec, base_scenario, sample_scenario
+    from recovery_drake.scenario.sweep_spec import base_scenario, sample_scenario
     from recovery_drake.sweep.engine import run_sweep, write_report
 
-    spec = LoadSweepSpec(filename=args.spec)
+    spec = _load_spec(args)
     if args.show is not None:
         print(scenario_to_yaml(sample_scenario(spec, args.show)), end="")
         return 0

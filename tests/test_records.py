@@ -138,7 +138,7 @@ def test_the_filters_errors_name_their_windows(realistic):
     camera_from = result.times[np.flatnonzero(vision > 0.5)[0]]
     assert errors["satellite"]["window_s"] == [SATELLITE_FROM_S, camera_from]
     assert errors["camera"]["window_s"][0] == camera_from
-    assert errors["held"] is None  # not caught within the 3.5 s
+    assert errors["after_capture"] is None  # not caught within the 3.5 s
     # The camera's 5 mm beats the satellite's 2 to 3 cm fixes.
     assert max(errors["camera"]["rms_mm"]) < 10.0 < min(errors["satellite"]["rms_mm"])
     nees = errors["position_nees"]

@@ -102,6 +102,10 @@ def test_the_wilson_interval_is_the_textbook_one():
     # Wilson (1927): 8 successes in 10 at 95 %: [0.490, 0.943].
     low, high = wilson_interval(8, 10)
     assert low == pytest.approx(0.4902, abs=1e-4) and high == pytest.approx(0.9433, abs=1e-4)
+    # Newcombe (1998), Stat. Med. 17, Table I, method 3 (Wilson, no continuity
+    # correction): 81 of 263 and 0 of 20.
+    assert wilson_interval(81, 263) == pytest.approx((0.2553, 0.3662), abs=1e-4)
+    assert wilson_interval(0, 20) == pytest.approx((0.0, 0.1611), abs=1e-4)
     assert wilson_interval(0, 10)[0] == 0.0
     assert wilson_interval(10, 10)[1] == pytest.approx(1.0, abs=1e-12)
     assert all(math.isnan(v) for v in wilson_interval(0, 0))
@@ -631,3 +635,39 @@ def test_a_sweep_is_extended_with_more_samples_and_never_shrunk(tmp_path):
     with pytest.raises(ScenarioError, match="resume it with at least 4"):
         run_sweep(spec, serial=True, output_dir=folder, resume=True)
     assert len(load_sweep(folder)) == 4
+
+
+def test_sweep_runs_the_samples_asked_for(tmp_path):
+    import subprocess
+    import sys
+
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(START_BOX)  # 6 samples, each at 2 capture radii (a grid)
+    output = tmp_path / "out"
+    command = [sys.executable, "-m", "recovery_drake", "sweep", "--spec", str(spec), "--serial"]
+    done = subprocess.run(
+        [*command, "--samples", "2", "--output", str(output)], capture_output=True, text=True
+    )
+    assert done.returncode == 0, done.stderr
+    asked = sample_count(LoadSweepSpec(data=START_BOX.replace("samples: 6", "samples: 2")))
+    assert asked == 4
+    assert sorted(load_sweep(output)["index"]) == list(range(asked))
+    refused = subprocess.run([*command, "--samples", "0"], capture_output=True, text=True)
+    assert refused.returncode == 2 and "--samples" in refused.stderr
+    assert len(refused.stderr.strip().splitlines()) == 1
+
+
+def test_a_spec_is_read_with_data_over_its_file(tmp_path):
+    shipped = LoadSweepSpec(filename="paper_start_box")
+    layered = LoadSweepSpec(filename="paper_start_box", data="samples: 7\nseed: 11")
+    assert (layered.samples, layered.seed) == (7, 11)
+    assert layered.parameters == shipped.parameters and layered.base == shipped.base
+    # A relative base in the file is found beside the file, under data too.
+    (tmp_path / "base.yaml").write_text("duration_s: 6.0\n")
+    (tmp_path / "spec.yaml").write_text(START_BOX.replace("base: paper", "base: base.yaml"))
+    spec = LoadSweepSpec(filename=tmp_path / "spec.yaml", data="samples: 1")
+    assert spec.base == str(tmp_path / "base.yaml") and spec.samples == 1
+    with pytest.raises(ScenarioError, match="samples must be at least 1"):
+        LoadSweepSpec(filename="paper_start_box", data="samples: 0")
+    with pytest.raises(ScenarioError, match="give a file, YAML text, or both"):
+        LoadSweepSpec()

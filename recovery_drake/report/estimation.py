@@ -6,7 +6,8 @@ Each figure names the window it is measured over, in the run's logged rows
 - ``satellite``: from SATELLITE_FROM_S, once the prior's error (1 m sigma) has
   given way to the fixes, to the camera's first sample;
 - ``camera``: from the camera's first sample to the capture (or the end);
-- ``held``: from the capture to the end, when the quadrotor was caught.
+- ``after_capture``: from the capture to the end (held, with a gripper), when
+  the quadrotor was caught.
 
 The position NEES is e^T P^-1 e with P the filter's diagonal position
 covariance (its logged sigmas), over [SATELLITE_FROM_S, end]; a consistent
@@ -62,7 +63,7 @@ def estimation_errors(result: RunResult) -> dict | None:
     phases = {
         "satellite": _phase(times, error, SATELLITE_FROM_S, camera_from),
         "camera": _phase(times, error, camera_from, camera_to),
-        "held": _phase(times, error, caught, end) if math.isfinite(caught) else None,
+        "after_capture": _phase(times, error, caught, end) if math.isfinite(caught) else None,
     }
     rows = times >= SATELLITE_FROM_S
     nees = np.sum((error[rows] / sigma[rows]) ** 2, axis=1)

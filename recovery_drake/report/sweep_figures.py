@@ -11,6 +11,7 @@ import math
 
 import matplotlib.pyplot as plt
 import numpy as np
+from scipy.stats import binomtest
 
 # Outcomes that count as a recovery, and each outcome's colour.
 SUCCESSES = ("captured", "held")
@@ -32,23 +33,16 @@ MAX_BINS = 8
 MIN_SAMPLES_PER_BIN = 10
 # A numeric parameter with at most this many values is plotted value by value.
 MAX_DISCRETE_VALUES = 8
-# Wilson (1927) at 95 %: the normal quantile.
-Z_95 = 1.959963984540054
 
 
-def wilson_interval(successes: int, trials: int, z: float = Z_95):
-    """The Wilson score interval of a binomial proportion (Wilson 1927), 95 % by default.
-
-    (p + z^2/2n +- z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n), p = successes / n;
-    (NaN, NaN) for no trials.
-    """
+def wilson_interval(successes: int, trials: int):
+    """The Wilson score interval of a binomial proportion at 95 % (Wilson 1927),
+    scipy's ``binomtest(...).proportion_ci(method="wilson")``; (NaN, NaN) for
+    no trials."""
     if trials == 0:
         return (math.nan, math.nan)
-    p = successes / trials
-    denominator = 1.0 + z * z / trials
-    centre = (p + z * z / (2 * trials)) / denominator
-    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denominator
-    return (max(0.0, centre - half), min(1.0, centre + half))
+    interval = binomtest(successes, trials).proportion_ci(confidence_level=0.95, method="wilson")
+    return (float(interval.low), float(interval.high))
 
 
 def varied_parameters(table) -> list:

@@ -295,42 +295,54 @@ def _values_as_text(data: str) -> str:
 
 
 def LoadSweepSpec(*, filename=None, data: str = None) -> SweepSpec:
-    """Loads and checks a sweep spec from a YAML file or text.
+    """Loads and checks a sweep spec from a YAML file, YAML text, or both.
 
     ``filename`` may name a shipped spec (shipped_sweep_names()).  A base
-    scenario file named by a relative path is found beside the spec's file.
+    scenario file named by a relative path in the file is found beside it.
+    With both, ``data`` is read over the file: each key it sets replaces the
+    file's (a list, such as ``parameters``, as a whole), as LoadScenario
+    layers a scenario.
 
     Raises:
         ScenarioError: a malformed spec, an unknown field path, a distribution
             with low > high, samples < 1, a base scenario that does not load.
     """
-    if (filename is None) == (data is None):
-        raise ScenarioError("sweep spec: give a file or YAML text, not both or neither")
+    if filename is None and data is None:
+        raise ScenarioError("sweep spec: give a file, YAML text, or both")
     if filename is not None and not isinstance(filename, (str, Path)):
         raise ScenarioError(f"sweep spec: filename must be a path, got {filename!r}")
     if data is not None and not isinstance(data, str):
         raise ScenarioError(f"sweep spec: data must be YAML text, got {type(data).__name__}")
-    if filename is not None and str(filename) in shipped_sweep_names():
-        filename = sweeps_directory() / f"{filename}.yaml"
-    where = "sweep spec" if filename is None else str(filename)
+    spec, where = None, "sweep spec"
     if filename is not None:
-        data = read_text(Path(filename), noun="sweep spec")
-    data = _values_as_text(data)
-    check_yaml_types(data, where, schema=SweepSpec, noun="sweep spec")
+        if str(filename) in shipped_sweep_names():
+            filename = sweeps_directory() / f"{filename}.yaml"
+        where = str(filename)
+        spec = _load_layer(read_text(Path(filename), noun="sweep spec"), where, None)
+        if (
+            spec.base not in shipped_scenario_names()
+            and spec.base
+            and not Path(spec.base).is_absolute()
+        ):
+            spec.base = str(Path(filename).resolve().parent / spec.base)
+    if data is not None:
+        where = "sweep spec" if filename is None else f"{filename} with the given data"
+        spec = _load_layer(data, "sweep spec data" if filename is not None else where, spec)
+    check_sweep_spec(spec, where)
+    return spec
+
+
+def _load_layer(text: str, where: str, defaults) -> SweepSpec:
+    """A spec read from YAML text over ``defaults`` (None: SweepSpec's own)."""
+    text = _values_as_text(text)
+    check_yaml_types(text, where, schema=SweepSpec, noun="sweep spec")
     try:
-        spec = yaml_load_typed(schema=SweepSpec, data=data)
+        if defaults is None:
+            return yaml_load_typed(schema=SweepSpec, data=text)
+        return yaml_load_typed(schema=SweepSpec, data=text, defaults=defaults)
     except Exception as error:  # Drake raises RuntimeError; yaml.YAMLError too.
         message = " ".join(str(error).split())
         raise ScenarioError(f"{where}: {message[:200]}") from None
-    if (
-        filename is not None
-        and spec.base not in shipped_scenario_names()
-        and spec.base
-        and not Path(spec.base).is_absolute()
-    ):
-        spec.base = str(Path(filename).resolve().parent / spec.base)
-    check_sweep_spec(spec, where)
-    return spec
 
 
 def check_sweep_spec(spec: SweepSpec, where: str = "sweep spec") -> None:

@@ -23,8 +23,8 @@ air:
     noise_sample_period_s: 0.01
 random_seed: 1
 # The physical horizontal signs (quadrotor_dynamics): the printed Appendix 1
-# mirrors the horizontal coupling, which with drag flips the vertical effect
-# of uneven drag (27.4 mm down as printed, 27.9 mm up on the rigid body, the
+# mirrors the horizontal coupling, which with drag flips the sign of the
+# vertical effect of uneven drag (down as printed, up on the rigid body, the
 # physical answer).  Only the paper's own reproduction flies "as_printed".
 horizontal_model: rigid_body
 # The headwind pushes the quadrotor downwind by d v / (g K_xy_p) (the cascade
