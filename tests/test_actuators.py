@@ -325,7 +325,10 @@ def test_the_analysis_says_which_models_it_leaves_out(paper_scenario):
     assert analysis_model_leaves_out(paper_scenario) == []
     realistic = LoadScenario(scenario_name="realistic")
     left_out = analysis_model_leaves_out(realistic)
-    assert len(left_out) == 4 and "gusts" in left_out[0] and "rotor" in left_out[3]
+    assert len(left_out) == 6 and "gusts" in left_out[0] and "rotor" in left_out[3]
+    # The analysed loop is the exact state's: the sensing and the gripper are named.
+    assert "Kalman filter" in left_out[4] and "about 7.5 ms of delay" in left_out[4]
+    assert "gripper" in left_out[5]
     loop = MakeQuadrotorControlDiagram(realistic)
     assert not loop.HasSubsystemNamed(ROTORS)
     assert loop.num_continuous_states() == 12  # the paper's 12-state loop, nothing else

@@ -13,7 +13,8 @@ from recovery_drake.model.state import SatelliteMeasurement, VisionMeasurement
 from recovery_drake.report.estimation import SATELLITE_FROM_S, estimation_errors
 from recovery_drake.report.summary import STOW_TOLERANCE_RAD, _activity, summarize
 from recovery_drake.scenario import LoadScenario
-from recovery_drake.systems.names import RECOVERY_DIAGRAM
+from recovery_drake.systems.diagrams import MakeRecoveryDiagram
+from recovery_drake.systems.names import ESTIMATOR, INERTIAL_SENSOR, RECOVERY_DIAGRAM, ROTORS
 from recovery_drake.systems.simulation import (
     LOGGED_OUTPUTS,
     TRAJECTORY_COLUMNS,
@@ -206,3 +207,52 @@ def test_the_external_force_leaves_out_the_grippers_pull(systems):
     # The paper's still air and carrier put no force on it; the gripper pulls.
     assert np.abs(result.signals["grasp_force"][pulled]).max() > 1.0
     np.testing.assert_array_equal(result.signals["quadrotor_external_force"], 0.0)
+
+
+def test_the_inertial_units_samples_before_the_start_are_tagged_before_it():
+    scenario = LoadScenario(
+        scenario_name="realistic",
+        data="duration_s: 1.0\ncarrier_manoeuvres: []\nair: {gusts: []}",
+    )
+    diagram = MakeRecoveryDiagram(scenario)
+    simulator = MakeSimulator(diagram, scenario)
+    context = simulator.get_context()
+    sensor = diagram.GetSubsystemByName(INERTIAL_SENSOR)
+    port = sensor.get_output_port()
+    period = 1.0 / scenario.sensing.inertial.rate_hz
+    latency = round(scenario.sensing.inertial.latency_s * scenario.sensing.inertial.rate_hz)
+    simulator.Initialize()
+    seen = []
+    for k in range(6):
+        simulator.AdvanceTo(k * period)
+        simulator.AdvancePendingEvents()
+        sample = port.Eval(sensor.GetMyContextFromRoot(context))
+        seen.append((sample[6], sample[7]))
+    # After the update at k T the sample delivered is the one taken a latency
+    # before: before the start for the first ones, each valid.
+    for k, (taken, valid) in enumerate(seen):
+        assert taken == pytest.approx((k - latency) * period, abs=1e-12) and valid == 1.0
+
+
+def test_the_filter_is_given_the_thrust_commanded_to_the_motors():
+    scenario = LoadScenario(
+        scenario_name="realistic",
+        data="duration_s: 1.0\ncarrier_manoeuvres: []\nair: {gusts: []}\nsystems: python",
+    )
+    diagram = MakeRecoveryDiagram(scenario)
+    simulator = MakeSimulator(diagram, scenario)
+    simulator.AdvanceTo(0.02)  # the prior's error saturates the rotors at the start
+    context = simulator.get_context()
+    estimator = diagram.GetSubsystemByName(ESTIMATOR)
+    rotors = diagram.GetSubsystemByName(ROTORS)
+    given = estimator.get_thrust_and_torques_input_port().Eval(
+        estimator.GetMyContextFromRoot(context)
+    )
+    rotors_context = rotors.GetMyContextFromRoot(context)
+    to_motors = rotors.get_motor_commands_output_port().Eval(rotors_context)
+    np.testing.assert_array_equal(given, to_motors)
+    # Neither the controller's raw command (the limits cut it) nor what the
+    # lagging motors deliver.
+    command = rotors.get_thrust_and_torques_command_input_port().Eval(rotors_context)
+    delivered = rotors.get_thrust_and_torques_output_port().Eval(rotors_context)
+    assert np.abs(given - command).max() > 0.1 and np.abs(given - delivered).max() > 1e-3

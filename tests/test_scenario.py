@@ -11,6 +11,7 @@ from pydrake.common.schema import Transform
 
 from recovery_drake import LoadScenario, Scenario, ScenarioError, run_scenario, scenario_to_yaml
 from recovery_drake.scenario import paper_scenario_path, shipped_scenario_names
+from recovery_drake.scenario.sweep_spec import LoadSweepSpec
 
 
 def test_paper_yaml_equals_the_dataclass_defaults():
@@ -476,3 +477,17 @@ def test_a_huge_file_is_refused_without_reading_it(tmp_path):
     assert time.monotonic() - start < 2
     grown_mb = (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before) / 1024
     assert grown_mb < 50
+
+
+def test_a_field_a_scenario_does_not_have_cannot_be_set():
+    scenario = LoadScenario(scenario_name="realistic")
+    with pytest.raises(AttributeError, match="Scenario has no field 'rally_point'.*rally_point_m"):
+        scenario.rally_point = [1.0, 2.0, 3.0]
+    with pytest.raises(AttributeError, match="GraspParameters has no field 'stiffness'"):
+        scenario.grasp.stiffness = 10.0
+    scenario.rally_point_m = [0.7, 0.4, 0.5]  # a field is set as before
+    moved = LoadScenario(scenario_name="realistic", data="rally_point_m: [0.7, 0.4, 0.5]")
+    assert moved == scenario
+    spec = LoadSweepSpec(filename="paper_start_box")
+    with pytest.raises(AttributeError, match="SweepSpec has no field 'sample'"):
+        spec.sample = 3

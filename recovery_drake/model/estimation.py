@@ -13,9 +13,9 @@ section 6.3's augmented states)::
 
 ``a_u`` is the acceleration the thrust gives at the measured attitude: Appendix
 1's rows 10-12 (model/quadrotor_dynamics.py, the one place they are written)
-with the commanded thrust (what the flight controller asks of its motors;
-the rotors' saturation and lag, which it does not measure, reach the filter
-as acceleration error, for the bias b to take up) and the external force the
+with the thrust commanded to the motors (the flight controller's own setpoints,
+after its allocation's limits; the motors' lag, which it does not measure,
+reaches the filter as acceleration error, for the bias b to take up) and the external force the
 vehicle measures (the gripper's, once caught; none before).  ``w_a`` and ``w_b`` are white
 with spectral densities ``q_a`` ((m/s^2)^2 / Hz) and ``q_b`` ((m/s^3)^2 / Hz).
 Over a step dt the exact discretisation (Van Loan's method) of that

@@ -9,6 +9,7 @@ process pools and Dask can ship it, and it compares by value.
 
 import copy
 import dataclasses
+import difflib
 from dataclasses import dataclass, field, fields
 from typing import List
 
@@ -30,8 +31,24 @@ class ScenarioError(ValueError):
     """A scenario that cannot be loaded or is not physically meaningful."""
 
 
+class FieldsOnly:
+    """A dataclass whose instances take only their fields: setting any other
+    attribute (``scenario.rally_point = ...``, a misspelt field) raises
+    AttributeError naming it, as the YAML loader refuses an unknown key."""
+
+    __slots__ = ()
+
+    def __setattr__(self, name, value):
+        known = self.__dataclass_fields__
+        if name not in known:
+            close = difflib.get_close_matches(name, known, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise AttributeError(f"{type(self).__name__} has no field {name!r}{hint}")
+        object.__setattr__(self, name, value)
+
+
 @dataclass
-class QuadrotorParameters:
+class QuadrotorParameters(FieldsOnly):
     """Section 4.1's quadrotor (m, l, I, Jr)."""
 
     mass_kg: float = 1.64
@@ -43,7 +60,7 @@ class QuadrotorParameters:
 
 
 @dataclass
-class Gust:
+class Gust(FieldsOnly):
     """A discrete gust of MIL-F-8785C's 1-cosine shape (model/aerodynamics.py)."""
 
     # When the carrier meets the gust (s).
@@ -63,7 +80,7 @@ TURBULENCE_INTENSITIES = ("none", "light", "moderate", "severe", "custom")
 
 
 @dataclass
-class Turbulence:
+class Turbulence(FieldsOnly):
     """Continuous Dryden turbulence of MIL-F-8785C (model/turbulence.py)."""
 
     # TURBULENCE_INTENSITIES: "none" (no turbulence), "light", "moderate" or
@@ -84,7 +101,7 @@ class Turbulence:
 
 
 @dataclass
-class AirParameters:
+class AirParameters(FieldsOnly):
     """The air the quadrotor flies in (model/aerodynamics.py); not in the paper.
 
     All zero (the paper): no drag and no air model in the diagram.  Vectors
@@ -115,7 +132,7 @@ class AirParameters:
 
 
 @dataclass
-class CarrierManoeuvre:
+class CarrierManoeuvre(FieldsOnly):
     """A smooth bump of the carrier's acceleration (model/carrier.py); not in the paper.
 
     ``a_C = peak (1 - cos(2 pi (t - start) / duration)) / 2`` over the
@@ -139,7 +156,7 @@ SATELLITE_GRADES = {
 
 
 @dataclass
-class SatelliteSensor:
+class SatelliteSensor(FieldsOnly):
     """Satellite positioning of the quadrotor relative to the carrier (systems/sensors.py)."""
 
     # SATELLITE_GRADES: "standard" (sigma 0.3 m horizontal, 0.5 m vertical) or
@@ -151,7 +168,7 @@ class SatelliteSensor:
 
 
 @dataclass
-class VisionSensor:
+class VisionSensor(FieldsOnly):
     """A camera at the arm's shoulder measuring the quadrotor's position."""
 
     rate_hz: float = 30.0
@@ -163,7 +180,7 @@ class VisionSensor:
 
 
 @dataclass
-class InertialSensor:
+class InertialSensor(FieldsOnly):
     """The quadrotor's attitude and body rates, as its flight controller measures them."""
 
     rate_hz: float = 200.0
@@ -174,7 +191,7 @@ class InertialSensor:
 
 
 @dataclass
-class EstimatorParameters:
+class EstimatorParameters(FieldsOnly):
     """The translational Kalman filter (model/estimation.py)."""
 
     rate_hz: float = 100.0
@@ -190,7 +207,7 @@ class EstimatorParameters:
 
 
 @dataclass
-class SensingParameters:
+class SensingParameters(FieldsOnly):
     """What the controllers and the planner see (systems/sensors.py); not in the paper."""
 
     # SENSING_MODELS: "exact" (the paper: the true state) or "estimated" (the
@@ -210,7 +227,7 @@ GRASP_MODELS = ("none", "spring_damper")
 
 
 @dataclass
-class GraspParameters:
+class GraspParameters(FieldsOnly):
     """The gripper that holds the quadrotor once captured (model/grasp.py); not in the paper."""
 
     # GRASP_MODELS: "none" (the paper: assumption 8's capture is a distance,
@@ -248,7 +265,7 @@ ARM_MOTOR_MODELS = ("effort_limit", "torque_speed")
 
 
 @dataclass
-class RotorParameters:
+class RotorParameters(FieldsOnly):
     """The quadrotor's four rotors (model/actuators.py); not in the paper."""
 
     # ROTOR_MODELS: "ideal" (the paper: [F, tau_x, tau_y, tau_z] act as the
@@ -270,7 +287,7 @@ class RotorParameters:
 
 
 @dataclass
-class QuadrotorInitialState:
+class QuadrotorInitialState(FieldsOnly):
     """Section 4.1's initial state, in the carrier's NED frame N."""
 
     euler_angles_rad: List[float] = field(default_factory=lambda: [0.5, 0.5, 0.0])
@@ -289,7 +306,7 @@ class QuadrotorInitialState:
 
 
 @dataclass
-class CascadeGains:
+class CascadeGains(FieldsOnly):
     """Section 4.1's quadrotor gains: each row is [proportional, derivative]."""
 
     K_z: List[float] = field(default_factory=lambda: [3.1623, 4.0404])
@@ -304,7 +321,7 @@ class CascadeGains:
 
 
 @dataclass
-class ArmGains:
+class ArmGains(FieldsOnly):
     """Section 4.1's K_arm, split into its diagonal Kp and Kd."""
 
     kp: List[float] = field(default_factory=lambda: [20.0, 40.0, 20.0])
@@ -312,7 +329,7 @@ class ArmGains:
 
 
 @dataclass
-class IntegralControllerDesign:
+class IntegralControllerDesign(FieldsOnly):
     """The LQR weights of quadrotor_controller "integral" (model/integral_law.py).
 
     Each is the diagonal of Q on one axis's augmented outer loop
@@ -335,7 +352,7 @@ class IntegralControllerDesign:
 
 
 @dataclass
-class PredictivePlannerParameters:
+class PredictivePlannerParameters(FieldsOnly):
     """arm_planner "predictive" (systems/intercept_planner.py); not in the paper."""
 
     # How often the reference to eq (11) is computed, and held between (s).
@@ -380,7 +397,7 @@ SYSTEMS_BACKENDS = ("fused", "compiled", "python")
 
 
 @dataclass
-class Scenario:
+class Scenario(FieldsOnly):
     """Everything one run needs.  Positions and velocities are in N (NED)."""
 
     duration_s: float = 15.0

@@ -25,7 +25,7 @@ from recovery_drake.scenario.loading import (
     scenarios_directory,
     shipped_scenario_names,
 )
-from recovery_drake.scenario.schema import Scenario, ScenarioError
+from recovery_drake.scenario.schema import FieldsOnly, Scenario, ScenarioError
 from recovery_drake.scenario.strategies import (
     apply_strategy,
     check_strategy_name,
@@ -44,7 +44,7 @@ MAX_SAMPLES = 10_000_000
 
 
 @dataclasses.dataclass
-class SweepParameter:
+class SweepParameter(FieldsOnly):
     """One varied field: its path in the Scenario and its distribution."""
 
     path: str = ""
@@ -59,7 +59,7 @@ class SweepParameter:
 
 
 @dataclasses.dataclass
-class SweepSpec:
+class SweepSpec(FieldsOnly):
     """A sweep: the base scenario, the varied fields, the number of samples, the seed."""
 
     base: str = "paper"

@@ -11,7 +11,13 @@ import sys
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import BasicVector_, Diagram, DiagramBuilder, LeafSystem_
-from pydrake.systems.primitives import Demultiplexer, LinearSystem, Multiplexer, Saturation
+from pydrake.systems.primitives import (
+    Demultiplexer,
+    LinearSystem,
+    MatrixGain,
+    Multiplexer,
+    Saturation,
+)
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from recovery_drake.model.actuators import (
@@ -26,6 +32,7 @@ from recovery_drake.model.actuators import (
 from recovery_drake.model.state import ARM_STATE_SIZE, JOINT_RATES, QUADROTOR_INPUT_SIZE
 from recovery_drake.scenario import QuadrotorParameters, RotorParameters
 from recovery_drake.systems.compiled import _stateless_system, _tracing, _variables
+from recovery_drake.systems.names import MOTOR_COMMANDS
 
 ROTOR_COUNT = 4
 
@@ -41,6 +48,7 @@ class Rotors(Diagram):
         output_ports:
         - thrust_and_torques
         - rotor_thrusts
+        - motor_commands
 
     Subsystems: ``allocation``, ``allocation_collective``,
     ``allocation_inputs`` and ``allocation_thrusts`` (SymbolicVectorSystems:
@@ -49,7 +57,10 @@ class Rotors(Diagram):
     steps), ``thrust_limits``
     (Saturation to [0, f_max]) and ``motor_lag``
     (LinearSystem: the four thrusts' first-order lag, state f; output M f, the
-    applied [F, tau_x, tau_y, tau_z]).  ``rotor_thrusts`` is f.  The default
+    applied [F, tau_x, tau_y, tau_z]).  ``rotor_thrusts`` is f;
+    ``motor_commands`` (a MatrixGain) is M sat(f_c), the thrust and torques the
+    motors are commanded after the limits, which the flight controller knows
+    (the estimator's thrust).  The default
     state is the hover thrust m g / 4 on each rotor (set_hover_thrusts).
     """
 
@@ -90,6 +101,9 @@ class Rotors(Diagram):
         )
         builder.Connect(rotor_commands.get_output_port(), limits.get_input_port())
         builder.Connect(limits.get_output_port(), lag.get_input_port())
+        # What the flight controller commands its motors, mixed: M sat(f_c).
+        motor_commands = builder.AddNamedSystem(MOTOR_COMMANDS, MatrixGain(M))
+        builder.Connect(limits.get_output_port(), motor_commands.get_input_port())
         split = builder.AddNamedSystem(
             "outputs", Demultiplexer([QUADROTOR_INPUT_SIZE, ROTOR_COUNT])
         )
@@ -99,6 +113,9 @@ class Rotors(Diagram):
         )
         self._applied_index = builder.ExportOutput(split.get_output_port(0), "thrust_and_torques")
         self._thrusts_index = builder.ExportOutput(split.get_output_port(1), "rotor_thrusts")
+        self._motor_commands_index = builder.ExportOutput(
+            motor_commands.get_output_port(), MOTOR_COMMANDS
+        )
         builder.BuildInto(self)
         self._lag = lag
 
@@ -110,6 +127,11 @@ class Rotors(Diagram):
 
     def get_rotor_thrusts_output_port(self):
         return self.get_output_port(self._thrusts_index)
+
+    def get_motor_commands_output_port(self):
+        """M sat(f_c): the thrust and torques the rotors are commanded, after
+        the thrust limits, before the motors' lag."""
+        return self.get_output_port(self._motor_commands_index)
 
     def set_thrusts(self, context, thrusts) -> None:
         """Sets the four rotors' thrusts (the lag's state) in this system's context (N)."""

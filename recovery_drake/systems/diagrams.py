@@ -316,9 +316,11 @@ def make_estimator(scenario: Scenario) -> TranslationalEstimator:
 def _add_sensing(builder: DiagramBuilder, scenario: Scenario, quadrotor, commanded_thrust):
     """Adds the sensors (systems/sensors.py) and the estimator (``estimator``).
 
-    The estimator's thrust is the one commanded (the controller's, after the
-    ramp to idle once held; before the rotors' limits and lag): a flight
-    controller knows what it asks its motors for, not what they deliver.
+    The estimator's thrust is the one the flight controller commands its
+    motors (the controller's, ramped to idle once held, and with the rotor
+    model after its allocation's thrust limits, which are the flight
+    controller's own; before the motors' lag): it knows what it asks its
+    motors for, not what they deliver.
 
     Returns:
         (the estimated 12-state output, the estimator, the sensors' output
@@ -367,9 +369,12 @@ def analysis_model_leaves_out(scenario: Scenario) -> list:
     """The scenario's models that the analysis loops (``analysis_model``) leave out.
 
     The gusts and the carrier manoeuvres (prescribed in time), the
-    turbulence (random) and the rotor model (the paper's ideal actuators are
-    analysed): the loops are those of the mean air.  The arm's
-    torque-speed curve is inactive at the operating point (the arm at rest).
+    turbulence (random), the rotor model (the paper's ideal actuators are
+    analysed), the sensors and the filter (the exact state is analysed; the
+    inertial unit's latency and hold are named against the delay margins) and
+    the gripper (closed only after the capture): the loops are those of the
+    mean air.  The arm's torque-speed curve is inactive at the operating point
+    (the arm at rest).
     """
     left_out = []
     if scenario.air.has_drag() and scenario.air.gusts:
@@ -380,6 +385,18 @@ def analysis_model_leaves_out(scenario: Scenario) -> list:
         left_out.append("the carrier manoeuvres (prescribed in time)")
     if scenario.rotors.is_limited():
         left_out.append("the rotor limits and lag (ideal actuators analysed)")
+    if scenario.sensing.is_estimated():
+        inertial = scenario.sensing.inertial
+        # A sample held for a period is, on average, half a period old.
+        delay_ms = 1000.0 * (inertial.latency_s + 0.5 / inertial.rate_hz)
+        left_out.append(
+            "the sensors and the Kalman filter (the exact state analysed; the attitude "
+            f"loops see the inertial unit's {inertial.latency_s * 1000:g} ms latency and "
+            f"its {1000.0 / inertial.rate_hz:g} ms hold, about {delay_ms:.3g} ms of delay, "
+            "against their delay margins below)"
+        )
+    if scenario.grasp.is_on():
+        left_out.append("the gripper (it acts only from the capture on)")
     return left_out
 
 
@@ -507,7 +524,10 @@ def _add_quadrotor_loop(
     builder.Connect(applied, quadrotor.get_thrust_and_torques_input_port())
     seen, estimate, sensors, estimator = quadrotor.get_state_output_port(), None, None, None
     if scenario.sensing.is_estimated() and not analysis_model:
-        seen, estimator, sensors = _add_sensing(builder, scenario, quadrotor, command)
+        # The thrust the flight controller commands its motors: after the
+        # rotors' limits (its own allocation) where they are modelled.
+        motor_commands = rotors.get_motor_commands_output_port() if rotors else command
+        seen, estimator, sensors = _add_sensing(builder, scenario, quadrotor, motor_commands)
         estimate = estimator.get_estimate_output_port()
     builder.Connect(seen, controller.GetInputPort("quadrotor_state"))
     external_force, total_force, air_velocity = _external_force_input(
@@ -1171,13 +1191,23 @@ def SetInitialConditions(diagram: Diagram, context: Context, scenario: Scenario)
             )
     if diagram.HasSubsystemNamed(INERTIAL_SENSOR):
         # The flight controller had been measuring before t = 0: its delay
-        # line holds the initial attitude and rates, valid, not zeros.
+        # line holds samples of the initial attitude and rates, valid, taken
+        # at the periods before 0 (not zeros, and not tagged 0, which would
+        # claim a sample not yet taken).  Drake's DiscreteTimeDelay of N
+        # steps holds N + 1 samples and puts out block i from its update at
+        # (i - 1) T, so block i was taken at (i - 1 - N) T.
         sensor = diagram.GetSubsystemByName(INERTIAL_SENSOR)
         sensor_context = diagram.GetMutableSubsystemContext(sensor, context)
         x0 = scenario.quadrotor_initial_state.to_vector()
-        sample = np.concatenate([x0[EULER_ANGLES], x0[BODY_RATES], [0.0, 1.0]])
-        blocks = sensor_context.get_discrete_state_vector().size() // sample.size
-        sensor_context.SetDiscreteState(np.tile(sample, blocks))
+        attitude = np.concatenate([x0[EULER_ANGLES], x0[BODY_RATES]])
+        size = attitude.size + 2
+        blocks = sensor_context.get_discrete_state_vector().size() // size
+        period = 1.0 / scenario.sensing.inertial.rate_hz
+        sensor_context.SetDiscreteState(
+            np.concatenate(
+                [np.concatenate([attitude, [(i - blocks) * period, 1.0]]) for i in range(blocks)]
+            )
+        )
     if diagram.HasSubsystemNamed(ESTIMATOR):
         estimator = diagram.GetSubsystemByName(ESTIMATOR)
         estimator.set_initial_estimate(

@@ -1,7 +1,8 @@
 """The translational Kalman filter as a discrete Drake system (model/estimation.py).
 
 Its inputs are the sensors' delayed, tagged measurements (systems/sensors.py:
-each ``[value, sample time, valid]``) and the thrust commanded; its output, the
+each ``[value, sample time, valid]``) and the thrust commanded to the motors;
+its output, the
 quadrotor state the controllers act on: the inertial sensor's latest
 attitude and rates with the filter's position and velocity.
 
@@ -12,6 +13,16 @@ it there, and re-runs the steps since, with every measurement in time order
 (the re-filtering solution to out-of-sequence measurements; Bar-Shalom, Li,
 Kirubarajan 2001, section 8.5).  So the estimate at a step is exactly the
 Kalman filter's with every measurement applied at the time it was taken.
+
+The inertial unit.  The filter takes from it only the attitude its thrust's
+acceleration a_u needs, at each of its steps: the newest sample delivered
+before the step.  A sample delivered at the step itself comes after it (Drake
+updates the delay line and the filter at one instant from the same state), so
+at 100 Hz on the 200 Hz, 5 ms unit the filter reads every other sample, 10 ms
+old; a_u is held between its steps anyway.  The controllers read every sample
+as it comes (systems/diagrams.py, seen_state).  Before t = 0 the unit had been
+measuring: its delay line starts with samples of the initial attitude taken
+at the periods before 0, valid (SetInitialConditions).
 
 Speed.  The history is fixed-size numeric discrete state (``FilterHistory``:
 the step times, the axes' states and covariances, the accelerations and the

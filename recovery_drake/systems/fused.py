@@ -179,6 +179,7 @@ from recovery_drake.systems.names import (
     IK_INVERSE,
     IK_JACOBIAN,
     MONITOR,
+    MOTOR_COMMANDS,
     OBSERVATION_OUTPUTS,
     OBSERVATIONS,
     QUADROTOR,
@@ -582,6 +583,9 @@ def MakeFusedRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -
             lag = A @ f_e + B @ np.array(limited_thrusts)
             applied = inputs.add("applied", QUADROTOR_INPUT_SIZE)
             applied_out = mixing_matrix(l_m, k_m) @ f_e
+            # What the flight controller commands its motors (Rotors'
+            # motor_commands), the estimator's thrust.
+            motor_commands = list(mixing_matrix(l_m, k_m) @ np.array(limited_thrusts))
         else:
             applied = u
 
@@ -763,6 +767,9 @@ def MakeFusedRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -
         rotor_lag = inputs.system(builder, ROTOR_LAG, applied_out, state=f, dynamics=lag)
         applied_port = rotor_lag.get_output_port()
         inputs.set_port("applied", applied_port)
+        if estimated:
+            motor_command = inputs.system(builder, MOTOR_COMMANDS, motor_commands)
+            estimator_thrust = motor_command.get_output_port()
 
     dynamics = inputs.system(
         builder,
@@ -859,8 +866,11 @@ def MakeFusedRecoveryDiagram(scenario: Scenario, *, scene_graph: bool = False) -
         builder.Connect(pd_gravity.get_output_port_actuation(), plant.get_actuation_input_port())
 
     if estimator is not None:
-        # The thrust commanded, as in MakeRecoveryDiagram (_add_sensing).
-        builder.Connect(command, estimator.get_thrust_and_torques_input_port())
+        # The thrust commanded to the motors, as in MakeRecoveryDiagram (_add_sensing).
+        builder.Connect(
+            estimator_thrust if limited else command,
+            estimator.get_thrust_and_torques_input_port(),
+        )
         if has_grasp:
             # The wrist's force sensor measures the gripper's pull (as in
             # MakeRecoveryDiagram).

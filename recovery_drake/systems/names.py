@@ -22,6 +22,8 @@ INTEGRAL_CONTROLLER = "integral_controller"
 QUADROTOR_CONTROLLER = "quadrotor_controller"
 # The rotor model (scenario.rotors.model: limited), between controller and quadrotor.
 ROTORS = "rotors"
+# The rotors' commands after their limits, mixed: the thrust the estimator is given.
+MOTOR_COMMANDS = "motor_commands"
 # The arm motors' torque-speed limits (arm_motor_model: torque_speed).
 JOINT_MOTOR_LIMITS = "joint_motor_limits"
 RALLY_POINT = "rally_point"
