@@ -15,8 +15,6 @@ The layers (docs/ARCHITECTURE.md): ``model`` (pure equations) < ``scenario`` <
 
 from importlib import import_module
 
-from recovery_drake._version import __version__
-
 # The public API, re-exported lazily (PEP 562): ``import recovery_drake.cli``
 # or ``recovery_drake.__version__`` does not import Drake, so the command line
 # starts fast and handles a Ctrl+C during the import.
@@ -47,6 +45,13 @@ __all__ = sorted(_EXPORTS) + ["__version__"]
 
 
 def __getattr__(name: str):
+    if name == "__version__":
+        # Lazily too: importlib.metadata takes tens of milliseconds, which the
+        # command line's first lines (recovery_drake._entry) must not wait for.
+        from recovery_drake._version import __version__
+
+        globals()["__version__"] = __version__
+        return __version__
     if name in _EXPORTS:
         value = getattr(import_module(_EXPORTS[name]), name)
         globals()[name] = value

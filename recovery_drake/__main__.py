@@ -1,7 +1,7 @@
-"""``python -m recovery_drake`` runs the command line."""
+"""``python -m recovery_drake`` runs the command line (from _entry's first lines)."""
 
 import sys
 
-from recovery_drake.cli import run_command
+from recovery_drake._entry import main
 
-sys.exit(run_command())
+sys.exit(main())

@@ -7,6 +7,7 @@ import random
 import shutil
 import signal
 import subprocess
+import sys
 import time
 import tomllib
 from pathlib import Path
@@ -417,6 +418,39 @@ def test_runaway_arm_is_reported(paper_scenario):
     )(context)
     assert status.severity() == status.Severity.kFailed
     assert "arm w2 = 80.0 rad/s" in status.message() and "diverged" in status.message()
+
+
+@pytest.fixture
+def loaded_machine():
+    """Both cores busy (two spinning processes) while the test runs."""
+    spinners = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
+    yield
+    for spinner in spinners:
+        spinner.kill()
+        spinner.wait()
+
+
+@pytest.mark.parametrize("delay_s", [0.1, 0.15, 0.2, 0.25])
+@pytest.mark.parametrize("signal_number", [signal.SIGINT, signal.SIGTERM])
+def test_a_stop_signal_right_after_the_start_is_one_line(
+    loaded_machine, tmp_path, delay_s, signal_number
+):
+    """On a loaded machine, 0.1 to 0.25 s after the start (the imports: recovery_drake._entry
+    holds the signal from its first line): exit 130 and one line, never a traceback."""
+    environment = {k: v for k, v in os.environ.items() if k != "PYTHONWARNINGS"}
+    process = subprocess.Popen(
+        command("simulate", "--duration", "1", "--output", str(tmp_path / "out")),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=environment,
+    )
+    time.sleep(delay_s)
+    process.send_signal(signal_number)
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == EXIT_INTERRUPTED, stderr
+    assert stderr == "recovery-drake: interrupted\n", stderr
+    assert not (tmp_path / "out").exists()
 
 
 # From 0.3 s: a signal within the interpreter's own start-up (about 0.1 s, before any

@@ -15,12 +15,14 @@ adds the plant first, and MakeSimulator refuses a diagram laid out otherwise.
 
 import numpy as np
 import pytest
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, Integrator
 
 from recovery_drake import LoadScenario, MakeRecoveryDiagram, MakeSimulator, ScenarioError
 from recovery_drake.model.state import JOINT_ANGLES, POSITION
 from recovery_drake.scenario import accepted_integration_schemes
+from recovery_drake.scenario.validation import FIXED_STEP_SCHEMES
 from recovery_drake.systems.simulation import run_scenario
 
 DURATION_S = 6.0
@@ -37,13 +39,42 @@ HIGHER_ORDER_BOUND = 1e-4
 
 
 def _run(scheme: str, accuracy: float = 1e-5):
+    # A scheme without an error estimate steps at max_step_size, the paper's
+    # 0.01 s (refused with use_error_control on).
+    fixed = ", use_error_control: false" if scheme in FIXED_STEP_SCHEMES else ""
     return run_scenario(
         LoadScenario(
             scenario_name="paper",
             data=f"duration_s: {DURATION_S}\nsimulator_config: "
-            f"{{integration_scheme: {scheme}, accuracy: {accuracy!r}}}",
+            f"{{integration_scheme: {scheme}, accuracy: {accuracy!r}{fixed}}}",
         )
     )
+
+
+def test_the_fixed_step_schemes_are_drakes_without_error_control():
+    builder = DiagramBuilder()
+    state = builder.AddSystem(Integrator(1))
+    one = builder.AddSystem(ConstantVectorSource(np.ones(1)))
+    builder.Connect(one.get_output_port(), state.get_input_port())
+    diagram = builder.Build()
+    fixed = []
+    for scheme in accepted_integration_schemes():
+        simulator = Simulator(diagram)
+        ApplySimulatorConfig(
+            SimulatorConfig(integration_scheme=scheme, use_error_control=True), simulator
+        )
+        if simulator.get_integrator().get_fixed_step_mode():
+            fixed.append(scheme)
+    assert sorted(fixed) == sorted(FIXED_STEP_SCHEMES)
+
+
+@pytest.mark.parametrize("scheme", FIXED_STEP_SCHEMES)
+def test_a_fixed_step_scheme_with_error_control_is_refused(scheme):
+    with pytest.raises(ScenarioError, match=f"{scheme} has no error estimate"):
+        LoadScenario(
+            scenario_name="paper",
+            data=f"simulator_config: {{integration_scheme: {scheme}, accuracy: 1.0e-9}}",
+        )
 
 
 @pytest.fixture(scope="module")

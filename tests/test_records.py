@@ -256,3 +256,16 @@ def test_the_filter_is_given_the_thrust_commanded_to_the_motors():
     command = rotors.get_thrust_and_torques_command_input_port().Eval(rotors_context)
     delivered = rotors.get_thrust_and_torques_output_port().Eval(rotors_context)
     assert np.abs(given - command).max() > 0.1 and np.abs(given - delivered).max() > 1e-3
+
+
+def test_the_capture_is_described_at_the_capture_whatever_the_log_period():
+    speeds = {}
+    for period in (0.01, 0.5, 15.0):
+        result = run_scenario(LoadScenario(scenario_name="paper", data=f"log_period_s: {period}"))
+        assert result.state_at_capture[0] == result.capture_time_s
+        speeds[period] = summarize(result)["relative_speed_at_capture_m_per_s"]
+    # The recorded state is the capture's, not the nearest row's (0.105 at a
+    # 0.5 s period and 0.000 at 15 s, before).
+    assert speeds[0.5] == pytest.approx(speeds[0.01], abs=1e-5)
+    assert speeds[15.0] == pytest.approx(speeds[0.01], abs=1e-5)
+    assert 0.15 < speeds[0.01] < 0.3

@@ -1,6 +1,7 @@
 """Monte Carlo sweeps: the spec, reproducible sampling, and runs on a real Dask cluster."""
 
 import math
+import re
 
 import numpy as np
 import pandas
@@ -470,7 +471,7 @@ def test_the_shipped_specs_load_their_samples_validate_and_help_names_them(tmp_p
 
 
 def test_the_progress_bar_shows_runs_per_second_time_left_and_successes(tmp_path):
-    """On a terminal (a pseudo-terminal here) stderr shows the bar; it is quiet otherwise."""
+    """On a terminal (a pseudo-terminal here) stderr shows the bar; piped, lines."""
     import fcntl
     import os
     import struct
@@ -500,10 +501,21 @@ def test_the_progress_bar_shows_runs_per_second_time_left_and_successes(tmp_path
     assert process.wait(timeout=120) == 0
     last = shown.decode().replace("\r", "\n").strip().splitlines()[-1]
     assert "4/4" in last and "run/s" in last and "4 recovered" in last and "<00:00" in last
-    quiet = subprocess.run(
-        [*command, "--output", str(tmp_path / "pipe")], capture_output=True, text=True
+    # Piped (a log, a batch job): a line every few seconds and one at the end,
+    # and a local cluster's dashboard address.
+    piped = subprocess.run(
+        [*command[:-1], "--workers", "1", "--output", str(tmp_path / "pipe")],
+        capture_output=True,
+        text=True,
     )
-    assert quiet.returncode == 0 and quiet.stderr == ""
+    assert piped.returncode == 0, piped.stderr
+    lines = piped.stderr.strip().splitlines()
+    assert re.fullmatch(r"sweep: Dask dashboard at http://\S+", lines[0]), lines
+    assert all(
+        re.fullmatch(r"sweep: \d+/4 runs, (\d+\.\d\d|-) runs/s, .+ left, \d+ recovered", line)
+        for line in lines[1:]
+    ), lines
+    assert lines[-1].startswith("sweep: 4/4 runs,") and lines[-1].endswith(", 4 recovered")
 
 
 def test_a_folder_of_foreign_or_broken_files_is_refused_and_nothing_of_the_users_is_touched(
@@ -606,8 +618,10 @@ def test_a_folder_with_another_sweeps_spec_or_part_is_refused(tmp_path):
     first.unlink()
     for part in (tmp_path / "other" / "rows").glob("part-*.parquet"):
         (mine / part.name).write_bytes(part.read_bytes())
-    with pytest.raises(ScenarioError, match="holds rows of another sweep"):
+    with pytest.raises(ScenarioError, match="holds rows of another sweep") as refused:
         run_sweep(spec, serial=True, output_dir=tmp_path / "mine", resume=True)
+    # The rows are another sweep's data: no advice to remove them.
+    assert "remove" not in str(refused.value) and "another folder" in str(refused.value)
 
 
 def test_a_sweep_is_extended_with_more_samples_and_never_shrunk(tmp_path):
@@ -671,3 +685,86 @@ def test_a_spec_is_read_with_data_over_its_file(tmp_path):
         LoadSweepSpec(filename="paper_start_box", data="samples: 0")
     with pytest.raises(ScenarioError, match="give a file, YAML text, or both"):
         LoadSweepSpec()
+
+
+def test_the_figures_count_whole_samples_and_keep_labels_off_the_points():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from recovery_drake.report.sweep_figures import (
+        LABEL_Y,
+        figure_distributions,
+        figure_success_rate,
+    )
+
+    table = pandas.DataFrame(
+        {
+            "index": [0, 1, 2],
+            "param:a": [0.1, 0.2, 0.3],
+            "outcome": ["captured", "missed", "captured"],
+            "scope_entry_time_s": [3.1, 3.3, 3.2],
+            "capture_time_s": [4.5, math.nan, 4.7],
+            "relative_speed_at_capture_m_per_s": [0.2, math.nan, 0.25],
+            "closest_approach_m": [0.0, 0.12, 0.0],
+        }
+    )
+    figure = figure_distributions(table, capture_radius_m=0.05)
+    assert figure.axes[2].get_title() == "Closest approach of the 1 sample not recovered"
+    for ax in figure.axes:
+        ticks = ax.get_yticks()
+        assert np.allclose(ticks, np.round(ticks)), ticks
+    rate = figure_success_rate(table.iloc[:1])
+    assert "of 1 sample " in rate._suptitle.get_text()
+    ax = rate.axes[0]
+    counts = [text for text in ax.texts if text.get_text().startswith("n=")]
+    assert counts and all(text.xy[1] == LABEL_Y > 100 for text in counts)
+    assert max(ax.get_yticks()) <= 100
+
+
+def test_progress_lines_name_what_is_done_and_left():
+    import io
+
+    from recovery_drake.sweep.progress import SweepProgress
+
+    stream = io.StringIO()
+    progress = SweepProgress(total=10, initial=2, label="realistic", stream=stream)
+    progress(3, 10, 1)  # the first line at once, the next after LINE_PERIOD_S
+    progress(4, 10, 2)
+    progress.close()
+    lines = stream.getvalue().splitlines()
+    assert len(lines) == 2 and lines[0].startswith("realistic: 3/10 runs, ")
+    assert lines[1].startswith("realistic: 4/10 runs, ") and lines[1].endswith("2 recovered")
+
+
+def test_a_report_killed_while_written_leaves_nothing_that_stops_the_sweep(tmp_path):
+    import subprocess
+    import sys
+
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(START_BOX.replace("samples: 6", "samples: 1"))
+    output = tmp_path / "out"
+    command = [sys.executable, "-m", "recovery_drake", "sweep", "--spec", str(spec)]
+    first = subprocess.run(
+        [*command, "--serial", "--output", str(output)], capture_output=True, text=True
+    )
+    assert first.returncode == 0, first.stderr
+    # What a report killed by SIGKILL while it was swapped in leaves in DIR.
+    for name in (".report.staging-k1ll3d_x", ".report.staging-k1ll3d_y.old"):
+        (output / name).mkdir()
+        (output / name / "summary.json").write_text("{")
+    resumed = subprocess.run(
+        [*command, "--serial", "--resume", "--output", str(output)],
+        capture_output=True,
+        text=True,
+    )
+    assert resumed.returncode == 0, resumed.stderr
+    assert not any(p.name.startswith(".report.staging-") for p in output.iterdir())
+    assert (output / "report" / "summary.json").is_file()
+    # A name like the stagings' but not one (a user's) is still refused.
+    (output / ".report.staging-mine").mkdir()
+    refused = subprocess.run(
+        [*command, "--serial", "--resume", "--output", str(output)],
+        capture_output=True,
+        text=True,
+    )
+    assert refused.returncode == 2 and ".report.staging-mine" in refused.stderr

@@ -139,14 +139,19 @@ def _exchange(a: Path, b: Path) -> bool:
     raise OSError(code, os.strerror(code), str(b))
 
 
+def leftover_pattern(output_dir: Path) -> re.Pattern:
+    """The names of what a killed writer of ``output_dir`` leaves beside it: its
+    hidden stagings (mkdtemp's 8 random characters, and ".old" for a
+    swapped-out set).  The name is escaped, so that "o*" or a folder named
+    "x.staging-foo" (whose lock is ".x.staging-foo.lock") match nothing else."""
+    prefix = _hidden(Path(output_dir), "staging-")
+    return re.compile(re.escape(prefix) + r"[a-z0-9_]{8}(\.old)?")
+
+
 def remove_leftovers(output_dir: Path) -> None:
     """Removes what killed writers left beside the folder (hold output_lock first)."""
-    # Only this folder's stagings: mkdtemp's 8 random characters, and ".old"
-    # for a swapped-out set; the name is escaped, so that "o*" or a folder
-    # named "x.staging-foo" (whose lock is ".x.staging-foo.lock") match nothing else.
-    prefix = _hidden(output_dir, "staging-")
-    own = re.compile(re.escape(prefix) + r"[a-z0-9_]{8}(\.old)?")
-    for path in output_dir.parent.glob(glob.escape(prefix) + "*"):
+    own = leftover_pattern(output_dir)
+    for path in output_dir.parent.glob(glob.escape(_hidden(output_dir, "staging-")) + "*"):
         if own.fullmatch(path.name):
             _remove(path)
 

@@ -22,7 +22,13 @@ from recovery_drake.model.aerodynamics import GustRow
 from recovery_drake.model.arm_kinematics import ArmKinematics
 from recovery_drake.model.carrier import carrier_velocity_change
 from recovery_drake.model.grasp import tip_velocity
-from recovery_drake.model.state import JOINT_RATES, POSITION, VELOCITY, QuadrotorState
+from recovery_drake.model.state import (
+    JOINT_RATES,
+    POSITION,
+    QUADROTOR_STATE_SIZE,
+    VELOCITY,
+    QuadrotorState,
+)
 from recovery_drake.scenario import Scenario, ScenarioError, Turbulence
 from recovery_drake.systems.actuators import joint_motor_limits
 from recovery_drake.systems.aerodynamics import gust_table
@@ -183,23 +189,22 @@ LIMIT_TOLERANCE = 1e-9
 
 
 def relative_speed_at_capture(result: RunResult) -> float:
-    """|v_NT - v_NQ| at the last logged sample before the capture (m/s; NaN without).
+    """|v_NT - v_NQ| at the capture itself (m/s; NaN without one).
 
-    Before, not after: from the capture on a gripper pulls the two together.
-
-    The tip's velocity is the arm's Jacobian (model/arm_kinematics.py) times
-    the joint rates, re-expressed from A in N by the mount.
+    From the state the run recorded at the step its capture event fired
+    (RunResult.state_at_capture), whatever log_period_s: a logged row can be
+    far from the capture, and from the capture on a gripper pulls the two
+    together.  The tip's velocity is the arm's Jacobian
+    (model/arm_kinematics.py) times the joint rates, re-expressed from A in N
+    by the mount.
     """
-    if not math.isfinite(result.capture_time_s):
+    if not math.isfinite(result.capture_time_s) or result.state_at_capture is None:
         return math.nan
-    before = np.flatnonzero(result.times <= result.capture_time_s)
-    if before.size == 0:
-        return math.nan
-    k = int(before[-1])
+    x = result.state_at_capture[1 : 1 + QUADROTOR_STATE_SIZE]
+    arm = result.state_at_capture[1 + QUADROTOR_STATE_SIZE :]
     R_NA = result.scenario.arm_mount.GetDeterministicValue().rotation().matrix()
-    v_NT = tip_velocity(result.arm_state[k], ArmKinematics(), R_NA)
-    v_NQ = result.quadrotor_state[k, VELOCITY]
-    return float(np.linalg.norm(v_NT - v_NQ))
+    v_NT = tip_velocity(arm, ArmKinematics(), R_NA)
+    return float(np.linalg.norm(v_NT - x[VELOCITY]))
 
 
 def _max_after(times: np.ndarray, values: np.ndarray, start: float) -> float:

@@ -11,6 +11,7 @@ import math
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.ticker import MaxNLocator
 from scipy.stats import binomtest
 
 # Outcomes that count as a recovery, and each outcome's colour.
@@ -28,11 +29,19 @@ INVALID = "invalid"
 PARAMETER_PREFIX = "param:"
 # The sample's own seed is a parameter of every sweep, but not one to plot against.
 NOT_PLOTTED = ("random_seed",)
+# The success-rate panels' top, above 100 %: a band for the counts, at LABEL_Y.
+LABEL_BAND_TOP = 112
+LABEL_Y = 105
 # At most this many bins along a parameter, and at least this many samples in each.
 MAX_BINS = 8
 MIN_SAMPLES_PER_BIN = 10
 # A numeric parameter with at most this many values is plotted value by value.
 MAX_DISCRETE_VALUES = 8
+
+
+def counted(n: int, noun: str) -> str:
+    """``n`` and the noun, singular for one: "1 sample", "2 samples"."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
 
 
 def wilson_interval(successes: int, trials: int):
@@ -121,7 +130,9 @@ def figure_success_rate(table):
     for ax, path in zip(axes, paths or [None], strict=True):
         ax.axhspan(100 * low, 100 * high, color="0.85", label="all samples, 95 %")
         ax.axhline(100 * rate, color="0.4", linestyle="--", linewidth=0.8)
-        ax.set_ylim(-2, 102)
+        # The band above 100 % holds the samples' counts, clear of the points.
+        ax.set_ylim(-2, LABEL_BAND_TOP)
+        ax.set_yticks(range(0, 101, 20))
         ax.set_ylabel("success rate (%)")
         if path is None:
             ax.set_title("no varied parameter", fontsize=9)
@@ -144,16 +155,16 @@ def figure_success_rate(table):
             label="Wilson 95 %",
         )
         for xi, (_, _, _, n) in zip(x, groups, strict=True):
-            ax.annotate(f"n={n}", (xi, 2), fontsize=7, ha="center", color="0.3")
+            ax.annotate(f"n={n}", (xi, LABEL_Y), fontsize=7, ha="center", color="0.3")
         if _is_discrete(table[PARAMETER_PREFIX + path].to_numpy()):
             ax.set_xticks(x, [g[0] for g in groups], fontsize=8, rotation=20)
             ax.set_xlim(x.min() - 0.5, x.max() + 0.5)
         ax.tick_params(labelsize=8)
         ax.set_xlabel(path, fontsize=8)
     handles, labels = axes[0].get_legend_handles_labels()
-    left_out = f"; {invalid} invalid samples left out" if invalid else ""
+    left_out = f"; {counted(invalid, 'invalid sample')} left out" if invalid else ""
     figure.suptitle(
-        f"Success rate {100 * rate:.1f} % of {len(ok)} samples "
+        f"Success rate {100 * rate:.1f} % of {counted(len(ok), 'sample')} "
         f"(Wilson 95 %: {100 * low:.1f} to {100 * high:.1f} %){left_out}"
     )
     figure.tight_layout(rect=(0, 0.05, 1, 0.95))
@@ -269,7 +280,11 @@ def figure_distributions(table, capture_radius_m: float = None):
     miss = miss[np.isfinite(miss)]
     if miss.size:
         axes[2].hist(100 * miss, bins=30, color="tab:red", alpha=0.7)
-        axes[2].set_title(f"Closest approach of the {miss.size} not recovered", fontsize=9)
+        axes[2].set_title(
+            f"Closest approach of the {counted(miss.size, 'sample')} not recovered", fontsize=9
+        )
+    elif len(table) == 1:
+        axes[2].set_title("the 1 valid sample was recovered", fontsize=9)
     elif len(table):
         axes[2].set_title(f"all {len(table)} valid samples were recovered", fontsize=9)
     else:
@@ -284,6 +299,9 @@ def figure_distributions(table, capture_radius_m: float = None):
     if radii:
         axes[2].legend(fontsize=7)
     axes[2].set_xlabel("miss distance: closest tip to quadrotor (cm)")
+    for ax in axes:
+        # Counts of samples: whole numbers on the axis.
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))
     figure.tight_layout()
     return figure
 

@@ -578,6 +578,13 @@ _SIMULATOR_CONFIG_NUMBERS = ("max_step_size", "accuracy", "start_time", "target_
 _INAPPLICABLE_SCHEMES = ("cenic",)
 
 
+# Drake's schemes without an error estimate: ApplySimulatorConfig puts them in
+# fixed-step mode whatever use_error_control says, so they step at
+# max_step_size and accuracy does not govern them (tests/test_integrators.py
+# holds the list to Drake's integrators).
+FIXED_STEP_SCHEMES = ("explicit_euler", "semi_explicit_euler", "runge_kutta2")
+
+
 def accepted_integration_schemes() -> tuple:
     """The SimulatorConfig.integration_scheme values a scenario accepts."""
     return tuple(s for s in GetIntegrationSchemes() if s not in _INAPPLICABLE_SCHEMES)
@@ -1146,6 +1153,14 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
         raise ScenarioError(
             f"{where}: simulator_config.integration_scheme must be one of "
             f"{list(accepted_integration_schemes())}, got {scheme!r}"
+        )
+    if scheme in FIXED_STEP_SCHEMES and scenario.simulator_config.use_error_control:
+        raise ScenarioError(
+            f"{where}: simulator_config.integration_scheme {scheme} has no error estimate: "
+            "it steps at max_step_size "
+            f"({scenario.simulator_config.max_step_size:g} s) and ignores the accuracy; set "
+            "simulator_config.use_error_control: false, or choose a scheme with error "
+            "control (runge_kutta3, runge_kutta5, ...)"
         )
     quadrotor = scenario.quadrotor
     moments = {

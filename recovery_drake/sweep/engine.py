@@ -19,6 +19,7 @@ import logging
 import math
 import os
 import re
+import sys
 import threading
 import time
 from pathlib import Path
@@ -253,15 +254,25 @@ def _prepare_folder(output_dir: Path) -> Path:
     """Makes DIR/rows; refuses a folder holding what no sweep wrote (so that
     neither a user's file nor an older run of something else is mixed in or
     overwritten); removes this module's temporaries that a killed run left."""
-    from recovery_drake.report.output_set import OutputError, check_only_outputs
+    from recovery_drake.report.output_set import (
+        OutputError,
+        check_only_outputs,
+        leftover_pattern,
+        remove_leftovers,
+    )
 
     if output_dir.exists() and not output_dir.is_dir():
         raise OutputError(f"{output_dir}: cannot hold a sweep: it is not a folder")
+    # A report killed while it was written leaves its staging in DIR: the
+    # sweep's own, recognised and (under the sweep's lock) removed below.
+    report_leftover = leftover_pattern(output_dir / REPORT_FOLDER)
     if output_dir.is_dir():
         foreign = sorted(
             p.name
             for p in output_dir.iterdir()
-            if p.name not in OWN_ENTRIES and not _OWN_TEMPORARY.fullmatch(p.name)
+            if p.name not in OWN_ENTRIES
+            and not _OWN_TEMPORARY.fullmatch(p.name)
+            and not report_leftover.fullmatch(p.name)
         )
         if foreign:
             shown = ", ".join(foreign[:3]) + (" ..." if len(foreign) > 3 else "")
@@ -294,6 +305,7 @@ def _prepare_folder(output_dir: Path) -> Path:
     for stale in output_dir.iterdir():
         if _OWN_TEMPORARY.fullmatch(stale.name):
             stale.unlink()
+    remove_leftovers(output_dir / REPORT_FOLDER)
     for stale in (output_dir / ROWS_FOLDER).iterdir():
         if _OWN_PART_TEMPORARY.fullmatch(stale.name):
             stale.unlink()
@@ -334,9 +346,12 @@ def load_sweep(output_dir, samples: int = None, sweep_id: str = None) -> "pandas
         if sweep_id is not None and (
             "sweep_id" not in table.columns or not (table["sweep_id"] == sweep_id).all()
         ):
+            # Whole rows of another sweep: the folder is that sweep's (its
+            # rows are data, not debris to remove).
             raise ScenarioError(
-                f"{part}: holds rows of another sweep (another spec or base scenario); "
-                "remove it and --resume"
+                f"{folder.parent}: holds rows of another sweep ({part.name}: another spec, "
+                "seed or base scenario); resume it with that sweep's spec, or choose "
+                "another folder"
             )
         tables.append((part, table))
     table = pandas.concat([t for _, t in tables], ignore_index=True)
@@ -403,8 +418,10 @@ def run_sweep(
             them in memory only.
         resume: run only the samples whose rows are not in output_dir yet.
         progress: a callable(done, total, successes) called as rows land, or
-            "bar" for a tqdm bar on stderr (quiet unless stderr is a terminal),
-            named ``label``.
+            "bar" for the progress a user sees (sweep/progress.py: a tqdm bar
+            on a terminal, tqdm's notebook bar in Jupyter, else a line on
+            stderr every few seconds), named ``label``; with "bar", a local
+            cluster started here prints its dashboard's address on stderr.
 
     Returns:
         A pandas DataFrame, one row per sample, sorted by index.
@@ -578,31 +595,17 @@ def _run_sweep(
     todo = [i for i in range(total) if i not in done]
     bar = None
     if progress == "bar":
-        import sys
+        from recovery_drake.sweep.progress import SweepProgress
 
-        from tqdm import tqdm
-
-        bar = tqdm(
-            total=total,
-            initial=len(done),
-            unit="run",
-            desc=label,
-            smoothing=0.1,
-            file=sys.stderr,
-            disable=not sys.stderr.isatty(),
-            dynamic_ncols=True,
-        )
-
-        def progress(count, _total, successes, bar=bar):
-            # update(), not n =: tqdm's runs per second and time left follow it.
-            bar.set_postfix_str(f"{successes} recovered", refresh=False)
-            bar.update(count - bar.n)
+        bar = progress = SweepProgress(total, len(done), label)
 
     pending = []
     own_cluster = contextlib.ExitStack()
     try:
         if client is None and todo and not serial:
             client = own_cluster.enter_context(local_client(workers))
+            if bar is not None:
+                print(f"{label}: Dask dashboard at {client.dashboard_link}", file=sys.stderr)
         last_write = time.monotonic()
         successes = sum(1 for r in rows if r["outcome"] in SUCCESSES)
         if progress is not None:
@@ -736,10 +739,15 @@ def write_report(table, output_dir, base=None) -> dict:
 
     import matplotlib.pyplot as plt
 
-    from recovery_drake.report.output_set import output_set
+    from recovery_drake.report.output_set import output_lock, output_set
 
     summary = sweep_summary(table)
-    with output_set(Path(output_dir) / REPORT_FOLDER, REPORT_FILES) as staging:
+    # Under the folder's lock, as the sweep wrote its rows: a second sweep
+    # into DIR meanwhile is told another run is writing there.
+    with (
+        output_lock(output_dir),
+        output_set(Path(output_dir) / REPORT_FOLDER, REPORT_FILES) as staging,
+    ):
         (staging / "summary.json").write_text(
             json.dumps(summary, indent=2, allow_nan=False) + "\n", encoding="utf-8"
         )

@@ -82,6 +82,11 @@ class DivergenceMonitor:
         self._position = self._quadrotor_index[POSITION].tolist()
         self._joint_rates = self._arm_index[JOINT_RATES].tolist()
 
+    def state_of(self, root_context) -> np.ndarray:
+        """The quadrotor's 12-state and the arm's [q, w] in a root context."""
+        state = root_context.get_continuous_state_vector().CopyToVector()
+        return np.concatenate([state[self._quadrotor_index], state[self._arm_index]])
+
     def _fail(self, message: str):
         self.failure = message
         # The status names the root diagram: naming a Python leaf system here

@@ -62,6 +62,7 @@ from recovery_drake.systems.simulator import (
     check_wall_time,
     event_times,
     grasp_lost_port,
+    state_at_capture,
     trajectory_samples,
 )
 from recovery_drake.visualization.meshcat import (
@@ -124,6 +125,10 @@ class RunResult:
     divergence_reason: str = None
     # With a gripper, the time its grasp broke (NaN if it held or never closed).
     grasp_lost_time_s: float = math.nan
+    # [time, quadrotor 12-state, arm [q, w]] at the capture itself (the step
+    # its event fired at; None without a capture): what the summary says of
+    # the capture comes from it, not from the nearest logged row.
+    state_at_capture: np.ndarray = None
 
     def quadrotor(self) -> QuadrotorState:
         """The quadrotor's logged state as named time series (``.z``, ``.phi``)."""
@@ -469,4 +474,5 @@ def run_scenario(
         divergence=stopped,
         divergence_reason=reason,
         grasp_lost_time_s=lost_time,
+        state_at_capture=state_at_capture(simulator),
     )

@@ -113,10 +113,12 @@ def MakeSimulator(
         logger = diagram.GetSubsystemByName(TRAJECTORY_LOGGER)
         if hasattr(logger, LOG_PERIOD_ATTRIBUTE) and records_after_updates(diagram):
             _TRAJECTORY_LOGGERS[simulator] = logger
-    if stop_at_capture:
-        simulator.set_monitor(_StopAtCapture(monitor, diagram, recovery_diagram, scenario))
-    else:
-        simulator.set_monitor(monitor)
+    inner = (
+        _StopAtCapture(monitor, diagram, recovery_diagram, scenario) if stop_at_capture else monitor
+    )
+    recorder = _CaptureRecorder(inner, monitor, recovery_diagram)
+    _CAPTURE_RECORDERS[simulator] = recorder
+    simulator.set_monitor(recorder)
     return simulator
 
 
@@ -192,6 +194,52 @@ class _StopAtCapture:
         return EventStatus.ReachedTermination(self._diagram, "held and stowed")
 
 
+class _CaptureRecorder:
+    """A Simulator monitor that keeps the state at the capture, then calls ``inner``.
+
+    The capture's witness ends a step at the capture's time, and the latch
+    fires as the next step starts: the state kept is that of the step that
+    ended at the latch's time (or, for a capture the every-step check found,
+    of the step it fired after).  What the summary says of the capture (the
+    relative speed) is computed from this state, not from the nearest logged
+    row, which a coarse log_period_s puts far from it.
+    """
+
+    def __init__(self, inner, divergence: DivergenceMonitor, recovery: Diagram):
+        self._inner = inner
+        self._divergence = divergence
+        self._capture = recovery.GetOutputPort("capture")
+        self._recovery = recovery
+        self._previous = None
+        self.state = None  # [time, the quadrotor's 12-state, the arm's [q, w]]
+
+    def __call__(self, root_context):
+        if self.state is None:
+            now = np.concatenate(
+                [[root_context.get_time()], self._divergence.state_of(root_context)]
+            )
+            latch = EventState(
+                self._capture.Eval(self._recovery.GetMyContextFromRoot(root_context))
+            )
+            if latch.fired > 0.5:
+                # A witnessed event is handled at the start of the step after
+                # the one its witness ended at the event's time: that step's
+                # end is the state at the capture.
+                previous = self._previous
+                self.state = previous if previous is not None and previous[0] == latch.time else now
+            self._previous = now
+        return self._inner(root_context)
+
+
+def state_at_capture(simulator: Simulator):
+    """[time, quadrotor 12-state, arm [q, w]] at the capture of a MakeSimulator
+    Simulator's run (None before a capture, or for another Simulator)."""
+    recorder = _CAPTURE_RECORDERS.get(simulator)
+    return None if recorder is None or recorder.state is None else recorder.state.copy()
+
+
+# Each MakeSimulator Simulator's capture recorder.
+_CAPTURE_RECORDERS = weakref.WeakKeyDictionary()
 # Each MakeSimulator Simulator's DivergenceMonitor (Simulator.get_monitor()
 # returns a wrapper, not the object), for advance to name a failed state.
 _DIVERGENCE_MONITORS = weakref.WeakKeyDictionary()
