@@ -6,6 +6,8 @@ samples, what they were before it (drake#20256).  ``advance`` records each
 logged instant after its updates instead (systems/simulator.py).
 """
 
+import json
+
 import numpy as np
 import pytest
 
@@ -269,3 +271,21 @@ def test_the_capture_is_described_at_the_capture_whatever_the_log_period():
     assert speeds[0.5] == pytest.approx(speeds[0.01], abs=1e-5)
     assert speeds[15.0] == pytest.approx(speeds[0.01], abs=1e-5)
     assert 0.15 < speeds[0.01] < 0.3
+
+
+def test_the_trajectory_reads_into_pandas_with_its_units(tmp_path):
+    from recovery_drake.report.files import write_run
+
+    result = run_scenario(LoadScenario(scenario_name="paper", data="duration_s: 1.0"))
+    frame = result.to_dataframe()
+    assert list(frame.columns) == list(TRAJECTORY_COLUMNS)
+    np.testing.assert_array_equal(frame["t"], result.times)
+    np.testing.assert_array_equal(frame["z"], result.quadrotor().z)
+    units = frame.attrs["units"]
+    assert units["z"] == {"unit": "m", "frame": "N", "what": "quadrotor centre of mass p_NQ"}
+    assert units["p"]["frame"] == "B" and units["q1"]["unit"] == "rad"
+    write_run(result, tmp_path / "run")
+    written = json.loads((tmp_path / "run" / "trajectory.units.json").read_text())
+    assert list(written) == list(TRAJECTORY_COLUMNS) and written == units
+    header = (tmp_path / "run" / "trajectory.csv").read_text().splitlines()[0].split(",")
+    assert header == list(written)

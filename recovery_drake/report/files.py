@@ -27,7 +27,7 @@ from recovery_drake.report.summary import summarize
 from recovery_drake.systems.diagrams import MakeRecoveryDiagram
 from recovery_drake.systems.fused import is_fused
 from recovery_drake.systems.names import RECOVERY_DIAGRAM
-from recovery_drake.systems.simulation import TRAJECTORY_COLUMNS, RunResult
+from recovery_drake.systems.simulation import COLUMN_UNITS, TRAJECTORY_COLUMNS, RunResult
 
 ANIMATION_SUFFIX = ".html"
 
@@ -54,6 +54,7 @@ def missing_dot_note(stem: str = "diagram") -> str:
 # Every file write_run may write: what one run's output set consists of.
 RUN_FILE_NAMES = (
     "trajectory.csv",
+    "trajectory.units.json",
     "summary.json",
     "fig4_positions.png",
     "fig5_angles.png",
@@ -100,6 +101,7 @@ def run_file_names(scenario, limits: dict = None) -> tuple:
     """The files write_run writes for a run (diagram.svg where dot is installed)."""
     return (
         "trajectory.csv",
+        "trajectory.units.json",
         "summary.json",
         *drawn_figures(scenario, limits),
         "diagram.dot",
@@ -117,6 +119,12 @@ def write_trajectory_csv(result: RunResult, path: Path) -> None:
         comments="",
         fmt="%.9g",
     )
+
+
+def write_trajectory_units(path: Path) -> None:
+    """trajectory.units.json: each trajectory.csv column's unit, frame and meaning."""
+    units = {name: COLUMN_UNITS[name] for name in TRAJECTORY_COLUMNS}
+    path.write_text(json.dumps(units, indent=2) + "\n")
 
 
 def write_summary_json(summary: dict, path: Path) -> None:
@@ -353,6 +361,7 @@ def write_run(result: RunResult, output_dir: Path, *, animation: tuple | None = 
         if animation:
             (staging / animation[0]).write_text(animation[1], encoding="utf-8")
         write_trajectory_csv(result, staging / "trajectory.csv")
+        write_trajectory_units(staging / "trajectory.units.json")
         write_summary_json(summary, staging / "summary.json")
         makers = {
             "fig4_positions.png": figure4_positions,

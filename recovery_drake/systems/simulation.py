@@ -100,6 +100,52 @@ TRAJECTORY_COLUMNS = ("t",) + tuple(
 )
 
 
+def _units(names, unit, frame, what):
+    return {name: {"unit": unit, "frame": frame, "what": what} for name in names}
+
+
+# Every trajectory column's unit, the frame its vector is expressed in
+# (model/frames.py: N the carrier's NED frame, B the quadrotor's body, A the
+# arm's base; "-" for a scalar) and what it is: trajectory.units.json and
+# RunResult.to_dataframe().attrs["units"].
+COLUMN_UNITS = {
+    **_units(["t"], "s", "-", "time"),
+    **_units(["phi", "theta", "psi"], "rad", "N", "ZYX Euler angles of B in N"),
+    **_units(["p", "q", "r"], "rad/s", "B", "body rates"),
+    **_units(["x", "y", "z"], "m", "N", "quadrotor centre of mass p_NQ"),
+    **_units(["vx", "vy", "vz"], "m/s", "N", "quadrotor velocity"),
+    **_units(["q1", "q2", "q3"], "rad", "-", "joint angles"),
+    **_units(["w1", "w2", "w3"], "rad/s", "-", "joint rates"),
+    **_units(["tip_x", "tip_y", "tip_z"], "m", "N", "arm tip p_NT"),
+    **_units(["tau1", "tau2", "tau3"], "N m", "-", "joint torques applied, after the limits"),
+    **_units(["F_cmd"], "N", "B", "commanded total thrust, along -z_B"),
+    **_units(["tau_x_cmd", "tau_y_cmd", "tau_z_cmd"], "N m", "B", "commanded body torques"),
+    **_units(["F"], "N", "B", "total thrust on the quadrotor, after the rotors"),
+    **_units(["tau_x", "tau_y", "tau_z"], "N m", "B", "body torques, after the rotors"),
+    **_units(["tau1_cmd", "tau2_cmd", "tau3_cmd"], "N m", "-", "eq 11's joint torque command"),
+    **_units(["v_air_x", "v_air_y", "v_air_z"], "m/s", "N", "the air's velocity through N"),
+    **_units(
+        ["f_ext_x", "f_ext_y", "f_ext_z"],
+        "N",
+        "N",
+        "force of the air and the carrier on the quadrotor (not the gripper's)",
+    ),
+    **_units(["x_est", "y_est", "z_est"], "m", "N", "estimated position"),
+    **_units(["vx_est", "vy_est", "vz_est"], "m/s", "N", "estimated velocity"),
+    **_units(["bx_est", "by_est", "bz_est"], "m/s^2", "N", "estimated acceleration bias"),
+    **_units(["sigma_x", "sigma_y", "sigma_z"], "m", "N", "position standard deviation"),
+    **_units(["sigma_vx", "sigma_vy", "sigma_vz"], "m/s", "N", "velocity standard deviation"),
+    **_units(["sigma_bx", "sigma_by", "sigma_bz"], "m/s^2", "N", "bias standard deviation"),
+    **_units(["sat_x", "sat_y", "sat_z"], "m", "N", "satellite fix delivered by the row"),
+    **_units(["sat_time"], "s", "-", "when the satellite fix was taken"),
+    **_units(["sat_valid"], "1", "-", "1 for a real fix, 0 before the first"),
+    **_units(["vis_x", "vis_y", "vis_z"], "m", "N", "camera sample delivered by the row"),
+    **_units(["vis_time"], "s", "-", "when the camera sample was taken"),
+    **_units(["vis_valid"], "1", "-", "1 for a sample within the camera's range"),
+    **_units(["f_grasp_x", "f_grasp_y", "f_grasp_z"], "N", "N", "the gripper's force on it"),
+}
+
+
 @dataclass
 class RunResult:
     """One simulated run, sampled every scenario.log_period_s."""
@@ -141,6 +187,17 @@ class RunResult:
     def trajectory_table(self) -> np.ndarray:
         """Returns the (N, len(TRAJECTORY_COLUMNS)) table of TRAJECTORY_COLUMNS."""
         return np.column_stack([self.times, *(self.signals[name] for name in LOGGED_OUTPUTS)])
+
+    def to_dataframe(self):
+        """The trajectory as a pandas DataFrame: trajectory.csv's columns
+        (TRAJECTORY_COLUMNS, ``t`` first), one row per logged instant, with
+        each column's unit, frame and meaning in ``.attrs["units"]``
+        (COLUMN_UNITS)."""
+        import pandas
+
+        frame = pandas.DataFrame(self.trajectory_table(), columns=list(TRAJECTORY_COLUMNS))
+        frame.attrs["units"] = {name: dict(COLUMN_UNITS[name]) for name in TRAJECTORY_COLUMNS}
+        return frame
 
 
 def MakeSimulationDiagram(
