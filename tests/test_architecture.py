@@ -17,7 +17,7 @@ PACKAGE = Path(__file__).resolve().parent.parent / "recovery_drake"
 # Lowest first: a module may import its own layer and those before it.
 LAYERS = ("model", "scenario", "visualization", "systems", "analysis", "report", "sweep", "cli")
 # Modules directly in the package and the layer each belongs to.
-TOP_LEVEL_MODULES = {"_version": "model", "cli": "cli", "__main__": "cli"}
+TOP_LEVEL_MODULES = {"_version": "model", "cli": "cli", "__main__": "cli", "_entry": "cli"}
 OUTSIDE_THE_PACKAGE = ("tests", "tools", "benchmarks", "diagrams", "_script")
 MODULES = sorted(p for p in PACKAGE.rglob("*.py") if p != PACKAGE / "__init__.py")
 

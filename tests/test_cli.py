@@ -430,27 +430,27 @@ def loaded_machine():
         spinner.wait()
 
 
-@pytest.mark.parametrize("delay_s", [0.1, 0.15, 0.2, 0.25])
-@pytest.mark.parametrize("signal_number", [signal.SIGINT, signal.SIGTERM])
-def test_a_stop_signal_right_after_the_start_is_one_line(
-    loaded_machine, tmp_path, delay_s, signal_number
-):
+def test_a_stop_signal_right_after_the_start_is_one_line(loaded_machine, tmp_path):
     """On a loaded machine, 0.1 to 0.25 s after the start (the imports: recovery_drake._entry
     holds the signal from its first line): exit 130 and one line, never a traceback."""
     environment = {k: v for k, v in os.environ.items() if k != "PYTHONWARNINGS"}
-    process = subprocess.Popen(
-        command("simulate", "--duration", "1", "--output", str(tmp_path / "out")),
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=environment,
-    )
-    time.sleep(delay_s)
-    process.send_signal(signal_number)
-    _, stderr = process.communicate(timeout=120)
-    assert process.returncode == EXIT_INTERRUPTED, stderr
-    assert stderr == "recovery-drake: interrupted\n", stderr
-    assert not (tmp_path / "out").exists()
+    for signal_number in (signal.SIGINT, signal.SIGTERM):
+        for delay_s in (0.1, 0.15, 0.2, 0.25):
+            out = tmp_path / f"out-{signal_number}-{delay_s}"
+            process = subprocess.Popen(
+                command("simulate", "--duration", "1", "--output", str(out)),
+                stdout=subprocess.PIPE,
+                stderr=subprocess.PIPE,
+                text=True,
+                env=environment,
+            )
+            time.sleep(delay_s)
+            process.send_signal(signal_number)
+            _, stderr = process.communicate(timeout=120)
+            where = f"signal {signal_number} at {delay_s} s"
+            assert process.returncode == EXIT_INTERRUPTED, (where, stderr)
+            assert stderr == "recovery-drake: interrupted\n", (where, stderr)
+            assert not out.exists(), where
 
 
 # From 0.3 s: a signal within the interpreter's own start-up (about 0.1 s, before any

@@ -491,3 +491,38 @@ def test_a_field_a_scenario_does_not_have_cannot_be_set():
     spec = LoadSweepSpec(filename="paper_start_box")
     with pytest.raises(AttributeError, match="SweepSpec has no field 'sample'"):
         spec.sample = 3
+
+
+@pytest.mark.parametrize(
+    "data, field, switch",
+    [
+        ("grasp: {stiffness_N_per_m: 10}", "grasp.stiffness_N_per_m", "grasp.model none"),
+        ("sensing: {vision: {sigma_m: 0.01}}", "sensing.vision.sigma_m", "sensing.model exact"),
+        (
+            "integral_controller: {anti_windup_band_m: 0.3}",
+            "integral_controller.anti_windup_band_m",
+            "quadrotor_controller cascade",
+        ),
+        (
+            "predictive_planner: {planning_period_s: 0.1}",
+            "predictive_planner.planning_period_s",
+            "arm_planner paper",
+        ),
+        (
+            "air: {turbulence: {altitude_m: -100000}}",
+            "air.turbulence.altitude_m",
+            "air.turbulence.intensity none",
+        ),
+    ],
+)
+def test_a_setting_its_model_leaves_unused_is_refused_in_one_line(data, field, switch):
+    with pytest.raises(ScenarioError, match=f"{field} has no effect with {switch}") as refused:
+        LoadScenario(scenario_name="paper", data=data)
+    assert "\n" not in str(refused.value)
+    # Switched on, the same setting is taken.
+    on = {
+        "grasp.model none": "grasp: {model: spring_damper, stiffness_N_per_m: 500}",
+        "sensing.model exact": "sensing: {model: estimated, vision: {sigma_m: 0.01}}",
+    }
+    if switch in on:
+        LoadScenario(scenario_name="paper", data=on[switch])

@@ -768,3 +768,20 @@ def test_a_report_killed_while_written_leaves_nothing_that_stops_the_sweep(tmp_p
         text=True,
     )
     assert refused.returncode == 2 and ".report.staging-mine" in refused.stderr
+
+
+@pytest.mark.parametrize(
+    "arguments, message",
+    [
+        ({"progress": 5}, "progress must be None"),
+        ({"output_dir": 5}, "output_dir must be a folder's path"),
+        ({"serial": "yes"}, "serial must be True or False"),
+        ({"workers": 0}, "workers must be a whole number"),
+        ({"client": object(), "serial": True}, "client and serial=True cannot be combined"),
+        ({"batch_s": -1.0}, "batch_s must be a non-negative number"),
+    ],
+)
+def test_run_sweep_names_an_argument_of_the_wrong_kind(arguments, message):
+    spec = LoadSweepSpec(data=START_BOX.replace("samples: 6", "samples: 1"))
+    with pytest.raises(ScenarioError, match=message):
+        run_sweep(spec, **arguments)

@@ -186,7 +186,8 @@ def test_turbulence_moves_the_quadrotor_and_both_backends_agree():
         scenario_name="paper",
         data=TURBULENT.replace("intensity: custom", "intensity: none")
         .replace("[1.0, 0.8, 0.5]", "[]")
-        .replace("[20.0, 20.0, 10.0]", "[]"),
+        .replace("[20.0, 20.0, 10.0]", "[]")
+        .replace("noise_sample_period_s: 0.02", "noise_sample_period_s: 0.01"),
     )
     steady = run_scenario(calm, 3.0)
     assert np.abs(compiled.quadrotor_state[:, 6:9] - steady.quadrotor_state[:, 6:9]).max() > 0.01

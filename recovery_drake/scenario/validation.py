@@ -44,6 +44,7 @@ from recovery_drake.scenario.schema import (
     Scenario,
     ScenarioError,
 )
+from recovery_drake.scenario.schema import Scenario as _Defaults
 
 # Plausibility bounds (SI units) on every number, and on every positive one:
 # far beyond the paper's scales, they keep float arithmetic meaningful.
@@ -804,6 +805,98 @@ def _check_sensing(scenario, where: str) -> None:
         )
 
 
+def _first_difference(value, default, path: str):
+    """The dotted path of the first field where ``value`` differs from ``default``
+    (dataclasses walked field by field), and the default there; None if equal."""
+    if dataclasses.is_dataclass(value):
+        for f in dataclasses.fields(value):
+            found = _first_difference(
+                getattr(value, f.name), getattr(default, f.name), f"{path}.{f.name}"
+            )
+            if found is not None:
+                return found
+        return None
+    return None if value == default else (path, default)
+
+
+def _check_unused_settings(scenario, where: str) -> None:
+    """Refuses a setting that the scenario's choice of model leaves unused, as
+    rotors.* with rotors.model ideal is (_check_rotors): the same one line, so
+    an accepted option is never a silently ignored one."""
+    defaults = _Defaults()
+    turbulence = scenario.air.turbulence
+    switches = [
+        # (off, the section, its default, the fields to compare, the switch, the fix)
+        (
+            not scenario.grasp.is_on(),
+            scenario.grasp,
+            defaults.grasp,
+            "grasp",
+            ("model",),
+            "grasp.model none",
+            "grasp.model: spring_damper",
+        ),
+        (
+            not scenario.sensing.is_estimated(),
+            scenario.sensing,
+            defaults.sensing,
+            "sensing",
+            ("model",),
+            "sensing.model exact",
+            "sensing.model: estimated",
+        ),
+        (
+            scenario.quadrotor_controller == "cascade",
+            scenario.integral_controller,
+            defaults.integral_controller,
+            "integral_controller",
+            (),
+            "quadrotor_controller cascade",
+            "quadrotor_controller: integral",
+        ),
+        (
+            scenario.arm_planner == "paper",
+            scenario.predictive_planner,
+            defaults.predictive_planner,
+            "predictive_planner",
+            (),
+            "arm_planner paper",
+            "arm_planner: predictive",
+        ),
+        (
+            not turbulence.is_on(),
+            turbulence,
+            defaults.air.turbulence,
+            "air.turbulence",
+            ("intensity",),
+            "air.turbulence.intensity none",
+            "an intensity",
+        ),
+    ]
+    for off, section, default, name, switch_fields, switch, fix in switches:
+        if not off:
+            continue
+        for f in dataclasses.fields(section):
+            if f.name in switch_fields:
+                continue
+            found = _first_difference(
+                getattr(section, f.name), getattr(default, f.name), f"{name}.{f.name}"
+            )
+            if found is not None:
+                path, value = found
+                raise ScenarioError(
+                    f"{where}: {path} has no effect with {switch}: set {fix}, or leave it "
+                    f"at its default {_excerpt(value)}"
+                )
+    default_altitude = defaults.air.turbulence.altitude_m
+    if turbulence.intensity == "custom" and turbulence.altitude_m != default_altitude:
+        raise ScenarioError(
+            f"{where}: air.turbulence.altitude_m has no effect with intensity custom "
+            "(sigma_m_per_s and scale_length_m give the turbulence): leave it at its default "
+            f"{default_altitude:g}"
+        )
+
+
 def _check_rotors(scenario, where: str) -> None:
     """scenario.rotors (its model a choice, checked first): thrust above hover, a motor
     lag the steps resolve."""
@@ -1226,6 +1319,8 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
     _check_sensing(scenario, where)
     _check_grasp(scenario, where)
     _check_manoeuvres(scenario, where)
+    # After the sections' own checks: a bad value is named as bad first.
+    _check_unused_settings(scenario, where)
     if scenario.quadrotor.Jr_kg_m2 < 0:
         raise ScenarioError(f"{where}: quadrotor.Jr_kg_m2 must be non-negative")
     if not 0 < scenario.cascade_gains.min_cos_tilt < 1:

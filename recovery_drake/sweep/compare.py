@@ -26,7 +26,12 @@ from recovery_drake.report.output_set import check_only_outputs
 from recovery_drake.scenario.schema import ScenarioError
 from recovery_drake.scenario.strategies import check_strategy_name
 from recovery_drake.scenario.sweep_spec import SweepSpec, base_scenario, check_sweep_spec
-from recovery_drake.sweep.engine import check_workers, local_client, run_sweep
+from recovery_drake.sweep.engine import (
+    check_run_arguments,
+    check_workers,
+    local_client,
+    run_sweep,
+)
 
 COMPARISON_FOLDER = "comparison"
 COMPARISON_FILES = ("table.csv", "table.md", "comparison.json") + COMPARISON_FIGURES
@@ -103,6 +108,16 @@ def run_comparison(
         {strategy: DataFrame of its rows, by index}.
     """
     check_sweep_spec(spec)
+    check_run_arguments(
+        client=client,
+        output_dir=output_dir,
+        workers=workers,
+        serial=serial,
+        resume=resume,
+        progress=progress,
+    )
+    if output_dir is None:
+        raise ScenarioError("output_dir: a comparison writes each strategy's rows; give a folder")
     strategies = list(strategies)
     if not strategies:
         raise ScenarioError("strategies: give one or more")

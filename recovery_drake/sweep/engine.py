@@ -429,11 +429,63 @@ def run_sweep(
     from recovery_drake.report.output_set import output_lock
 
     check_sweep_spec(spec)
+    check_run_arguments(
+        client=client,
+        output_dir=output_dir,
+        workers=workers,
+        serial=serial,
+        resume=resume,
+        progress=progress,
+        batch_rows=batch_rows,
+        batch_s=batch_s,
+        label=label,
+    )
     # One sweep at a time into a folder: a second is refused at once.
     with output_lock(output_dir) if output_dir is not None else contextlib.nullcontext():
         return _run_sweep(
             spec, client, output_dir, workers, serial, resume, progress, batch_rows, batch_s, label
         )
+
+
+def check_run_arguments(
+    *, client, output_dir, workers, serial, resume, progress, batch_rows=16, batch_s=2.0, label=""
+) -> None:
+    """Refuses run_sweep's (and run_comparison's) arguments of the wrong kind
+    with one ScenarioError naming the argument, before anything runs."""
+    from pathlib import PurePath
+
+    if output_dir is not None and not isinstance(output_dir, (str, PurePath)):
+        raise ScenarioError(f"output_dir must be a folder's path or None, got {output_dir!r}")
+    if isinstance(output_dir, str) and not output_dir.strip():
+        raise ScenarioError("output_dir must be a folder's path or None, got ''")
+    if not (progress is None or progress == "bar" or callable(progress)):
+        raise ScenarioError(
+            f'progress must be None, "bar" or a callable(done, total, successes), got {progress!r}'
+        )
+    for name, value in (("serial", serial), ("resume", resume)):
+        if not isinstance(value, bool):
+            raise ScenarioError(f"{name} must be True or False, got {value!r}")
+    if workers is not None and (
+        isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
+    ):
+        raise ScenarioError(f"workers must be a whole number of at least 1, got {workers!r}")
+    if client is not None and serial:
+        raise ScenarioError("client and serial=True cannot be combined: a serial sweep runs here")
+    if client is not None and workers is not None:
+        raise ScenarioError(
+            "client and workers cannot be combined: the client's cluster has its own"
+        )
+    if isinstance(batch_rows, bool) or not isinstance(batch_rows, int) or batch_rows < 1:
+        raise ScenarioError(f"batch_rows must be a whole number of at least 1, got {batch_rows!r}")
+    if (
+        isinstance(batch_s, bool)
+        or not isinstance(batch_s, (int, float))
+        or not math.isfinite(batch_s)
+        or batch_s < 0
+    ):
+        raise ScenarioError(f"batch_s must be a non-negative number of seconds, got {batch_s!r}")
+    if not isinstance(label, str):
+        raise ScenarioError(f"label must be text, got {label!r}")
 
 
 # How many samples wait on the cluster per worker: enough to keep each busy,
