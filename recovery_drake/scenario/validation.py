@@ -659,9 +659,20 @@ def _check_manoeuvres(scenario, where: str, duration_s: float = None) -> None:
             for m in scenario.carrier_manoeuvres
         ]
         # The sum is smooth and zero outside the bumps: 401 samples over each
-        # bump find its largest value to within 1e-5 of the peak.
-        times = np.concatenate([np.linspace(row[0], row[0] + row[1], 401) for row in table])
-        peak = max(float(np.linalg.norm(carrier_acceleration(t, table))) for t in times)
+        # bump find its largest value to within 1e-5 of the peak.  A bump that
+        # overlaps no other is within the bound on its own (checked above),
+        # and over one that does only the bumps it overlaps add: so the cost
+        # grows with the overlaps, not with the square of the count.
+        peak = 0.0
+        for row in table:
+            start, end = row[0], row[0] + row[1]
+            group = [other for other in table if other[0] < end and other[0] + other[1] > start]
+            if len(group) < 2:
+                continue
+            times = np.linspace(start, end, 401)
+            peak = max(
+                peak, max(float(np.linalg.norm(carrier_acceleration(t, group))) for t in times)
+            )
         if peak > MAX_CARRIER_ACCELERATION_M_PER_S2 * (1 + 1e-9):
             raise ScenarioError(
                 f"{where}: carrier_manoeuvres overlap to {peak:.4g} m/s^2, more than the "
