@@ -165,3 +165,16 @@ def test_advance_past_the_time_bound_is_refused():
 def test_a_wall_time_limit_given_as_text_is_refused(limit):
     with pytest.raises(ScenarioError, match="wall-time limit must be a positive finite number"):
         run_scenario(LoadScenario(scenario_name="paper"), max_wall_time_s=limit)
+
+
+def test_a_slow_runs_hint_names_its_cause():
+    stiff = LoadScenario(scenario_name="paper", data=STIFF)
+    with pytest.raises(WallTimeExceeded, match="implicit_euler copes with it better"):
+        run_scenario(stiff, max_wall_time_s=0.3)
+    clocked = LoadScenario(
+        scenario_name="realistic",
+        data="sensing: {inertial: {rate_hz: 1000.0, latency_s: 0.005}, estimator: {rate_hz: 1000}}",
+    )
+    with pytest.raises(WallTimeExceeded, match="most of all sensing.inertial.rate_hz") as slow:
+        run_scenario(clocked, max_wall_time_s=0.3)
+    assert "implicit_euler" not in str(slow.value)

@@ -215,6 +215,20 @@ def test_scenarios_compare_by_value():
         ("quadrotor: {mass_kg: 1.0, mass_kg: 2.0}", "'mass_kg' is given twice"),
         ("log_period_s: 1.0e-9", "at least 1e-06 s"),
         ("simulator_config: {max_step_size: 1.0e-9}", "at least 1e-06 s"),
+        ("simulator_config: {max_step_size: 1.0e-6}", "max_step_size must be at least 0.0001 s"),
+        (
+            "simulator_config: {target_realtime_rate: 1.0e-9}",
+            "target_realtime_rate 1e-09 paces the 15 s run to 1.5e\\+10 s",
+        ),
+        (
+            "sensing: {model: estimated, inertial: {rate_hz: 10000.0, latency_s: 0.0}}",
+            r"sensing\.inertial\.rate_hz must be in \[0\.1, 1000\] Hz",
+        ),
+        (
+            "air: {rotor_drag_per_s: [0.3, 0.3, 0.1], turbulence: {intensity: light, "
+            "noise_sample_period_s: 1.0e-6}}",
+            r"noise_sample_period_s must be in \[0\.001, 1\] s",
+        ),
         ("duration_s: 1.0e5\nlog_period_s: 1.0e-3", "more than the 1e\\+06"),
         (
             "arm_mount: {translation: !UniformVector {min: [0, 0, 0], max: [1, 1, 1]}}",

@@ -53,17 +53,25 @@ MIN_POSITIVE = 1e-9
 # Positive fields whose floor is not MIN_POSITIVE: a tight reference run
 # (benchmarks/accuracy.py) asks runge_kutta5 for 1e-10.
 _POSITIVE_FLOORS = {"simulator_config.accuracy": 1e-12}
-# A step or log period below this would take hours for a paper run (s).
+# A log period below this would take hours for a paper run (s).
 MIN_STEP_S = 1e-6
+# The shortest max_step_size (s): a 15 s run at 1e-6 s is 15 million steps,
+# about 2 h here; 1e-4 s is 150,000, a minute or two.
+MIN_MAX_STEP_S = 1e-4
+# The shortest turbulence noise period (s): a noise sample a period; at 1e-6 s
+# a 15 s run draws 15 million, about 3 h.
+MIN_NOISE_PERIOD_S = 1e-3
+# The longest a paced run (target_realtime_rate) may take in wall time (s).
+MAX_PACED_RUN_S = 3600.0
 # The logged samples one run keeps in memory (25 doubles each: 200 MB at 1e6).
 MAX_LOG_SAMPLES = 1e6
 # Above this a rotor drag coefficient (1/s) would make the velocity stiffer
 # than the attitude loop's fast poles (-101.7 and -160.7 /s) and the run crawl.
 MAX_ROTOR_DRAG_PER_S = 100.0
 # Sensor and estimator rates (Hz): below 0.1 Hz a run sees a handful of
-# samples; above 10 kHz the discrete events would take hours.
+# samples; above 1 kHz the discrete events cost minutes a run (10 kHz: 10 min).
 MIN_SENSOR_RATE_HZ = 0.1
-MAX_SENSOR_RATE_HZ = 10000.0
+MAX_SENSOR_RATE_HZ = 1000.0
 # A sensor's latency (s): more than a second is no recovery's sensing, and
 # the filter re-runs its history over it.
 MAX_SENSOR_LATENCY_S = 1.0
@@ -964,9 +972,10 @@ def _check_turbulence(scenario, where: str) -> None:
                 + "): leave it empty, []"
             )
     h = turbulence.noise_sample_period_s
-    if not MIN_STEP_S <= h <= 1.0:
+    if not MIN_NOISE_PERIOD_S <= h <= 1.0:
         raise ScenarioError(
-            f"{where}: {name}.noise_sample_period_s must be in [{MIN_STEP_S:g}, 1] s, got {h:g}"
+            f"{where}: {name}.noise_sample_period_s must be in [{MIN_NOISE_PERIOD_S:g}, 1] s "
+            f"(a noise sample each period), got {h:g}"
         )
     if not turbulence.is_on():
         return
@@ -1231,6 +1240,13 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
             f"{where}: simulator_config.target_realtime_rate must be 0 (as fast as possible) "
             f"or at least {MIN_POSITIVE:g}, got {rate:g}"
         )
+    if 0 < rate < scenario.duration_s / MAX_PACED_RUN_S:
+        raise ScenarioError(
+            f"{where}: simulator_config.target_realtime_rate {rate:g} paces the "
+            f"{scenario.duration_s:g} s run to {scenario.duration_s / rate:.3g} s of wall time; "
+            f"it must be 0 (as fast as possible) or at least "
+            f"{scenario.duration_s / MAX_PACED_RUN_S:.3g} (an hour)"
+        )
     for name in _VECTOR3_FIELDS:
         if len(_get(scenario, name)) != 3:
             raise ScenarioError(f"{where}: {name} must have 3 numbers")
@@ -1340,6 +1356,13 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> None:
         raise ScenarioError(
             f"{where}: simulator_config.max_step_size and log_period_s must be at least "
             f"{MIN_STEP_S:g} s, got {config.max_step_size:g} and {scenario.log_period_s:g}"
+        )
+    if config.max_step_size < MIN_MAX_STEP_S:
+        steps = scenario.duration_s / config.max_step_size
+        raise ScenarioError(
+            f"{where}: simulator_config.max_step_size must be at least {MIN_MAX_STEP_S:g} s: "
+            f"{config.max_step_size:g} s makes the {scenario.duration_s:g} s run "
+            f"{steps:.3g} steps at least (hours here)"
         )
     samples = scenario.duration_s / scenario.log_period_s
     if samples > MAX_LOG_SAMPLES:

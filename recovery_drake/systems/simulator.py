@@ -118,6 +118,7 @@ def MakeSimulator(
     )
     recorder = _CaptureRecorder(inner, monitor, recovery_diagram)
     _CAPTURE_RECORDERS[simulator] = recorder
+    _SCENARIOS[simulator] = scenario
     simulator.set_monitor(recorder)
     return simulator
 
@@ -238,6 +239,49 @@ def state_at_capture(simulator: Simulator):
     return None if recorder is None or recorder.state is None else recorder.state.copy()
 
 
+# Clocked events a simulated second past which they, not stiffness, are what
+# a slow run spends its time on (the realistic scenario has about 650).
+MANY_EVENTS_PER_S = 2000.0
+# Fixed steps a run past which they are (the realistic run takes 3,000).
+MANY_FIXED_STEPS = 100_000
+
+
+def run_cost_cause(scenario: Scenario) -> str | None:
+    """What makes a scenario's run slow, when it is its clock rather than its
+    stiffness: its most frequent clocked events, or its fixed steps; None
+    when neither is many (the hint is then about stiffness)."""
+    rates = {"the log (log_period_s)": 1.0 / scenario.log_period_s}
+    sensing = scenario.sensing
+    if sensing.is_estimated():
+        for name in ("satellite", "vision", "inertial", "estimator"):
+            rates[f"sensing.{name}.rate_hz"] = getattr(sensing, name).rate_hz
+    turbulence = scenario.air.turbulence
+    if scenario.air.has_drag() and turbulence.is_on():
+        rates["air.turbulence.noise_sample_period_s"] = 1.0 / turbulence.noise_sample_period_s
+    if scenario.arm_planner == "predictive":
+        planner = scenario.predictive_planner
+        rates["predictive_planner.reference_period_s"] = 1.0 / planner.reference_period_s
+        rates["predictive_planner.planning_period_s"] = 1.0 / planner.planning_period_s
+    config = scenario.simulator_config
+    if sum(rates.values()) > MANY_EVENTS_PER_S:
+        name, rate = max(rates.items(), key=lambda item: item[1])
+        return (
+            f"its clocked events ({sum(rates.values()):.4g} a simulated second) cost the "
+            f"time, most of all {name} ({rate:.4g} Hz): lower it"
+        )
+    if (
+        not config.use_error_control
+        and scenario.duration_s / config.max_step_size > MANY_FIXED_STEPS
+    ):
+        return (
+            f"its fixed steps of simulator_config.max_step_size = {config.max_step_size:g} s "
+            f"({scenario.duration_s / config.max_step_size:.3g} of them) cost the time: lengthen it"
+        )
+    return None
+
+
+# Each MakeSimulator Simulator's scenario (for the cost's hint).
+_SCENARIOS = weakref.WeakKeyDictionary()
 # Each MakeSimulator Simulator's capture recorder.
 _CAPTURE_RECORDERS = weakref.WeakKeyDictionary()
 # Each MakeSimulator Simulator's DivergenceMonitor (Simulator.get_monitor()
@@ -398,6 +442,7 @@ class _RunGuard:
 
     def __init__(self, simulator, duration_s, max_wall_time_s, progress):
         self._inner = simulator.get_monitor()
+        self._simulator = simulator
         self._system = simulator.get_system()
         self._duration = duration_s
         self._limit = max_wall_time_s
@@ -440,6 +485,10 @@ class _RunGuard:
         )
         if self._paced:
             return text + f", paced at {self._paced:g}x real time)"
+        scenario = _SCENARIOS.get(self._simulator)
+        cause = run_cost_cause(scenario) if scenario is not None else None
+        if cause is not None:
+            return text + f"); {cause}"
         return text + (
             "); if the run is stiff (a very large gain, a small inertia), "
             "simulator_config.integration_scheme: implicit_euler copes with it better"
