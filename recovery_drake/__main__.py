@@ -1,7 +1,5 @@
 """``python -m recovery_drake`` runs the command line (from _entry's first lines)."""
 
-import sys
-
 from recovery_drake._entry import main
 
-sys.exit(main())
+raise SystemExit(main())

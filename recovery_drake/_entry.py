@@ -10,16 +10,25 @@ from there (it cleans up what a command was writing).  The console script
 within the interpreter's own start-up, before this line, is Python's to report.
 """
 
-import signal
-import sys
+# The interpreter's own signal module (built in, loaded at start-up: importing
+# it takes no time), not ``signal``, whose import of enum a signal could cut.
+import _signal
+import os
 
 
 def _stop(number, frame):
     raise KeyboardInterrupt
 
 
-for _number in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
-    signal.signal(_number, _stop)
+for _number in (_signal.SIGINT, _signal.SIGTERM, _signal.SIGHUP):
+    _signal.signal(_number, _stop)
+
+try:
+    import signal
+    import sys
+except KeyboardInterrupt:  # within these two imports: nothing to clean up
+    os.write(2, b"recovery-drake: interrupted\n")
+    os._exit(130)
 
 # What cli.EXIT_INTERRUPTED says (cli is not imported yet when this is needed).
 _EXIT_INTERRUPTED = 130

@@ -56,8 +56,11 @@ def _assert_signals_agree(expected, actual):
 
 
 # The every-model runs end at 10 s: past the capture, the gust and the climb
-# (the suite's time; the fixed step makes each step of them the same anyway).
+# (the suite's time; the fixed step makes each step of them the same anyway),
+# logged every 50 ms (each logged instant costs a zero-length step to record
+# after its updates; the builds are compared on every row there is).
 EVERY_MODEL_DURATION_S = 10.0
+EVERY_MODEL_LOG_PERIOD_S = 0.05
 
 
 @pytest.mark.parametrize("name", sorted(EVERY_MODEL))
@@ -66,7 +69,9 @@ def test_with_every_model_on_the_fast_builds_equal_the_python_run(name):
     the fused runs (and, on the shipped scenario, the compiled one) agree with
     the readable one to 1e-9 until the outcome is decided."""
     scenario = LoadScenario(scenario_name="realistic", data=EVERY_MODEL[name] or None)
-    scenario = dataclasses.replace(scenario, duration_s=EVERY_MODEL_DURATION_S)
+    scenario = dataclasses.replace(
+        scenario, duration_s=EVERY_MODEL_DURATION_S, log_period_s=EVERY_MODEL_LOG_PERIOD_S
+    )
     assert MakeRunDiagram(scenario).HasSubsystemNamed(MONITOR)  # the fused build ran
     backends = ("python", "fused") + (("compiled",) if name == "realistic" else ())
     python, *fast_runs = _runs(scenario, backends, stop_at_capture=True)

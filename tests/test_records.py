@@ -153,7 +153,8 @@ def test_the_filters_errors_name_their_windows(realistic):
 @pytest.fixture(scope="module")
 def held_paper():
     """The paper run with limited rotors and a gripper: held, a rotor limited at the start."""
-    data = "rotors: {model: limited}\ngrasp: {model: spring_damper}"
+    # 10 s: stowed at 8.37 s.
+    data = "rotors: {model: limited}\ngrasp: {model: spring_damper}\nduration_s: 10.0"
     return {
         every: run_scenario(
             LoadScenario(

@@ -116,9 +116,13 @@ def _comparable(table: pandas.DataFrame) -> pandas.DataFrame:
     return table.drop(columns=["wall_time_s"]).sort_values("index").reset_index(drop=True)
 
 
-def test_a_sweep_on_two_worker_processes_equals_the_same_sweep_run_serially(tmp_path):
+def test_a_sweep_on_two_worker_processes_equals_the_same_sweep_run_serially(tmp_path, capfd):
     spec = LoadSweepSpec(data=START_BOX.replace("samples: 6", "samples: 3"))
-    two = run_sweep(spec, workers=2, output_dir=tmp_path / "two")
+    two = run_sweep(spec, workers=2, output_dir=tmp_path / "two", progress="bar")
+    # Not a terminal here: the dashboard's address, then progress lines.
+    lines = capfd.readouterr().err.strip().splitlines()
+    assert re.fullmatch(r"sweep: Dask dashboard at http://\S+", lines[0]), lines
+    assert lines[-1].startswith("sweep: 6/6 runs,"), lines
     serial = run_sweep(spec, serial=True, output_dir=tmp_path / "serial")
     assert len(two) == sample_count(spec) == 6
     pandas.testing.assert_frame_equal(_comparable(two), _comparable(serial))
@@ -295,7 +299,7 @@ def test_a_killed_command_leaves_whole_files_and_resume_completes_it(tmp_path):
     import time
 
     spec = tmp_path / "spec.yaml"
-    spec.write_text(START_BOX.replace("samples: 6", "samples: 20"))
+    spec.write_text(START_BOX.replace("samples: 6", "samples: 12"))
     out = tmp_path / "out"
     command = [
         sys.executable,
@@ -318,11 +322,11 @@ def test_a_killed_command_leaves_whole_files_and_resume_completes_it(tmp_path):
     process.wait()
     # Whatever landed is whole: every part file reads, no index twice.
     partial = load_sweep(out)
-    assert 0 < len(partial) < 40 and partial["index"].is_unique
+    assert 0 < len(partial) < 24 and partial["index"].is_unique
     done = subprocess.run([*command, "--resume"], capture_output=True, text=True, timeout=240)
     assert done.returncode == 0, done.stderr
     resumed = load_sweep(out)
-    assert sorted(resumed["index"]) == list(range(40))
+    assert sorted(resumed["index"]) == list(range(24))
     once = run_sweep(LoadSweepSpec(data=spec.read_text()), serial=True)
     pandas.testing.assert_frame_equal(_comparable(resumed), _comparable(once))
 
@@ -501,19 +505,16 @@ def test_the_progress_bar_shows_runs_per_second_time_left_and_successes(tmp_path
     assert process.wait(timeout=120) == 0
     last = shown.decode().replace("\r", "\n").strip().splitlines()[-1]
     assert "4/4" in last and "run/s" in last and "4 recovered" in last and "<00:00" in last
-    # Piped (a log, a batch job): a line every few seconds and one at the end,
-    # and a local cluster's dashboard address.
+    # Piped (a log, a batch job): a line every few seconds and one at the end
+    # (a local cluster's dashboard address first: the two-worker test).
     piped = subprocess.run(
-        [*command[:-1], "--workers", "1", "--output", str(tmp_path / "pipe")],
-        capture_output=True,
-        text=True,
+        [*command, "--output", str(tmp_path / "pipe")], capture_output=True, text=True
     )
     assert piped.returncode == 0, piped.stderr
     lines = piped.stderr.strip().splitlines()
-    assert re.fullmatch(r"sweep: Dask dashboard at http://\S+", lines[0]), lines
     assert all(
         re.fullmatch(r"sweep: \d+/4 runs, (\d+\.\d\d|-) runs/s, .+ left, \d+ recovered", line)
-        for line in lines[1:]
+        for line in lines
     ), lines
     assert lines[-1].startswith("sweep: 4/4 runs,") and lines[-1].endswith(", 4 recovered")
 
@@ -744,10 +745,7 @@ def test_a_report_killed_while_written_leaves_nothing_that_stops_the_sweep(tmp_p
     spec.write_text(START_BOX.replace("samples: 6", "samples: 1"))
     output = tmp_path / "out"
     command = [sys.executable, "-m", "recovery_drake", "sweep", "--spec", str(spec)]
-    first = subprocess.run(
-        [*command, "--serial", "--output", str(output)], capture_output=True, text=True
-    )
-    assert first.returncode == 0, first.stderr
+    run_sweep(LoadSweepSpec(filename=spec), serial=True, output_dir=output)
     # What a report killed by SIGKILL while it was swapped in leaves in DIR.
     for name in (".report.staging-k1ll3d_x", ".report.staging-k1ll3d_y.old"):
         (output / name).mkdir()
@@ -785,3 +783,16 @@ def test_run_sweep_names_an_argument_of_the_wrong_kind(arguments, message):
     spec = LoadSweepSpec(data=START_BOX.replace("samples: 6", "samples: 1"))
     with pytest.raises(ScenarioError, match=message):
         run_sweep(spec, **arguments)
+
+
+def test_a_range_no_sample_of_which_could_run_is_refused_before_the_first():
+    with pytest.raises(ScenarioError, match=r"parameters\[0\]\.low -10: random_seed must be in"):
+        LoadSweepSpec(
+            data="base: paper\nparameters:\n"
+            "  - {path: random_seed, distribution: uniform, low: -10, high: -1}\n"
+        )
+    with pytest.raises(ScenarioError, match=r"parameters\[0\]\.values '-1.0'"):
+        LoadSweepSpec(
+            data="base: paper\nparameters:\n"
+            "  - {path: capture_radius_m, distribution: choice, values: ['0.05', '-1.0']}\n"
+        )

@@ -213,12 +213,11 @@ def _check_parameter(parameter: SweepParameter, base: Scenario, where: str) -> N
             raise ScenarioError(f"{where}.values must list at least one value")
         for value in parameter.values:
             typed = _typed(str(value), like, f"{where}.values")
-            if isinstance(like, str):
-                # A named choice that no scenario accepts ("extreme") is refused now,
-                # not found in every row.
-                validate_scenario(
-                    with_field(base, parameter.path, typed), where=f"{where}.values {value!r}"
-                )
+            # A value that no scenario accepts ("extreme", a negative seed) is
+            # refused now, not found in every row.
+            validate_scenario(
+                with_field(base, parameter.path, typed), where=f"{where}.values {value!r}"
+            )
         return
     if isinstance(like, str) or not isinstance(like, (int, float)) or isinstance(like, bool):
         raise ScenarioError(
@@ -242,6 +241,11 @@ def _check_parameter(parameter: SweepParameter, base: Scenario, where: str) -> N
         raise ScenarioError(f"{where}: low = {low:g} is above high = {high:g}")
     if kind == "log_uniform" and low <= 0:
         raise ScenarioError(f"{where}: a log_uniform distribution needs low > 0, got {low:g}")
+    # Both ends on the base: a range no sample of which could run (a seed
+    # drawn over [-10, -1]) is refused now, not found in every row.
+    for name, end in (("low", low), ("high", high)):
+        value = int(end) if isinstance(like, int) else float(end)
+        validate_scenario(with_field(base, parameter.path, value), where=f"{where}.{name} {end:g}")
 
 
 def grid_points(spec: SweepSpec) -> int:
