@@ -24,7 +24,12 @@ from recovery_drake.systems.simulation import (
     _logged_blocks,
     run_scenario,
 )
-from recovery_drake.systems.simulator import MakeSimulator, records_after_updates
+from recovery_drake.systems.simulator import (
+    MakeSimulator,
+    advance,
+    records_after_updates,
+    trajectory_samples,
+)
 
 # The realistic run into the camera's range (it sees the quadrotor from about 2.9 s).
 DURATION_S = 3.5
@@ -290,3 +295,16 @@ def test_the_trajectory_reads_into_pandas_with_its_units(tmp_path):
     assert list(written) == list(TRAJECTORY_COLUMNS) and written == units
     header = (tmp_path / "run" / "trajectory.csv").read_text().splitlines()[0].split(",")
     assert header == list(written)
+
+
+def test_a_run_advanced_in_two_calls_records_each_instant_once():
+    scenario = LoadScenario(
+        scenario_name="realistic",
+        data="duration_s: 1.0\ncarrier_manoeuvres: []\nair: {gusts: []}",
+    )
+    diagram, logger = MakeSimulationDiagram(scenario)
+    simulator = MakeSimulator(diagram, scenario)
+    advance(simulator, 0.5)
+    advance(simulator, 1.0)  # from mid-run: no instant in the past, none twice
+    times, _ = trajectory_samples(logger.FindLog(simulator.get_context()))
+    np.testing.assert_allclose(times, np.arange(101) * scenario.log_period_s, atol=1e-12)

@@ -597,17 +597,20 @@ def _advance_recording(simulator: Simulator, logger, until: float) -> None:
     logger_context = logger.GetMyContextFromRoot(context)
     period = getattr(logger, LOG_PERIOD_ATTRIBUTE)
     done = SimulatorStatus.ReturnReason.kReachedTerminationCondition
-    k = 0
-    while True:
+    # From the first instant at or after the context's time (a run continued
+    # by a second advance starts mid-way; Drake ends the program on a time in
+    # the past).
+    now = context.get_time()
+    k = max(0, math.ceil(now / period - 1e-9))
+    while k * period <= until:
+        t_k = k * period
+        if t_k > now and simulator.AdvanceTo(t_k).reason() == done:
+            return
         if simulator.AdvancePendingEvents().reason() == done:
             return
         logger.ForcedPublish(logger_context)
+        now = context.get_time()
         k += 1
-        t_k = k * period
-        if t_k > until:
-            break
-        if simulator.AdvanceTo(t_k).reason() == done:
-            return
     if context.get_time() < until:
         simulator.AdvanceTo(until)
 
