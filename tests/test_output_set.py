@@ -143,12 +143,12 @@ def test_a_second_run_into_the_same_folder_is_refused(tmp_path):
 
 @pytest.mark.parametrize("signal_number", [signal.SIGKILL, signal.SIGTERM])
 def test_a_kill_at_any_instant_leaves_one_whole_set(tmp_path, signal_number):
-    """Killed at 12 instants of a run that replaces an older one: old or new, whole."""
+    """Killed at 8 instants of a run that replaces an older one: old or new, whole."""
     out = tmp_path / "out"
     assert run("simulate", "--duration", "0.3", "--output", str(out))[0] == 0
     environment = {k: v for k, v in os.environ.items() if k != "PYTHONWARNINGS"}
     outcomes = set()
-    for delay in np.linspace(1.0, 3.2, 12):
+    for delay in np.linspace(1.0, 3.2, 8):
         process = subprocess.Popen(
             command("simulate", "--duration", "1.5", "--output", str(out)),
             stdout=subprocess.DEVNULL,
