@@ -214,6 +214,10 @@ def test_a_users_own_system_given_to_the_factory(paper_scenario):
         ("predictive_planner: {lead_s: -0.1}", "lead_s must be non-negative"),
         ("predictive_planner: {lead_s: 1.0}", "at most half its converge_s"),
         ("predictive_planner: {lead_s: 0.525}", "lead_s must be a whole multiple"),
+        (
+            "predictive_planner: {planning_period_s: 0.051}",
+            "planning_period_s must go into its lead_s a whole number of times .* 0.051 and 0.5",
+        ),
         ("predictive_planner: {lead_s: 0.5000001}", "got 0.5000001 and 0.05"),
         (
             "predictive_planner: {planning_period_s: 1000.0, reference_period_s: 1000.0,"

@@ -1139,6 +1139,14 @@ def _check_strategy(scenario: Scenario, where: str) -> None:
             f"{planner.planning_period_s:g}"
         )
     if not _whole_multiple(planner.lead_s, planner.planning_period_s):
+        # Named by the one the scenario changed (a planning period off the
+        # default lead's divisors is the period's fault, not the lead's).
+        if planner.planning_period_s != _Defaults().predictive_planner.planning_period_s:
+            raise ScenarioError(
+                f"{where}: predictive_planner.planning_period_s must go into its lead_s a "
+                "whole number of times (lead_s a whole multiple of it), got "
+                f"{planner.planning_period_s!r} and {planner.lead_s!r}"
+            )
         raise ScenarioError(
             f"{where}: predictive_planner.lead_s must be a whole multiple of its "
             f"planning_period_s, got {planner.lead_s!r} and {planner.planning_period_s!r}"
