@@ -35,12 +35,18 @@ from recovery_drake.systems.simulator import (
 DURATION_S = 3.5
 
 
+def _short_realistic(duration_s: float, extra: str = ""):
+    """The realistic scenario cut to ``duration_s``, without its gust and climb
+    (timed past the cut), with ``extra`` YAML over it."""
+    return LoadScenario(
+        scenario_name="realistic",
+        data=f"duration_s: {duration_s}\ncarrier_manoeuvres: []\nair: {{gusts: []}}\n{extra}",
+    )
+
+
 @pytest.fixture(scope="module")
 def realistic():
-    scenario = LoadScenario(
-        scenario_name="realistic",
-        data=f"duration_s: {DURATION_S}\ncarrier_manoeuvres: []\nair: {{gusts: []}}",
-    )
+    scenario = _short_realistic(DURATION_S)
     return scenario, run_scenario(scenario)
 
 
@@ -218,10 +224,7 @@ def test_the_external_force_leaves_out_the_grippers_pull(systems):
 
 
 def test_the_inertial_units_samples_before_the_start_are_tagged_before_it():
-    scenario = LoadScenario(
-        scenario_name="realistic",
-        data="duration_s: 1.0\ncarrier_manoeuvres: []\nair: {gusts: []}",
-    )
+    scenario = _short_realistic(1.0)
     diagram = MakeRecoveryDiagram(scenario)
     simulator = MakeSimulator(diagram, scenario)
     context = simulator.get_context()
@@ -243,10 +246,7 @@ def test_the_inertial_units_samples_before_the_start_are_tagged_before_it():
 
 
 def test_the_filter_is_given_the_thrust_commanded_to_the_motors():
-    scenario = LoadScenario(
-        scenario_name="realistic",
-        data="duration_s: 1.0\ncarrier_manoeuvres: []\nair: {gusts: []}\nsystems: python",
-    )
+    scenario = _short_realistic(1.0, "systems: python")
     diagram = MakeRecoveryDiagram(scenario)
     simulator = MakeSimulator(diagram, scenario)
     simulator.AdvanceTo(0.02)  # the prior's error saturates the rotors at the start
@@ -298,10 +298,7 @@ def test_the_trajectory_reads_into_pandas_with_its_units(tmp_path):
 
 
 def test_a_run_advanced_in_two_calls_records_each_instant_once():
-    scenario = LoadScenario(
-        scenario_name="realistic",
-        data="duration_s: 1.0\ncarrier_manoeuvres: []\nair: {gusts: []}",
-    )
+    scenario = _short_realistic(1.0)
     diagram, logger = MakeSimulationDiagram(scenario)
     simulator = MakeSimulator(diagram, scenario)
     advance(simulator, 0.5)

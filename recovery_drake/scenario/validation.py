@@ -44,7 +44,6 @@ from recovery_drake.scenario.schema import (
     Scenario,
     ScenarioError,
 )
-from recovery_drake.scenario.schema import Scenario as _Defaults
 
 # Plausibility bounds (SI units) on every number, and on every positive one:
 # far beyond the paper's scales, they keep float arithmetic meaningful.
@@ -842,7 +841,7 @@ def _check_unused_settings(scenario, where: str) -> None:
     """Refuses a setting that the scenario's choice of model leaves unused, as
     rotors.* with rotors.model ideal is (_check_rotors): the same one line, so
     an accepted option is never a silently ignored one."""
-    defaults = _Defaults()
+    defaults = Scenario()
     turbulence = scenario.air.turbulence
     switches = [
         # (off, the section, its default, the fields to compare, the switch, the fix)
@@ -1141,7 +1140,7 @@ def _check_strategy(scenario: Scenario, where: str) -> None:
     if not _whole_multiple(planner.lead_s, planner.planning_period_s):
         # Named by the one the scenario changed (a planning period off the
         # default lead's divisors is the period's fault, not the lead's).
-        if planner.planning_period_s != _Defaults().predictive_planner.planning_period_s:
+        if planner.planning_period_s != Scenario().predictive_planner.planning_period_s:
             raise ScenarioError(
                 f"{where}: predictive_planner.planning_period_s must go into its lead_s a "
                 "whole number of times (lead_s a whole multiple of it), got "
